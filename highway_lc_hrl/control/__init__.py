@@ -1,0 +1,1 @@
+"""Pure control math: quintic references and Pure Pursuit. No highway-env import here."""
