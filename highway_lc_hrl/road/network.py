@@ -17,6 +17,7 @@ def straight_road_network(
     lane_width: float = 3.75,
     length: float = 1000.0,
     speed_limit: float | None = 40.0,
+    x_start: float = 0.0,
 ) -> RoadNetwork:
     """A straight segment along +x with ``lanes_count`` parallel lanes.
 
@@ -28,6 +29,7 @@ def straight_road_network(
     :param lane_width: lane width [m], > 0.
     :param length: segment length [m], > 0.
     :param speed_limit: lane speed limit [m/s] read by highway-env's IDM; ``None`` for no limit.
+    :param x_start: x of the lanes' start [m]; they end at ``x_start + length``.
     :return: the road network, lanes indexed ``("0", "1", i)``.
     """
     if lanes_count < 1:
@@ -46,11 +48,11 @@ def straight_road_network(
         net.add_lane(
             *SEGMENT_NODES,
             StraightLane(
-                np.array([0.0, y]),
-                np.array([length, y]),
+                np.array([x_start, y]),
+                np.array([x_start + length, y]),
                 width=lane_width,
                 line_types=line_types,
-                speed_limit=speed_limit,  # type: ignore[arg-type]
+                speed_limit=speed_limit,
             ),
         )
     return net

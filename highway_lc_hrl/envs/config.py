@@ -1,0 +1,314 @@
+"""Configuration of the lane-change environments: defaults, presets and validation.
+
+The config is highway-env's flat dict (``env.unwrapped.config``), with the keys of
+``highway_env.envs.common.abstract.AbstractEnv`` plus the scenario, reward and execution keys below.
+Unlike highway-env, an unknown key or an out-of-range value raises ``ValueError`` naming it; nested
+dicts (``observation``) are merged key by key, so ``{"observation": {"normalize": False}}`` keeps the
+other observation keys.
+
+Units are SI: metres, seconds, metres per second, metres per second squared.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from typing import Any
+
+KMH = 1.0 / 3.6  # [m/s per km/h]
+
+#: Keys highway-env's ``AbstractEnv`` defines; kept with highway-env's meaning.
+HIGHWAY_ENV_KEYS: dict[str, Any] = {
+    "observation": {
+        "type": "LaneChangeObservation",
+        "normalize": True,
+        "perception_distance": 300.0,
+        "observe_follower_speed": False,
+    },
+    "action": {"type": "LaneChangeAction"},
+    "simulation_frequency": 10,
+    "policy_frequency": 10,
+    "other_vehicles_type": "highway_lc_hrl.vehicle.traffic.LaneKeepingIDMVehicle",
+    "screen_width": 900,
+    "screen_height": 180,
+    "centering_position": [0.35, 0.5],
+    "scaling": 5.5,
+    "show_trajectories": False,
+    "render_agent": True,
+    "offscreen_rendering": None,
+    "manual_control": False,
+    "real_time_rendering": False,
+    "neighbour_vehicles_connected_lanes": False,
+}
+
+#: The paper's scenario (section IV.A) and the parameters of its equations (4)-(13).
+LANE_CHANGE_KEYS: dict[str, Any] = {
+    # --- road (section IV.A)
+    "segment_length": 1000.0,  # [m] the ego's task ends when it reaches x = segment_length
+    "lanes_count": 2,  # ego lane and target lane; more lanes get other traffic
+    "lane_width": 3.75,  # [m]
+    "ego_lane": 1,  # index of the ego's lane; lane 0 is the leftmost
+    "target_lane": 0,  # index of the target lane; must be adjacent to ego_lane
+    "speed_limit": 40.0,  # [m/s] lane speed limit read by IDM; >= the fastest initial speed
+    # --- traffic and initial state (section IV.A)
+    "vehicles_count": 8,  # surrounding vehicles: leader, target leader, target follower and others
+    "initial_speed_range": [75.0 * KMH, 136.0 * KMH],  # [m/s] every vehicle's initial speed
+    "entry_delay_range": [0.1, 7.0],  # [s] t_e: the ego enters t_e after its leader
+    "gap_length_range": [25.0, 90.0],  # [m] target follower to target leader, centre to centre
+    "gap_offset_range": [-30.0, 30.0],  # [m] centre of the target gap relative to the ego
+    "traffic_headway_range": [1.0, 3.0],  # [s] time headway between other traffic vehicles
+    "feasibility_deceleration": 4.0,  # [m/s^2] initial gaps admit braking to the leader's speed
+    "initial_condition": None,  # optional dict fixing parts of the initial state (see presets)
+    # --- episode
+    "duration": 40.0,  # [s] time limit, counted in control steps (truncation)
+    "terminate_on_lane_change": True,  # end the episode when the lane change completes
+    # --- control
+    "acceleration_range": [-5.0, 5.0],  # [m/s^2] bounds of the longitudinal action a_E, eq. (3)
+    "decision_period": 10,  # [control steps] between two decisions of the decision layer
+    "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
+    "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
+    # --- desired distances, eq. (5)-(6)
+    "reaction_time": 1.0,  # [s] tau
+    "braking_deceleration": 5.0,  # [m/s^2] a in eq. (6): the stopping-distance term v^2 / (2a)
+    "safety_threshold": 5.0,  # [m] d_t in eq. (6)
+    "minimum_distance": 5.0,  # [m] d_0 in eq. (5), also the bumper-to-bumper minimum of a safe gap
+    # --- reward weights
+    "car_following_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (8)-(9)
+    "gap_adjustment_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (11)-(12)
+    "decision_reward_weights": [0.02, 0.1, 0.02, 0.1],  # (w1, w2, w3, w4), eq. (4)
+    "collision_reward": -100.0,  # added on the step of a collision (not in the paper)
+    "lane_change_reward": 0.0,  # added on the step the lane change completes (not in the paper)
+    "gamma": 0.99,  # discount of the decision env's macro step; must equal the learner's gamma
+    # --- simulation and logging
+    "fast_simulation": True,  # FastRoad; False builds highway-env's stock Road
+    "record_trajectory": False,  # keep the ego's per-frame telemetry (Fig. 8); see env.trajectory
+}
+
+OBSERVATION_KEYS = frozenset(HIGHWAY_ENV_KEYS["observation"])
+
+#: Keys an ``initial_condition`` dict may fix.
+INITIAL_CONDITION_KEYS = frozenset(
+    {
+        "ego_speed",  # [m/s]
+        "leader_speed",  # [m/s]
+        "leader_distance",  # [m] centre to centre, overrides entry_delay
+        "entry_delay",  # [s] t_e
+        "target_leader_speed",  # [m/s]
+        "target_follower_speed",  # [m/s]
+        "gap_length",  # [m]
+        "gap_offset",  # [m]
+    }
+)
+
+#: The paper's "typical initial condition" (section IV.B, Fig. 7): leader at 35.5 m/s, ego at 17 m/s,
+#: 68 m apart. Merge it into a config: ``config={**TYPICAL_INITIAL_CONDITION}``.
+TYPICAL_INITIAL_CONDITION: dict[str, Any] = {
+    "initial_condition": {"leader_speed": 35.5, "ego_speed": 17.0, "leader_distance": 68.0}
+}
+
+
+def default_config() -> dict[str, Any]:
+    """A fresh copy of every key with its default."""
+    config = copy.deepcopy(HIGHWAY_ENV_KEYS)
+    config.update(copy.deepcopy(LANE_CHANGE_KEYS))
+    return config
+
+
+def merge_config(config: dict[str, Any], update: Mapping[str, Any] | None) -> None:
+    """Merge ``update`` into ``config`` in place, rejecting unknown keys.
+
+    :param config: the current config (every key present).
+    :param update: keys to change; ``observation`` is merged key by key.
+    :raises ValueError: for a key the env does not know.
+    """
+    if not update:
+        return
+    if not isinstance(update, Mapping):
+        raise ValueError(f"config must be a dict, got {type(update).__name__}")
+    for key, value in update.items():
+        if key not in config:
+            raise ValueError(f"unknown config key {key!r}; known keys: {sorted(config)}")
+        if key == "observation":
+            if not isinstance(value, Mapping):
+                raise ValueError(f"config 'observation' must be a dict, got {value!r}")
+            for sub in value:
+                if sub not in OBSERVATION_KEYS:
+                    raise ValueError(
+                        f"unknown config key 'observation.{sub}'; known keys: {sorted(OBSERVATION_KEYS)}"
+                    )
+            config["observation"] = {**config["observation"], **copy.deepcopy(dict(value))}
+        elif key == "action":
+            if not isinstance(value, Mapping) or set(value) - {"type"}:
+                raise ValueError(f"config 'action' only holds 'type', got {value!r}")
+            config["action"] = {**config["action"], **dict(value)}
+        else:
+            config[key] = copy.deepcopy(value)
+
+
+def _number(config: Mapping[str, Any], key: str) -> float:
+    value = config[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"config {key!r} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _positive(config: Mapping[str, Any], key: str, allow_zero: bool = False) -> float:
+    value = _number(config, key)
+    if value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"config {key!r} must be {bound}, got {value!r}")
+    return value
+
+
+def _integer(config: Mapping[str, Any], key: str, minimum: int) -> int:
+    value = config[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"config {key!r} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"config {key!r} must be >= {minimum}, got {value!r}")
+    return value
+
+
+def _range(config: Mapping[str, Any], key: str, positive: bool = False) -> tuple[float, float]:
+    value = config[key]
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ValueError(f"config {key!r} must be a [min, max] pair, got {value!r}")
+    low, high = value
+    for v in (low, high):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ValueError(f"config {key!r} must hold finite numbers, got {value!r}")
+    if low > high:
+        raise ValueError(f"config {key!r} has min > max: {value!r}")
+    if positive and low <= 0:
+        raise ValueError(f"config {key!r} must be positive, got {value!r}")
+    return float(low), float(high)
+
+
+def _boolean(config: Mapping[str, Any], key: str) -> bool:
+    value = config[key]
+    if not isinstance(value, bool):
+        raise ValueError(f"config {key!r} must be True or False, got {value!r}")
+    return value
+
+
+def _weights(config: Mapping[str, Any], key: str, count: int) -> None:
+    value = config[key]
+    if not isinstance(value, list | tuple) or len(value) != count:
+        raise ValueError(f"config {key!r} must be a list of {count} weights, got {value!r}")
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+            raise ValueError(f"config {key!r} weights must be finite and >= 0, got {value!r}")
+
+
+def validate_config(config: Mapping[str, Any]) -> None:
+    """Check every value of a complete config.
+
+    :raises ValueError: naming the first offending key and its value.
+    """
+    lanes = _integer(config, "lanes_count", 2)
+    _positive(config, "lane_width")
+    _positive(config, "segment_length")
+    ego_lane = _integer(config, "ego_lane", 0)
+    target_lane = _integer(config, "target_lane", 0)
+    if ego_lane >= lanes:
+        raise ValueError(f"config 'ego_lane' must be < lanes_count={lanes}, got {ego_lane!r}")
+    if target_lane >= lanes:
+        raise ValueError(f"config 'target_lane' must be < lanes_count={lanes}, got {target_lane!r}")
+    if abs(ego_lane - target_lane) != 1:
+        raise ValueError(
+            f"config 'target_lane' must be adjacent to 'ego_lane'={ego_lane}, got {target_lane!r}"
+        )
+    if config["speed_limit"] is not None:
+        _positive(config, "speed_limit")
+    _integer(config, "vehicles_count", 3)
+    _, speed_high = _range(config, "initial_speed_range", positive=True)
+    if config["speed_limit"] is not None and speed_high > float(config["speed_limit"]):
+        raise ValueError(
+            f"config 'initial_speed_range' max {speed_high!r} exceeds 'speed_limit'="
+            f"{config['speed_limit']!r}: IDM would brake those vehicles to the limit; raise "
+            "'speed_limit' (or set it to None)"
+        )
+    te_low, _ = _range(config, "entry_delay_range")
+    if te_low <= 0:
+        raise ValueError(f"config 'entry_delay_range' must be positive, got {config['entry_delay_range']!r}")
+    _range(config, "gap_length_range", positive=True)
+    _range(config, "gap_offset_range")
+    _range(config, "traffic_headway_range", positive=True)
+    _positive(config, "feasibility_deceleration")
+    _validate_initial_condition(config["initial_condition"])
+    _positive(config, "duration")
+    _boolean(config, "terminate_on_lane_change")
+    sim = _integer(config, "simulation_frequency", 1)
+    policy = _integer(config, "policy_frequency", 1)
+    if sim % policy != 0:
+        raise ValueError(
+            f"config 'simulation_frequency'={sim} must be a multiple of 'policy_frequency'={policy}"
+        )
+    steps = float(config["duration"]) * policy
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ValueError(
+            f"config 'duration'={config['duration']!r} must be a whole number of control steps "
+            f"at policy_frequency={policy}"
+        )
+    acc_low, acc_high = _range(config, "acceleration_range")
+    if not acc_low < 0 < acc_high:
+        raise ValueError(
+            f"config 'acceleration_range' must contain 0 strictly inside, got {[acc_low, acc_high]}"
+        )
+    _integer(config, "decision_period", 1)
+    if config["lane_change_duration"] is not None:
+        _positive(config, "lane_change_duration")
+    _boolean(config, "abort_unsafe_lane_change")
+    _positive(config, "reaction_time", allow_zero=True)
+    _positive(config, "braking_deceleration")
+    _positive(config, "safety_threshold", allow_zero=True)
+    _positive(config, "minimum_distance", allow_zero=True)
+    _weights(config, "car_following_reward_weights", 2)
+    _weights(config, "gap_adjustment_reward_weights", 2)
+    _weights(config, "decision_reward_weights", 4)
+    _number(config, "collision_reward")
+    _number(config, "lane_change_reward")
+    gamma = _number(config, "gamma")
+    if not 0 <= gamma <= 1:
+        raise ValueError(f"config 'gamma' must be in [0, 1], got {gamma!r}")
+    _boolean(config, "fast_simulation")
+    _boolean(config, "record_trajectory")
+    observation = config["observation"]
+    if observation.get("type") != "LaneChangeObservation":
+        raise ValueError(
+            f"config 'observation.type' must be 'LaneChangeObservation', got {observation.get('type')!r}"
+        )
+    if not isinstance(observation["normalize"], bool):
+        raise ValueError(
+            f"config 'observation.normalize' must be True or False, got {observation['normalize']!r}"
+        )
+    if not isinstance(observation["observe_follower_speed"], bool):
+        raise ValueError(
+            "config 'observation.observe_follower_speed' must be True or False, got "
+            f"{observation['observe_follower_speed']!r}"
+        )
+    perception = observation["perception_distance"]
+    if isinstance(perception, bool) or not isinstance(perception, int | float) or not perception > 0:
+        raise ValueError(f"config 'observation.perception_distance' must be > 0, got {perception!r}")
+    for key in ("screen_width", "screen_height"):
+        _integer(config, key, 1)
+    _positive(config, "scaling")
+
+
+def _validate_initial_condition(value: Any) -> None:
+    if value is None:
+        return
+    if not isinstance(value, Mapping):
+        raise ValueError(f"config 'initial_condition' must be a dict or None, got {value!r}")
+    for key, v in value.items():
+        if key not in INITIAL_CONDITION_KEYS:
+            raise ValueError(
+                f"unknown config key 'initial_condition.{key}'; known keys: {sorted(INITIAL_CONDITION_KEYS)}"
+            )
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ValueError(f"config 'initial_condition.{key}' must be a finite number, got {v!r}")
+        if key != "gap_offset" and v <= 0:
+            raise ValueError(f"config 'initial_condition.{key}' must be > 0, got {v!r}")
+    if "leader_distance" in value and "entry_delay" in value:
+        raise ValueError("config 'initial_condition' sets both 'leader_distance' and 'entry_delay'; pick one")

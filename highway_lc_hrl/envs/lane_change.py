@@ -1,0 +1,25 @@
+"""``lane-change-v0``: the whole system at control rate, for evaluation."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import ClassVar
+
+from highway_lc_hrl.envs.action import LaneChangeAction
+from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+
+
+class LaneChangeEnv(LaneChangeBaseEnv):
+    """Both layers' outputs every control step: action
+    ``Dict(decision=Discrete(2), acceleration=Box(1))``.
+
+    The reward is the decision layer's r_safe (eq. (4)) for the decision given, plus
+    ``collision_reward`` and ``lane_change_reward``; every term is in ``info["rewards"]``.
+    """
+
+    ACTION_TYPE = LaneChangeAction
+    INITIAL_PHASE: ClassVar[str] = "following"
+
+    def _task_reward(self, terms: Mapping[str, float]) -> float:
+        r_safe = terms["decision_now"] if self.decision == 1 else terms["decision_not_now"]
+        return r_safe + terms["collision"] + terms["lane_change"]

@@ -1,0 +1,181 @@
+"""The state of eq. (1) as a highway-env ``ObservationType``, built without pandas.
+
+Features, in order (``LaneChangeObservation.features``):
+
+==============  =========================================================  ==========  =========
+name            meaning                                                    unit        scale
+==============  =========================================================  ==========  =========
+``dx_leader``   ``x_leader - x_ego``, leader in the ego's lane              m           P
+``dx_target``   ``x_target_leader - x_ego``, the gap's front vehicle        m           P
+``dx_follow``   ``x_ego - x_target_follower``, the gap's rear vehicle       m           P
+``dv_leader``   ``v_leader - v_ego`` (the rate of change of ``dx_leader``)  m/s         V
+``dv_target``   ``v_target_leader - v_ego``                                 m/s         V
+``v_ego``       ego speed                                                   m/s         V
+``a_ego``       ego acceleration command                                    m/s^2       A
+``dv_follow``   ``v_ego - v_target_follower`` (only with                    m/s         V
+                ``observe_follower_speed``; not in the paper)
+==============  =========================================================  ==========  =========
+
+Distances are centre to centre along the lane. With ``normalize`` (the default) each feature is
+divided by its scale: P = ``perception_distance`` (300 m by default), V = 40 m/s (highway-env's
+``Vehicle.MAX_SPEED``), A = the largest magnitude in ``acceleration_range``.
+
+A vehicle that is absent or farther than P reads as a vehicle at distance P driving at the ego's
+speed: ``dx = P`` and ``dv = 0`` (for the follower: P behind).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from gymnasium import spaces
+from highway_env.envs.common.observation import ObservationType
+from highway_env.vehicle.kinematics import Vehicle
+
+if TYPE_CHECKING:
+    from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+
+SPEED_SCALE = float(Vehicle.MAX_SPEED)  # [m/s]
+#: Physical bound on |speed| used for the observation space [m/s]: highway-env lets a speed overshoot
+#: MAX_SPEED by one integration step before clipping the acceleration.
+SPEED_BOUND = SPEED_SCALE + 10.0
+
+BASE_FEATURES: tuple[str, ...] = (
+    "dx_leader",
+    "dx_target",
+    "dx_follow",
+    "dv_leader",
+    "dv_target",
+    "v_ego",
+    "a_ego",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Measurements:
+    """The relative state of eq. (1) in SI units, plus what the rewards need.
+
+    Distances [m] are centre to centre along the lane; an absent vehicle reads as described in the
+    module docstring (``*_present`` tells which).
+    """
+
+    dx_leader: float
+    dx_target: float
+    dx_follow: float
+    v_ego: float
+    a_ego: float
+    v_leader: float
+    v_target: float
+    v_follow: float
+    leader_present: bool
+    target_present: bool
+    follower_present: bool
+
+    @property
+    def dv_leader(self) -> float:
+        """``v_leader - v_ego`` [m/s]."""
+        return self.v_leader - self.v_ego
+
+    @property
+    def dv_target(self) -> float:
+        """``v_target_leader - v_ego`` [m/s]."""
+        return self.v_target - self.v_ego
+
+    @property
+    def dv_follow(self) -> float:
+        """``v_ego - v_target_follower`` [m/s]."""
+        return self.v_ego - self.v_follow
+
+    @property
+    def d_gap(self) -> float:
+        """Length of the target gap, ``x_target_leader - x_target_follower`` [m]."""
+        return self.dx_target + self.dx_follow
+
+
+class LaneChangeObservation(ObservationType):
+    """Observation of eq. (1) (+ ``a_ego``), see the module docstring.
+
+    :param env: the lane-change env.
+    :param normalize: divide each feature by its scale.
+    :param perception_distance: P [m], the sensing range and the distance scale.
+    :param observe_follower_speed: append ``dv_follow``.
+    """
+
+    env: LaneChangeBaseEnv
+
+    def __init__(
+        self,
+        env: LaneChangeBaseEnv,
+        normalize: bool = True,
+        perception_distance: float = 300.0,
+        observe_follower_speed: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(env)
+        self.normalize = normalize
+        self.perception_distance = float(perception_distance)
+        self.observe_follower_speed = observe_follower_speed
+        self.features = BASE_FEATURES + (("dv_follow",) if observe_follower_speed else ())
+        low, high = env.config["acceleration_range"]
+        self.acceleration_scale = max(abs(float(low)), abs(float(high)))
+        p, v = self.perception_distance, SPEED_BOUND
+        bounds = {
+            "dx_leader": (-p, p),
+            "dx_target": (-p, p),
+            "dx_follow": (-p, p),
+            "dv_leader": (-2 * v, 2 * v),
+            "dv_target": (-2 * v, 2 * v),
+            "v_ego": (-v, v),
+            "a_ego": (float(low), float(high)),
+            "dv_follow": (-2 * v, 2 * v),
+        }
+        self.scales = np.array([self._scale(name) for name in self.features], dtype=np.float64)
+        raw_low = np.array([bounds[name][0] for name in self.features], dtype=np.float64)
+        raw_high = np.array([bounds[name][1] for name in self.features], dtype=np.float64)
+        if normalize:
+            raw_low, raw_high = raw_low / self.scales, raw_high / self.scales
+        self._low = raw_low.astype(np.float32)
+        self._high = raw_high.astype(np.float32)
+
+    def _scale(self, name: str) -> float:
+        if name.startswith("dx"):
+            return self.perception_distance
+        if name == "a_ego":
+            return self.acceleration_scale
+        return SPEED_SCALE
+
+    def space(self) -> spaces.Box:
+        """A ``Box`` of shape (7,) (or (8,) with ``observe_follower_speed``), float32."""
+        return spaces.Box(low=self._low, high=self._high, dtype=np.float32)
+
+    def values(self, m: Measurements) -> list[float]:
+        """The raw (SI) feature values of a measurement, in feature order."""
+        row = [m.dx_leader, m.dx_target, m.dx_follow, m.dv_leader, m.dv_target, m.v_ego, m.a_ego]
+        if self.observe_follower_speed:
+            row.append(m.dv_follow)
+        return row
+
+    def observe(self) -> np.ndarray:
+        """The current observation (float32)."""
+        row = np.array(self.values(self.env.measurements), dtype=np.float64)
+        if self.normalize:
+            row /= self.scales
+        return row.astype(np.float32)
+
+    def decode(self, observation: np.ndarray) -> dict[str, float]:
+        """Feature name -> SI value of an observation this type produced.
+
+        :param observation: shape ``(n_features,)``.
+        :raises ValueError: for an observation of the wrong shape.
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.shape != (len(self.features),):
+            raise ValueError(
+                f"observation must have shape ({len(self.features)},) with features {self.features}, "
+                f"got shape {obs.shape}"
+            )
+        if self.normalize:
+            obs = obs * self.scales
+        return dict(zip(self.features, obs.tolist(), strict=True))

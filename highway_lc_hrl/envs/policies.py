@@ -1,0 +1,119 @@
+"""Default longitudinal policies of the decision env (used until learned modules exist).
+
+A longitudinal policy is any callable ``observation -> acceleration`` [m/s^2] (a float or an
+array of shape (1,)); the decision env validates its output against ``acceleration_range``.
+These defaults read the observation through the env's :class:`LaneChangeObservation` and saturate
+their command at the action bounds (a physical actuator limit, documented here, not a hidden clip).
+
+- :class:`IDMFollowingPolicy` (decision 0): the Intelligent Driver Model whose desired gap is the
+  paper's desired distance ``d_ego`` of eq. (6) (so that it drives towards the car-following
+  reward's optimum), desired speed ``speed_limit``.
+- :class:`GapSeekingPolicy` (decision 1): a proportional-derivative law towards the target of
+  eq. (11)-(12) (midway between the target follower and the closer of the two leaders, at speed
+  ``min(v_leader, v_target)``), never exceeding the IDM acceleration towards the leader it still
+  follows.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from highway_lc_hrl.envs.rewards import desired_following_distance
+
+if TYPE_CHECKING:
+    from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+
+#: IDM parameters of the default policies.
+IDM_MAX_ACCELERATION = 2.0  # [m/s^2]
+IDM_COMFORT_DECELERATION = 3.0  # [m/s^2]
+IDM_DELTA = 4.0
+
+
+def idm_acceleration(
+    v: float,
+    gap: float | None,
+    closing_speed: float,
+    desired_speed: float,
+    desired_gap_at_rest_and_speed: float,
+    max_acceleration: float = IDM_MAX_ACCELERATION,
+    comfort_deceleration: float = IDM_COMFORT_DECELERATION,
+    delta: float = IDM_DELTA,
+) -> float:
+    """The Intelligent Driver Model (Treiber et al., 2000) [m/s^2].
+
+    :param v: own speed [m/s].
+    :param gap: bumper-to-bumper distance to the leader [m], ``None`` for a free road.
+    :param closing_speed: ``v - v_leader`` [m/s].
+    :param desired_speed: v_0 [m/s], > 0.
+    :param desired_gap_at_rest_and_speed: ``s_0 + v T`` [m], the equilibrium gap at speed ``v``.
+    :param max_acceleration: a [m/s^2].
+    :param comfort_deceleration: b [m/s^2].
+    :param delta: acceleration exponent.
+    """
+    free = 1.0 - (max(v, 0.0) / desired_speed) ** delta
+    if gap is None:
+        return max_acceleration * free
+    s_star = desired_gap_at_rest_and_speed + v * closing_speed / (
+        2.0 * math.sqrt(max_acceleration * comfort_deceleration)
+    )
+    s_star = max(s_star, 0.0)
+    return max_acceleration * (free - (s_star / max(gap, 0.1)) ** 2)
+
+
+class _EnvPolicy:
+    def __init__(self, env: LaneChangeBaseEnv) -> None:
+        self.env = env
+
+    def _saturate(self, a: float) -> float:
+        low, high = self.env.config["acceleration_range"]
+        return min(max(a, float(low)), float(high))
+
+    def _follow(self, f: dict[str, float]) -> float:
+        """IDM towards the leader with eq. (6)'s desired distance as equilibrium gap."""
+        c = self.env.config
+        v = f["v_ego"]
+        length = float(self.env.vehicle.LENGTH)
+        d_ego = desired_following_distance(
+            v, float(c["reaction_time"]), float(c["braking_deceleration"]), float(c["safety_threshold"])
+        )
+        desired_speed = float(c["speed_limit"] or 40.0)
+        perception = float(c["observation"]["perception_distance"])
+        gap = None if f["dx_leader"] >= perception else f["dx_leader"] - length
+        return idm_acceleration(v, gap, -f["dv_leader"], desired_speed, max(d_ego - length, 0.0))
+
+
+class IDMFollowingPolicy(_EnvPolicy):
+    """Car following by IDM with the desired gap of eq. (6). Callable ``observation -> [m/s^2]``.
+
+    :param env: the env whose observations it reads (its ``observation_type`` decodes them).
+    """
+
+    def __call__(self, observation: Any) -> float:
+        f = self.env.observation_type.decode(observation)
+        return self._saturate(self._follow(f))
+
+
+class GapSeekingPolicy(_EnvPolicy):
+    """Gap adjustment towards the target of eq. (11)-(12). Callable ``observation -> [m/s^2]``.
+
+    ``a = k_p e + k_v (min(v_leader, v_target) - v_ego)`` with the position error
+    ``e = (min(dx_leader, dx_target) - dx_follow) / 2`` [m], capped by the car-following IDM.
+
+    :param env: the env whose observations it reads.
+    :param position_gain: k_p [1/s^2].
+    :param speed_gain: k_v [1/s].
+    """
+
+    def __init__(self, env: LaneChangeBaseEnv, position_gain: float = 0.05, speed_gain: float = 0.6) -> None:
+        super().__init__(env)
+        self.position_gain = position_gain
+        self.speed_gain = speed_gain
+
+    def __call__(self, observation: Any) -> float:
+        f = self.env.observation_type.decode(observation)
+        v_leader = f["v_ego"] + f["dv_leader"]
+        v_target = f["v_ego"] + f["dv_target"]
+        error = (min(f["dx_leader"], f["dx_target"]) - f["dx_follow"]) / 2.0
+        a = self.position_gain * error + self.speed_gain * (min(v_leader, v_target) - f["v_ego"])
+        return self._saturate(min(a, self._follow(f)))

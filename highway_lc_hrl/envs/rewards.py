@@ -1,0 +1,160 @@
+"""The paper's reward functions, eq. (4)-(13), as pure functions of floats.
+
+Conventions (see ``docs/paper-mapping.md``):
+
+- Distances are centre-to-centre along the lane [m]: ``dx_leader = x_leader - x_ego``,
+  ``dx_target = x_target_leader - x_ego`` and ``dx_follow = x_ego - x_target_follower`` (positive when
+  the follower is behind the ego).
+- Weights are non-negative; each penalty carries its minus sign explicitly, as eq. (8), (9), (11)
+  and (12) print it.
+- Eq. (4) prints no signs and ``|d_ego - x_leader - x_ego|``. We read its first line as
+  ``-w1 |d_ego - (x_leader - x_ego)| - w2 |v_ego - v_leader|`` (the car-following penalty of
+  eq. (8)-(9)) and its second as ``w3 (d_gap - d_target) - w4 |v_ego - v_target|``: the text says a
+  lane change should be preferred when "the gap d_gap is big enough", so the reward must grow with
+  the margin of the available gap over the required one.
+"""
+
+from __future__ import annotations
+
+
+def desired_following_distance(
+    v_ego: float, reaction_time: float, braking_deceleration: float, safety_threshold: float
+) -> float:
+    """Eq. (6): ``d_ego = v_ego tau + v_ego^2 / (2 a) + d_t`` [m].
+
+    :param v_ego: ego speed [m/s].
+    :param reaction_time: tau [s].
+    :param braking_deceleration: a [m/s^2], > 0.
+    :param safety_threshold: d_t [m].
+    """
+    return v_ego * reaction_time + v_ego * v_ego / (2.0 * braking_deceleration) + safety_threshold
+
+
+def desired_target_distance(
+    v_ego: float,
+    dx_target: float,
+    v_target: float,
+    lane_change_duration: float,
+    reaction_time: float,
+    minimum_distance: float,
+) -> float:
+    """Eq. (5): ``d_target = v_ego t + (x_target - x_ego) + tau (v_target - v_ego) + d_0`` [m].
+
+    :param v_ego: ego speed [m/s].
+    :param dx_target: ``x_target - x_ego``, the distance to the target-lane leader [m].
+    :param v_target: target-lane leader speed [m/s].
+    :param lane_change_duration: t, the total time of the lane change [s].
+    :param reaction_time: tau [s].
+    :param minimum_distance: d_0 [m].
+    """
+    return v_ego * lane_change_duration + dx_target + reaction_time * (v_target - v_ego) + minimum_distance
+
+
+def decision_reward(
+    decision: int,
+    *,
+    d_ego: float,
+    dx_leader: float,
+    v_ego: float,
+    v_leader: float,
+    d_target: float,
+    d_gap: float,
+    v_target: float,
+    weights: tuple[float, float, float, float] | list[float],
+) -> float:
+    """Eq. (4): r_safe for a decision ``a_I`` (0: not now, 1: now).
+
+    :param decision: a_I, 0 or 1.
+    :param d_ego: desired following distance, eq. (6) [m].
+    :param dx_leader: ``x_leader - x_ego`` [m].
+    :param v_ego: ego speed [m/s].
+    :param v_leader: leader speed [m/s].
+    :param d_target: desired distance in the target lane, eq. (5) [m].
+    :param d_gap: the target gap, ``x_target_leader - x_target_follower`` [m].
+    :param v_target: target-lane leader speed [m/s].
+    :param weights: (w1, w2, w3, w4) [1/m, s/m, 1/m, s/m], non-negative.
+    """
+    w1, w2, w3, w4 = weights
+    if decision == 0:
+        return -w1 * abs(d_ego - dx_leader) - w2 * abs(v_ego - v_leader)
+    if decision == 1:
+        return w3 * (d_gap - d_target) - w4 * abs(v_ego - v_target)
+    raise ValueError(f"decision must be 0 or 1, got {decision!r}")
+
+
+def car_following_distance_reward(dx_leader: float, d_ego: float, w_dis: float) -> float:
+    """Eq. (8): ``R_dis = -w_dis |x_leader - x_ego - d_ego|``.
+
+    :param dx_leader: ``x_leader - x_ego`` [m].
+    :param d_ego: desired distance to the leader, eq. (6) [m].
+    :param w_dis: weight [1/m].
+    """
+    return -w_dis * abs(dx_leader - d_ego)
+
+
+def speed_difference_reward(v_ego: float, v_reference: float, w_dv: float) -> float:
+    """Eq. (9) with ``v_reference = v_leader`` (and eq. (12) with ``min(v_leader, v_target)``).
+
+    :param v_ego: ego speed [m/s].
+    :param v_reference: the speed to match [m/s].
+    :param w_dv: weight [s/m].
+    """
+    return -w_dv * abs(v_ego - v_reference)
+
+
+def car_following_reward(
+    dx_leader: float, d_ego: float, v_ego: float, v_leader: float, weights: tuple[float, float] | list[float]
+) -> tuple[float, float, float]:
+    """Eq. (10): ``R_C = R_dis + R_dv``.
+
+    :param dx_leader: ``x_leader - x_ego`` [m].
+    :param d_ego: desired distance, eq. (6) [m].
+    :param v_ego: ego speed [m/s].
+    :param v_leader: leader speed [m/s].
+    :param weights: (w_dis, w_dv) [1/m, s/m].
+    :return: (R_dis, R_dv, R_C).
+    """
+    w_dis, w_dv = weights
+    r_dis = car_following_distance_reward(dx_leader, d_ego, w_dis)
+    r_dv = speed_difference_reward(v_ego, v_leader, w_dv)
+    return r_dis, r_dv, r_dis + r_dv
+
+
+def gap_distance_reward(dx_leader: float, dx_target: float, dx_follow: float, w_dis: float) -> float:
+    """Eq. (11): ``r_dis = -w_dis |min(dx_leader, dx_target) - dx_follow|``.
+
+    Zero when the ego sits midway between the target follower and the closer of its leader and the
+    target leader.
+
+    :param dx_leader: ``x_leader - x_ego`` [m].
+    :param dx_target: ``x_target_leader - x_ego`` [m].
+    :param dx_follow: ``x_ego - x_target_follower`` [m].
+    :param w_dis: weight [1/m].
+    """
+    return -w_dis * abs(min(dx_leader, dx_target) - dx_follow)
+
+
+def gap_adjustment_reward(
+    dx_leader: float,
+    dx_target: float,
+    dx_follow: float,
+    v_ego: float,
+    v_leader: float,
+    v_target: float,
+    weights: tuple[float, float] | list[float],
+) -> tuple[float, float, float]:
+    """Eq. (11)-(13): ``R_A = r_dis + R_dv`` with ``R_dv = -w_dv |v_ego - min(v_leader, v_target)|``.
+
+    :param dx_leader: ``x_leader - x_ego`` [m].
+    :param dx_target: ``x_target_leader - x_ego`` [m].
+    :param dx_follow: ``x_ego - x_target_follower`` [m].
+    :param v_ego: ego speed [m/s].
+    :param v_leader: leader speed [m/s].
+    :param v_target: target-lane leader speed [m/s].
+    :param weights: (w_dis, w_dv) [1/m, s/m].
+    :return: (r_dis, R_dv, R_A).
+    """
+    w_dis, w_dv = weights
+    r_dis = gap_distance_reward(dx_leader, dx_target, dx_follow, w_dis)
+    r_dv = speed_difference_reward(v_ego, min(v_leader, v_target), w_dv)
+    return r_dis, r_dv, r_dis + r_dv

@@ -1,0 +1,534 @@
+"""The ego vehicle: longitudinal command in, quintic lane-change reference + Pure Pursuit steering.
+
+Execution layer of Shi et al. (2019), section III.C. See ``docs/paper-mapping.md`` (eq. 14-18) for
+every interpretation made here; the short version:
+
+- The longitudinal acceleration comes from outside (``act({"acceleration": a})``) and persists
+  until the next command. Steering is recomputed by Pure Pursuit on *every* ``act`` call,
+  ``act(None)`` included, which highway-env makes on every simulation frame.
+- Without a lane change the ego tracks the centre line of ``target_lane_index`` (the lane it is
+  assigned to, not the closest lane).
+- ``start_lane_change(lane)`` plans a quintic ``(x(t), y(t))`` (eq. 14-16) from the current state to
+  the target lane centre; ``abort_lane_change()`` replans from the current state back to the lane
+  of origin. The reference is tracked as a *path* ``y(x)``: the Pure Pursuit target point is the
+  point of the path at distance ``l_d`` from the rear axle, so that longitudinal speed changes made
+  by the adjustment module during the manoeuvre change the pace, not the lateral tracking.
+- highway-env's bicycle model is integrated about the centre with ``l_f = l_r = LENGTH / 2``; its
+  rear-axle point moves exactly as the classical kinematic bicycle of wheelbase ``LENGTH`` (no
+  lateral slip, path curvature ``tan(delta) / LENGTH``), so eq. (18) is applied at the rear axle with
+  ``L = LENGTH``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from highway_env.road.lane import AbstractLane, SineLane, StraightLane
+from highway_env.road.road import LaneIndex, Road
+from highway_env.utils import Vector
+from highway_env.vehicle.kinematics import Vehicle
+
+from highway_lc_hrl.control.pure_pursuit import lookahead_distance, lookahead_point, wrap_angle
+from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
+from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
+
+#: Values of :attr:`PurePursuitEgo.lane_change_state`.
+LANE_CHANGE_STATES: tuple[str, ...] = ("idle", "active", "completed", "aborting", "aborted")
+
+_ACTION_KEYS = frozenset({"acceleration"})
+
+
+def _positive(name: str, value: float) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+class PurePursuitEgo(Vehicle):
+    """highway-env vehicle steered by Pure Pursuit on a quintic lane-change reference.
+
+    :param road: the road the vehicle drives on.
+    :param position: centre position (x, y) [m].
+    :param heading: heading [rad].
+    :param speed: speed [m/s].
+    :param target_lane_index: lane to keep; default the closest lane at construction.
+    :param lane_change_duration: fixed manoeuvre duration [s] for lane changes and aborts; ``None``
+        (default) for the comfort policy: the shortest duration, on a 0.05 s grid in
+        ``[min_lane_change_duration, max_lane_change_duration]``, whose planned lateral acceleration
+        and jerk stay within ``design_lateral_acceleration`` / ``design_lateral_jerk``.
+    :param design_lateral_acceleration: planning bound on the reference's lateral acceleration
+        [m/s^2]; the default 1.5 is half the ISO 11270 limit of 3.
+    :param design_lateral_jerk: planning bound on the reference's (instantaneous) lateral jerk
+        [m/s^3]; the default 2.5 is half the ISO 11270 limit of 5 (0.5 s average). With the defaults
+        a 3.75 m lane change takes 4.5 s.
+    :param min_lane_change_duration: shortest lane-change duration [s].
+    :param max_lane_change_duration: longest lane-change or abort duration [s].
+    :param abort_lateral_acceleration: planning bound for aborts [m/s^2] (an abort is evasive: it
+        uses bounds nearer the ISO limits, since a longer abort travels further into the lane it
+        abandons).
+    :param abort_lateral_jerk: planning bound for aborts [m/s^3].
+    :param min_abort_duration: shortest abort duration [s].
+    :param lookahead_gain: look-ahead time ``k`` of ``l_d = clip(k v, lookahead_min, lookahead_max)`` [s].
+    :param lookahead_min: smallest look-ahead [m], > ``LENGTH / 2``.
+    :param lookahead_max: largest look-ahead [m].
+    :param settle_lateral_error: a manoeuvre is complete when the centre is within this lateral
+        distance of the target lane centre [m] ...
+    :param settle_heading_error: ... its heading within this angle of the lane heading [rad] ...
+        (and the centre has passed the end of the reference longitudinally).
+    :param max_steering_angle: physical steering limit [rad]; the Pure Pursuit command is clipped to
+        it (highway-env's ``ControlledVehicle.MAX_STEERING_ANGLE`` = pi/3 by default).
+    :param acceleration_range: (min, max) longitudinal acceleration [m/s^2] the command is clipped
+        to, or ``None`` (default) for no clipping (the caller's action space bounds it).
+    :param min_lane_change_speed: smallest longitudinal speed [m/s] at which a lane change or abort
+        can be planned (the path ``y(x)`` needs ``dx/dt > 0``).
+    :param telemetry: ``True`` to record an :class:`EgoTelemetry` every frame, or a recorder to use.
+    """
+
+    LENGTH: float = 5.0
+    WIDTH: float = 2.0
+    MAX_STEERING_ANGLE: float = math.pi / 3
+
+    # State set by highway-env's RoadObject / Vehicle constructors (declared for the type checker).
+    position: np.ndarray
+    heading: float
+    speed: float
+    impact: np.ndarray | None
+    crashed: bool
+    action: dict[str, float]
+    lane_index: LaneIndex | None
+
+    def __init__(
+        self,
+        road: Road,
+        position: Vector,
+        heading: float = 0.0,
+        speed: float = 0.0,
+        *,
+        target_lane_index: LaneIndex | None = None,
+        lane_change_duration: float | None = None,
+        design_lateral_acceleration: float = 1.5,
+        design_lateral_jerk: float = 2.5,
+        min_lane_change_duration: float = 4.0,
+        max_lane_change_duration: float = 10.0,
+        abort_lateral_acceleration: float = 2.5,
+        abort_lateral_jerk: float = 5.0,
+        min_abort_duration: float = 2.0,
+        lookahead_gain: float = 0.5,
+        lookahead_min: float = 6.0,
+        lookahead_max: float = 40.0,
+        settle_lateral_error: float = 0.05,
+        settle_heading_error: float = 0.01,
+        max_steering_angle: float = MAX_STEERING_ANGLE,
+        acceleration_range: tuple[float, float] | None = None,
+        min_lane_change_speed: float = 1.0,
+        telemetry: bool | EgoTelemetry = False,
+    ) -> None:
+        super().__init__(road, position, heading, speed)
+        self.fixed_duration: float | None = (
+            None if lane_change_duration is None else _positive("lane_change_duration", lane_change_duration)
+        )
+        self.design_lateral_acceleration = _positive(
+            "design_lateral_acceleration", design_lateral_acceleration
+        )
+        self.design_lateral_jerk = _positive("design_lateral_jerk", design_lateral_jerk)
+        self.min_lane_change_duration = _positive("min_lane_change_duration", min_lane_change_duration)
+        self.max_lane_change_duration = _positive("max_lane_change_duration", max_lane_change_duration)
+        self.abort_lateral_acceleration = _positive("abort_lateral_acceleration", abort_lateral_acceleration)
+        self.abort_lateral_jerk = _positive("abort_lateral_jerk", abort_lateral_jerk)
+        self.min_abort_duration = _positive("min_abort_duration", min_abort_duration)
+        if self.max_lane_change_duration < max(self.min_lane_change_duration, self.min_abort_duration):
+            raise ValueError(
+                "max_lane_change_duration must be >= min_lane_change_duration and min_abort_duration"
+            )
+        self.lookahead_gain = float(lookahead_gain)
+        if not (math.isfinite(self.lookahead_gain) and self.lookahead_gain >= 0.0):
+            raise ValueError(f"lookahead_gain must be finite and >= 0, got {lookahead_gain!r}")
+        self.lookahead_min = _positive("lookahead_min", lookahead_min)
+        self.lookahead_max = _positive("lookahead_max", lookahead_max)
+        if self.lookahead_min <= 0.5 * self.LENGTH:
+            raise ValueError(
+                f"lookahead_min must exceed LENGTH / 2 = {0.5 * self.LENGTH} m, got {lookahead_min!r}"
+            )
+        if self.lookahead_max < self.lookahead_min:
+            raise ValueError("lookahead_max must be >= lookahead_min")
+        self.settle_lateral_error = _positive("settle_lateral_error", settle_lateral_error)
+        self.settle_heading_error = _positive("settle_heading_error", settle_heading_error)
+        self.max_steering_angle = _positive("max_steering_angle", max_steering_angle)
+        if self.max_steering_angle >= 0.5 * math.pi:
+            raise ValueError(f"max_steering_angle must be < pi/2, got {max_steering_angle!r}")
+        if acceleration_range is not None:
+            lo, hi = (float(v) for v in acceleration_range)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ValueError(f"acceleration_range must be finite (min, max), got {acceleration_range!r}")
+            self.acceleration_range: tuple[float, float] | None = (lo, hi)
+        else:
+            self.acceleration_range = None
+        self.min_lane_change_speed = _positive("min_lane_change_speed", min_lane_change_speed)
+
+        self.target_lane_index: LaneIndex | None = target_lane_index or self.lane_index
+        if self.target_lane_index is not None and self.road is not None:
+            self._lane_of(self.target_lane_index)  # validates the index
+        #: Lane the current (or last) manoeuvre started from.
+        self.origin_lane_index: LaneIndex | None = None
+        #: Lane requested by the last :meth:`start_lane_change`.
+        self.requested_lane_index: LaneIndex | None = None
+        self._state = "idle"
+        self._reference: QuinticTrajectory | None = None
+        #: Simulated time of this vehicle [s], advanced by :meth:`step`.
+        self.time = 0.0
+        #: Start / settle time of the current or last manoeuvre [s] (aborts included).
+        self.lane_change_start_time: float | None = None
+        self.lane_change_end_time: float | None = None
+        self.acceleration_command = 0.0
+        self.target_point: tuple[float, float] = (float(self.position[0]), float(self.position[1]))
+        self.action = {"steering": 0.0, "acceleration": 0.0}
+        if isinstance(telemetry, EgoTelemetry):
+            self.telemetry: EgoTelemetry | None = telemetry
+        else:
+            self.telemetry = EgoTelemetry() if telemetry else None
+        self._geom_index: LaneIndex | None = None
+        self._geom: tuple[float, float, float, float, float] | None = None
+        self._geom_lane: AbstractLane | None = None
+
+    # ------------------------------------------------------------------------------------- state API
+    @property
+    def lane_change_state(self) -> str:
+        """One of ``"idle"`` (lane keeping, no manoeuvre yet), ``"active"`` (changing lanes),
+        ``"completed"`` (settled in the requested lane; lane keeping there), ``"aborting"``
+        (returning to the lane of origin) and ``"aborted"`` (settled back in it)."""
+        return self._state
+
+    @property
+    def lane_change_active(self) -> bool:
+        """Whether a lane change or an abort is being executed."""
+        return self._state in ("active", "aborting")
+
+    @property
+    def lane_change_completed(self) -> bool:
+        """Whether the last lane change ended settled in the requested lane (until the next one)."""
+        return self._state == "completed"
+
+    @property
+    def lane_change_aborted(self) -> bool:
+        """Whether the last lane change was aborted and the ego settled back (until the next one)."""
+        return self._state == "aborted"
+
+    @property
+    def reference(self) -> QuinticTrajectory | None:
+        """The quintic being tracked, or ``None`` when lane keeping."""
+        return self._reference
+
+    # ---------------------------------------------------------------------------------- lane geometry
+    def _lane_of(self, index: LaneIndex) -> AbstractLane:
+        try:
+            return self.road.network.get_lane(index)
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise ValueError(f"no lane {index!r} in the road network") from exc
+
+    def _lane_geometry(
+        self, index: LaneIndex
+    ) -> tuple[AbstractLane, tuple[float, float, float, float, float] | None]:
+        """The lane and, for a straight lane, (origin x, origin y, dir x, dir y, heading) as floats."""
+        if index != self._geom_index:
+            lane = self._lane_of(index)
+            geom = None
+            if isinstance(lane, StraightLane) and not isinstance(lane, SineLane):
+                geom = (
+                    float(lane.start[0]),
+                    float(lane.start[1]),
+                    float(lane.direction[0]),
+                    float(lane.direction[1]),
+                    float(lane.heading),
+                )
+            self._geom_index, self._geom_lane, self._geom = index, lane, geom
+        assert self._geom_lane is not None
+        return self._geom_lane, self._geom
+
+    def _lane_frame(self, index: LaneIndex, x: float, y: float) -> tuple[float, float, float]:
+        """(longitudinal [m], lateral [m], lane heading [rad]) of a point in a lane's frame."""
+        lane, g = self._lane_geometry(index)
+        if g is not None:
+            px, py = x - g[0], y - g[1]
+            return px * g[2] + py * g[3], -px * g[3] + py * g[2], g[4]
+        s, r = lane.local_coordinates(np.array([x, y]))
+        return s, r, float(lane.heading_at(s))
+
+    def _lane_point(self, index: LaneIndex, s: float) -> tuple[float, float]:
+        lane, g = self._lane_geometry(index)
+        if g is not None:
+            return g[0] + s * g[2], g[1] + s * g[3]
+        p = lane.position(s, 0.0)
+        return float(p[0]), float(p[1])
+
+    # ---------------------------------------------------------------------------------------- control
+    def act(self, action: Mapping[str, Any] | None = None) -> None:
+        """Set the longitudinal command (if given) and recompute the Pure Pursuit steering.
+
+        :param action: ``None`` (keep the last command), or a mapping with the single optional key
+            ``"acceleration"``: longitudinal acceleration [m/s^2], finite. The command persists
+            until the next one; it is clipped to ``acceleration_range`` if set.
+        :raises ValueError: for an unknown key or a non-finite acceleration.
+        """
+        if action is not None:
+            if not isinstance(action, Mapping):
+                raise ValueError(f"action must be None or a mapping with key 'acceleration', got {action!r}")
+            unknown = set(action) - _ACTION_KEYS
+            if unknown:
+                raise ValueError(
+                    f"unknown action key(s) {sorted(map(str, unknown))}: the ego takes only 'acceleration' "
+                    "(steering is computed by Pure Pursuit)"
+                )
+            if "acceleration" in action:
+                value = action["acceleration"]
+                if isinstance(value, (str, bytes)):
+                    raise ValueError(f"acceleration must be a finite number, got {value!r}")
+                try:
+                    acc = float(value)
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"acceleration must be a finite number, got {value!r}") from exc
+                if not math.isfinite(acc):
+                    raise ValueError(f"acceleration must be finite, got {acc!r}")
+                if self.acceleration_range is not None:
+                    lo, hi = self.acceleration_range
+                    acc = lo if acc < lo else hi if acc > hi else acc
+                self.acceleration_command = acc
+        self.action = {"steering": self.steering_control(), "acceleration": self.acceleration_command}
+
+    def lookahead(self) -> float:
+        """:return: the current look-ahead distance ``l_d`` [m]."""
+        return lookahead_distance(
+            float(self.speed),
+            gain=self.lookahead_gain,
+            minimum=self.lookahead_min,
+            maximum=self.lookahead_max,
+        )
+
+    def steering_control(self) -> float:
+        """Pure Pursuit steering for the current state (eq. 18 at the rear axle, ``L = LENGTH``).
+
+        The target point is on the reference path during a manoeuvre and on the centre line of
+        ``target_lane_index`` otherwise, at Euclidean distance ``l_d`` ahead of the rear axle. The
+        result is clipped to ``max_steering_angle``. Also stores the target in :attr:`target_point`.
+
+        :return: front steering angle [rad].
+        """
+        x = float(self.position[0])
+        y = float(self.position[1])
+        h = float(self.heading)
+        half = 0.5 * self.LENGTH
+        ch, sh = math.cos(h), math.sin(h)
+        rx, ry = x - half * ch, y - half * sh
+        ld = lookahead_distance(
+            float(self.speed),
+            gain=self.lookahead_gain,
+            minimum=self.lookahead_min,
+            maximum=self.lookahead_max,
+        )
+        ref = self._reference
+        if ref is not None:
+            tx, ty = lookahead_point(ref.y_at_x, rx, ry, ld)
+        elif self.target_lane_index is not None and self.road is not None:
+            s, r, _ = self._lane_frame(self.target_lane_index, rx, ry)
+            rem = ld * ld - r * r
+            tx, ty = self._lane_point(self.target_lane_index, s + (math.sqrt(rem) if rem > 0.0 else ld))
+        else:
+            self.target_point = (x + ld * ch, y + ld * sh)
+            return 0.0
+        self.target_point = (tx, ty)
+        dx, dy = tx - rx, ty - ry
+        chord = math.hypot(dx, dy)
+        # sin(alpha) with alpha the angle from the heading to the chord: cross(heading, chord) / |chord|.
+        sin_alpha = (ch * dy - sh * dx) / chord
+        delta = math.atan(2.0 * self.LENGTH * sin_alpha / chord)
+        limit = self.max_steering_angle
+        return limit if delta > limit else -limit if delta < -limit else delta
+
+    # ------------------------------------------------------------------------------------ manoeuvres
+    def _current_lateral_state(self) -> tuple[float, float, float, float, float]:
+        """(x, y, dx/dt, dy/dt, d2y/dt2) of the centre from the model and the last action."""
+        v = float(self.speed)
+        h = float(self.heading)
+        delta = float(self.action.get("steering", 0.0))
+        acc = float(self.action.get("acceleration", 0.0))
+        beta = math.atan(0.5 * math.tan(delta))
+        yaw_rate = v * math.sin(beta) / (0.5 * self.LENGTH)
+        hb = h + beta
+        # d/dt of v sin(h + beta) with beta held: a sin(h + beta) + v cos(h + beta) * yaw_rate.
+        ay = acc * math.sin(hb) + v * math.cos(hb) * yaw_rate
+        return float(self.position[0]), float(self.position[1]), v * math.cos(hb), v * math.sin(hb), ay
+
+    def _plan(self, target_y: float, *, abort: bool) -> QuinticTrajectory:
+        x, y, vx, vy, ay = self._current_lateral_state()
+        if not vx >= self.min_lane_change_speed:
+            raise ValueError(
+                f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
+                f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
+            )
+        duration = self._duration((y, vy, ay), target_y, abort=abort)
+        t0 = self.time
+        return QuinticTrajectory(
+            t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), (y, vy, ay), (target_y, 0.0, 0.0)
+        )
+
+    def _duration(self, start: tuple[float, float, float], target_y: float, *, abort: bool) -> float:
+        if self.fixed_duration is not None:
+            return self.fixed_duration
+        if abort:
+            return comfortable_duration(
+                start,
+                target_y,
+                max_acceleration=self.abort_lateral_acceleration,
+                max_jerk=self.abort_lateral_jerk,
+                min_duration=self.min_abort_duration,
+                max_duration=self.max_lane_change_duration,
+            )
+        return comfortable_duration(
+            start,
+            target_y,
+            max_acceleration=self.design_lateral_acceleration,
+            max_jerk=self.design_lateral_jerk,
+            min_duration=self.min_lane_change_duration,
+            max_duration=self.max_lane_change_duration,
+        )
+
+    def _lane_centre_y(self, index: LaneIndex) -> float:
+        _, g = self._lane_geometry(index)
+        if g is None or abs(g[3]) > 1e-9 or g[2] <= 0.0:
+            raise ValueError(
+                f"lane {index!r}: lane changes are planned in world coordinates and need a straight lane "
+                "along +x (the project's road)"
+            )
+        return g[1]
+
+    def planned_lane_change_duration(self, target_lane_index: LaneIndex) -> float:
+        """Duration [s] a lane change to ``target_lane_index`` started now would be planned with.
+
+        :param target_lane_index: a lane of the road network, straight along +x.
+        :return: the manoeuvre duration [s] (``t`` of the paper's eq. 5).
+        """
+        _, y, _, vy, ay = self._current_lateral_state()
+        return self._duration((y, vy, ay), self._lane_centre_y(target_lane_index), abort=False)
+
+    def start_lane_change(self, target_lane_index: LaneIndex) -> QuinticTrajectory:
+        """Plan a quintic from the current state to the centre of ``target_lane_index`` and track it.
+
+        :param target_lane_index: the lane to change to (any lane of the network, straight along +x,
+            other than the current ``target_lane_index``).
+        :return: the planned reference (also :attr:`reference`).
+        :raises RuntimeError: if a lane change or abort is already running.
+        :raises ValueError: for an unknown lane, the current lane, or a speed below
+            ``min_lane_change_speed``.
+        """
+        if self.lane_change_active:
+            raise RuntimeError(f"a manoeuvre is already running (state {self._state!r})")
+        target_lane_index = tuple(target_lane_index)
+        if target_lane_index == self.target_lane_index:
+            raise ValueError(f"the ego already keeps lane {target_lane_index!r}")
+        reference = self._plan(self._lane_centre_y(target_lane_index), abort=False)
+        self.origin_lane_index = self.target_lane_index
+        self.requested_lane_index = target_lane_index
+        self.target_lane_index = target_lane_index
+        self._reference = reference
+        self._state = "active"
+        self.lane_change_start_time = self.time
+        self.lane_change_end_time = None
+        return reference
+
+    def abort_lane_change(self) -> QuinticTrajectory:
+        """Replan from the current state (lateral velocity and acceleration included) back to the
+        centre of the lane of origin, with the abort bounds; once settled the state is ``"aborted"``.
+
+        :return: the new reference.
+        :raises RuntimeError: if no lane change is active.
+        """
+        if self._state != "active" or self.origin_lane_index is None:
+            raise RuntimeError(f"no active lane change to abort (state {self._state!r})")
+        reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True)
+        self.target_lane_index = self.origin_lane_index
+        self._reference = reference
+        self._state = "aborting"
+        return reference
+
+    def _update_lane_change_state(self) -> None:
+        ref = self._reference
+        if ref is None or self.target_lane_index is None:
+            return
+        x = float(self.position[0])
+        if x < ref.end_x:
+            return
+        _, r, lane_heading = self._lane_frame(self.target_lane_index, x, float(self.position[1]))
+        if abs(r) <= self.settle_lateral_error and (
+            abs(wrap_angle(float(self.heading) - lane_heading)) <= self.settle_heading_error
+        ):
+            self._state = "completed" if self._state == "active" else "aborted"
+            self._reference = None
+            self.lane_change_end_time = self.time
+
+    def reference_point(self) -> tuple[float, float]:
+        """The point of the tracked path at the centre's longitudinal position.
+
+        :return: (x [m], y [m]) on the reference during a manoeuvre, on the kept lane's centre
+            line otherwise.
+        """
+        x = float(self.position[0])
+        y = float(self.position[1])
+        if self._reference is not None:
+            return x, self._reference.y_at_x(x)
+        if self.target_lane_index is None or self.road is None:
+            return x, y
+        s, _, _ = self._lane_frame(self.target_lane_index, x, y)
+        return self._lane_point(self.target_lane_index, s)
+
+    # ------------------------------------------------------------------------------------- dynamics
+    def step(self, dt: float) -> None:
+        """highway-env's ``Vehicle.step`` (same kinematic bicycle, same update order, floats instead
+        of numpy scalars), then the lane-change state update and the telemetry record.
+
+        :param dt: integration step [s].
+        """
+        self.clip_actions()
+        delta_f = self.action["steering"]
+        acc = self.action["acceleration"]
+        heading0 = float(self.heading)
+        speed0 = float(self.speed)
+        beta = math.atan(1 / 2 * math.tan(delta_f))
+        vx = speed0 * math.cos(heading0 + beta)
+        vy = speed0 * math.sin(heading0 + beta)
+        position = self.position
+        position[0] += vx * dt
+        position[1] += vy * dt
+        if self.impact is not None:
+            self.position += self.impact
+            self.crashed = True
+            self.impact = None
+        yaw_rate = speed0 * math.sin(beta) / (self.LENGTH / 2)
+        self.heading = heading0 + yaw_rate * dt
+        self.speed = speed0 + acc * dt
+        self.on_state_update()
+        self.time += dt
+        self._update_lane_change_state()
+        if self.telemetry is not None:
+            ref_x, ref_y = self.reference_point()
+            self.telemetry.record(
+                t=self.time,
+                x=float(position[0]),
+                y=float(position[1]),
+                heading=self.heading,
+                speed=self.speed,
+                frame_heading=heading0,
+                vx=vx,
+                vy=vy,
+                steering=delta_f,
+                acceleration=acc,
+                yaw_rate=yaw_rate,
+                dt=dt,
+                ref_x=ref_x,
+                ref_y=ref_y,
+                target_x=self.target_point[0],
+                target_y=self.target_point[1],
+                state=self._state,
+            )
