@@ -8,7 +8,7 @@ from gymnasium.envs.registration import register, registry
 ENV_IDS: dict[str, str] = {
     "car-following-v0": "highway_lc_hrl.envs:CarFollowingEnv",
     "gap-adjustment-v0": "highway_lc_hrl.envs:GapAdjustmentEnv",
-    "lane-change-decision-v0": "highway_lc_hrl.envs:LaneChangeDecisionEnv",
+    "lane-change-decision-v0": "highway_lc_hrl.hierarchy.macro_step:LaneChangeDecisionEnv",
     "lane-change-v0": "highway_lc_hrl.envs:LaneChangeEnv",
 }
 

@@ -1,12 +1,14 @@
 """The base env: the paper's scenario (section IV.A), every reward term, the lane-change phases.
 
-Task envs (``car_following.py``, ``gap_adjustment.py``, ``decision.py``, ``lane_change.py``) choose
-the action type, the initial phase and which reward is returned; everything else lives here.
+Task envs (``car_following.py``, ``gap_adjustment.py``, ``lane_change.py``) choose the action type,
+the initial phase and which reward is returned; everything else lives here. The decision layer's
+env (``lane-change-decision-v0``) is :class:`highway_lc_hrl.hierarchy.MacroStepWrapper` around
+``lane-change-v0``.
 
 One control step (``1 / policy_frequency`` s):
 
 1. the action is validated and split into a decision a_I and an acceleration a_E;
-2. the decision moves the lane-change phase (``following`` <-> ``adjusting``);
+2. the decision moves the lane-change phase (see :meth:`LaneChangeBaseEnv._apply_decision`);
 3. the ego gets ``act({"acceleration": a_E})``; then for each of the
    ``simulation_frequency / policy_frequency`` frames, ``road.act()`` (the ego recomputes its Pure
    Pursuit steering, traffic its IDM) and ``road.step(dt)``;
@@ -21,6 +23,8 @@ runs), ``aborting`` (returning to the lane of origin), ``completed``.
 
 from __future__ import annotations
 
+import copy
+import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -35,10 +39,9 @@ from highway_lc_hrl.envs.action import AccelerationAction, ParsedAction, _Base
 from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements
 from highway_lc_hrl.envs.scenario import (
+    CUT_IN,
     EGO,
     LEADER,
-    TARGET_FOLLOWER,
-    TARGET_LEADER,
     Scenario,
     VehicleSpec,
     sample_scenario,
@@ -47,6 +50,7 @@ from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.road.network import SEGMENT_NODES
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
+from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
 PHASES: tuple[str, ...] = ("following", "adjusting", "executing", "aborting", "completed")
 
@@ -67,6 +71,7 @@ class LaneChangeBaseEnv(AbstractEnv):
     ENDS_ON_LANE_CHANGE: ClassVar[bool] = True
 
     config: dict[str, Any]
+    viewer: Any
     vehicle: PurePursuitEgo
     target_lane_index: LaneIndex
     observation_type: LaneChangeObservation
@@ -125,6 +130,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.lane_change_started = False
         self.lane_change_completed = False
         self.lane_change_aborts = 0
+        self.abort_reasons: list[str] = []
         self.lane_change_start_step: int | None = None
         self.lane_change_end_step: int | None = None
         self._completed_now = False
@@ -165,25 +171,93 @@ class LaneChangeBaseEnv(AbstractEnv):
                 "config 'other_vehicles_type' must name an IDMVehicle subclass (the paper's traffic is IDM), "
                 f"got {self.config['other_vehicles_type']!r}"
             )
+        events = [e for e in ("leader_brake", "gap_closing") if self.config[e] is not None]
+        if events and not issubclass(traffic_class, LaneKeepingIDMVehicle):
+            raise ValueError(
+                f"config {events[0]!r} scripts the traffic and needs 'other_vehicles_type' to be a "
+                f"LaneKeepingIDMVehicle subclass, got {self.config['other_vehicles_type']!r}"
+            )
         self.road.vehicles = []
-        self.target_leader: Any = None
-        self.target_follower: Any = None
-        self.leader: Any = None
+        #: The scenario's vehicles by role (the leader and the initially selected gap).
+        self.roles: dict[str, Any] = {}
         for spec in scenario.vehicles:
-            vehicle = self._make_ego(spec) if spec.role == EGO else self._make_traffic(traffic_class, spec)
-            self.road.vehicles.append(vehicle)
             if spec.role == EGO:
+                vehicle: Any = self._make_ego(spec)
                 self.vehicle = vehicle
-            elif spec.role == LEADER:
-                self.leader = vehicle
-            elif spec.role == TARGET_LEADER:
-                self.target_leader = vehicle
-            elif spec.role == TARGET_FOLLOWER:
-                self.target_follower = vehicle
+            elif spec.role == CUT_IN:
+                # highway-env's IDM with MOBIL off: it changes lane only when told to (the cut-in event).
+                vehicle = self._make_traffic(IDMVehicle, spec)
+            else:
+                vehicle = self._make_traffic(traffic_class, spec)
+            self.road.vehicles.append(vehicle)
+            if spec.role != EGO:
+                self.roles.setdefault(spec.role, vehicle)
+        self.leader: Any = self.roles.get(LEADER)
         self.ego_lane_index = self.lane_index(self.config["ego_lane"])
         self.target_lane_index = self.lane_index(self.config["target_lane"])
         #: Lane whose front vehicle is "the leader": the ego lane, the target lane once changed.
         self.leader_lane_index = self.ego_lane_index
+        self.gap_front: Any = None
+        self.gap_rear: Any = None
+        self._schedule_events()
+
+    @property
+    def target_leader(self) -> Any:
+        """The front vehicle of the target gap: the nearest target-lane vehicle ahead of the ego."""
+        return self.gap_front
+
+    @property
+    def target_follower(self) -> Any:
+        """The rear vehicle of the target gap: the nearest target-lane vehicle behind the ego."""
+        return self.gap_rear
+
+    # ------------------------------------------------------------------ stress events
+    def _schedule_events(self) -> None:
+        """Draw the times of the configured stress events (from the env's generator)."""
+        self.events: dict[str, dict[str, Any]] = {}
+        brake = self.config["leader_brake"]
+        if brake is not None:
+            self.events["leader_brake"] = {
+                "time": float(self.np_random.uniform(*brake["time_range"])),
+                "state": "pending",
+            }
+        cut_in = self.config["cut_in"]
+        if cut_in is not None:
+            self.events["cut_in"] = {
+                "time": float(self.np_random.uniform(*cut_in["time_range"])),
+                "state": "pending",
+            }
+        if self.config["gap_closing"] is not None:
+            self.events["gap_closing"] = {"state": "pending", "vehicle": None}
+
+    def _process_events(self) -> None:
+        """Start or stop the scripted behaviours due at the current time (before a control step)."""
+        t = self.time
+        brake = self.events.get("leader_brake")
+        if brake is not None and self.leader is not None:
+            cfg = self.config["leader_brake"]
+            if brake["state"] == "pending" and t >= brake["time"]:
+                self.leader.acceleration_override = -float(cfg["deceleration"])
+                brake["state"] = "braking"
+            elif brake["state"] == "braking" and (
+                t >= brake["time"] + float(cfg["duration"]) or float(self.leader.speed) < 1.0
+            ):
+                self.leader.acceleration_override = None
+                brake["state"] = "done"
+        cut_in = self.events.get("cut_in")
+        if cut_in is not None and cut_in["state"] == "pending" and t >= cut_in["time"]:
+            self.roles[CUT_IN].target_lane_index = self.target_lane_index
+            cut_in["state"] = "done"
+        closing = self.events.get("gap_closing")
+        if closing is not None:
+            if closing["state"] == "pending" and self.phase == "executing" and self.gap_rear is not None:
+                vehicle = self.gap_rear
+                if isinstance(vehicle, LaneKeepingIDMVehicle):
+                    vehicle.acceleration_override = float(self.config["gap_closing"]["acceleration"])
+                    closing.update(state="closing", vehicle=vehicle)
+            elif closing["state"] == "closing" and self.phase not in ("executing", "aborting"):
+                closing["vehicle"].acceleration_override = None
+                closing["state"] = "done"
 
     def _make_ego(self, spec: VehicleSpec) -> PurePursuitEgo:
         lane_index = self.lane_index(spec.lane)
@@ -252,16 +326,17 @@ class LaneChangeBaseEnv(AbstractEnv):
                 dx_leader, v_leader, leader_present = dx, float(front.speed), True
 
         s_ego = self._longitudinal(self.target_lane_index, ego)
+        self.gap_front, self.gap_rear = self.road.neighbour_vehicles(ego, self.target_lane_index)
         dx_target, v_target, target_present = perception, v_ego, False
-        if self.target_leader is not None:
-            dx = self._longitudinal(self.target_lane_index, self.target_leader) - s_ego
+        if self.gap_front is not None:
+            dx = self._longitudinal(self.target_lane_index, self.gap_front) - s_ego
             if abs(dx) <= perception:
-                dx_target, v_target, target_present = dx, float(self.target_leader.speed), True
+                dx_target, v_target, target_present = dx, float(self.gap_front.speed), True
         dx_follow, v_follow, follower_present = perception, v_ego, False
-        if self.target_follower is not None:
-            dx = s_ego - self._longitudinal(self.target_lane_index, self.target_follower)
+        if self.gap_rear is not None:
+            dx = s_ego - self._longitudinal(self.target_lane_index, self.gap_rear)
             if abs(dx) <= perception:
-                dx_follow, v_follow, follower_present = dx, float(self.target_follower.speed), True
+                dx_follow, v_follow, follower_present = dx, float(self.gap_rear.speed), True
         self.measurements = Measurements(
             dx_leader=dx_leader,
             dx_target=dx_target,
@@ -300,6 +375,8 @@ class LaneChangeBaseEnv(AbstractEnv):
         """Advance one control step with a validated action."""
         self._crashed_before = bool(self.vehicle.crashed)
         self._completed_now = False
+        if self.events:
+            self._process_events()
         if parsed.decision is not None:
             self._apply_decision(parsed.decision)
         if parsed.acceleration is not None:
@@ -321,12 +398,41 @@ class LaneChangeBaseEnv(AbstractEnv):
             self._measure()
 
     def _apply_decision(self, decision: int) -> None:
+        """Move the phase with the decision layer's output.
+
+        ``following`` -> ``adjusting`` on 1; ``adjusting`` -> ``following`` on 0; ``executing`` ->
+        ``aborting`` on 0 while the ego's centre is still in its lane of origin (the decision layer
+        withdraws the lane change; once across the lane line the manoeuvre is committed). An abort
+        that settles returns to ``adjusting`` if the decision is 1 then, else to ``following``.
+        """
         self.decision = decision
         if decision == 1 and self.phase == "following":
             self.phase = "adjusting"
         elif decision == 0 and self.phase == "adjusting":
             self.phase = "following"
-        # executing / aborting / completed: the manoeuvre is committed; the decision waits.
+        elif (
+            decision == 0
+            and self.phase == "executing"
+            and self._can_plan()
+            and not self._crossed_into_target_lane()
+        ):
+            self._abort("withdrawn")
+
+    def _can_plan(self) -> bool:
+        """Whether the ego drives fast enough for its executor to plan a lane change or an abort."""
+        ego = self.vehicle
+        return float(ego.speed) * math.cos(float(ego.heading)) >= float(ego.min_lane_change_speed)
+
+    def _crossed_into_target_lane(self) -> bool:
+        lane = self.road.network.get_lane(self.target_lane_index)
+        _, lateral = lane.local_coordinates(self.vehicle.position)
+        return abs(lateral) <= float(self.config["lane_width"]) / 2
+
+    def _abort(self, reason: str) -> None:
+        self.vehicle.abort_lane_change()
+        self.phase = "aborting"
+        self.lane_change_aborts += 1
+        self.abort_reasons.append(reason)
 
     # ------------------------------------------------------------------ execution rules
     @property
@@ -375,9 +481,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         crossed into the target lane), abort if the predicted clearance to the target leader or
         the target follower over the remaining manoeuvre time drops below ``d_0``."""
         ego = self.vehicle
-        lane = self.road.network.get_lane(self.target_lane_index)
-        _, lateral = lane.local_coordinates(ego.position)
-        if abs(lateral) <= float(self.config["lane_width"]) / 2:
+        if self._crossed_into_target_lane():
             return False  # committed: already in the target lane
         reference = ego.reference
         remaining = max(0.0, float(reference.t_t) - float(ego.time)) if reference is not None else 0.0
@@ -398,7 +502,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         ego = self.vehicle
         if ego.crashed:
             return
-        if self.phase == "adjusting" and self.gap_is_safe():
+        if self.phase == "adjusting" and self._can_plan() and self.gap_is_safe():
             ego.start_lane_change(self.target_lane_index)
             self.phase = "executing"
             if not self.lane_change_started:
@@ -411,10 +515,8 @@ class LaneChangeBaseEnv(AbstractEnv):
                 self._completed_now = True
                 self.lane_change_end_step = self.control_steps
                 self.leader_lane_index = self.target_lane_index
-            elif self.config["abort_unsafe_lane_change"] and self.gap_became_unsafe():
-                ego.abort_lane_change()
-                self.phase = "aborting"
-                self.lane_change_aborts += 1
+            elif self.config["abort_unsafe_lane_change"] and self._can_plan() and self.gap_became_unsafe():
+                self._abort("unsafe gap")
         elif self.phase == "aborting" and ego.lane_change_state == "aborted":
             self.phase = "adjusting" if self.decision == 1 else "following"
 
@@ -500,12 +602,13 @@ class LaneChangeBaseEnv(AbstractEnv):
         info = {
             "speed": float(self.vehicle.speed),
             "crashed": bool(self.vehicle.crashed),
-            "action": action,
+            "action": copy.deepcopy(action),
             "lane_index": self.vehicle.lane_index,
             "lane_change_started": self.lane_change_started,
             "lane_change_completed": self.lane_change_completed,
             "lane_change_phase": self.phase,
             "lane_change_aborts": self.lane_change_aborts,
+            "lane_change_abort_reasons": list(self.abort_reasons),
             "decision": self.decision,
             "reached_end": self.reached_end,
             "control_step": self.control_steps,

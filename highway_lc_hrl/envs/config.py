@@ -25,6 +25,7 @@ HIGHWAY_ENV_KEYS: dict[str, Any] = {
         "normalize": True,
         "perception_distance": 300.0,
         "observe_follower_speed": False,
+        "noise_std": 0.0,
     },
     "action": {"type": "LaneChangeAction"},
     "simulation_frequency": 10,
@@ -60,6 +61,10 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "traffic_headway_range": [1.0, 3.0],  # [s] time headway between other traffic vehicles
     "feasibility_deceleration": 4.0,  # [m/s^2] initial gaps admit braking to the leader's speed
     "initial_condition": None,  # optional dict fixing parts of the initial state (see presets)
+    # --- stress events (None: off); see highway_lc_hrl.envs.scenarios for the presets
+    "leader_brake": None,  # {"deceleration" [m/s^2], "time_range" [s], "duration" [s]}
+    "gap_closing": None,  # {"acceleration" [m/s^2]}: the target follower closes in during execution
+    "cut_in": None,  # {"time_range" [s], "offset_range" [m]}: a far-lane vehicle cuts into the gap
     # --- episode
     "duration": 40.0,  # [s] time limit, counted in control steps (truncation)
     "terminate_on_lane_change": True,  # end the episode when the lane change completes
@@ -86,6 +91,22 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
 }
 
 OBSERVATION_KEYS = frozenset(HIGHWAY_ENV_KEYS["observation"])
+
+#: Keys of each stress event dict, with their meaning.
+EVENT_KEYS: dict[str, dict[str, str]] = {
+    "leader_brake": {
+        "deceleration": "braking deceleration of the leader [m/s^2], > 0",
+        "time_range": "[min, max] start time [s], drawn uniformly",
+        "duration": "longest braking time [s] (braking also stops below 1 m/s)",
+    },
+    "gap_closing": {
+        "acceleration": "acceleration of the target follower while the ego executes [m/s^2], > 0"
+    },
+    "cut_in": {
+        "time_range": "[min, max] time [s] at which the far-lane vehicle starts its lane change",
+        "offset_range": "[min, max] position of that vehicle relative to the gap centre [m]",
+    },
+}
 
 #: Keys an ``initial_condition`` dict may fix.
 INITIAL_CONDITION_KEYS = frozenset(
@@ -237,6 +258,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _range(config, "traffic_headway_range", positive=True)
     _positive(config, "feasibility_deceleration")
     _validate_initial_condition(config["initial_condition"])
+    for event in EVENT_KEYS:
+        _validate_event(config, event)
     _positive(config, "duration")
     _boolean(config, "terminate_on_lane_change")
     sim = _integer(config, "simulation_frequency", 1)
@@ -288,6 +311,13 @@ def validate_config(config: Mapping[str, Any]) -> None:
             "config 'observation.observe_follower_speed' must be True or False, got "
             f"{observation['observe_follower_speed']!r}"
         )
+    noise = observation["noise_std"]
+    if (
+        isinstance(noise, bool)
+        or not isinstance(noise, int | float)
+        or not (math.isfinite(noise) and noise >= 0)
+    ):
+        raise ValueError(f"config 'observation.noise_std' must be >= 0, got {noise!r}")
     perception = observation["perception_distance"]
     if isinstance(perception, bool) or not isinstance(perception, int | float) or not perception > 0:
         raise ValueError(f"config 'observation.perception_distance' must be > 0, got {perception!r}")
@@ -312,3 +342,32 @@ def _validate_initial_condition(value: Any) -> None:
             raise ValueError(f"config 'initial_condition.{key}' must be > 0, got {v!r}")
     if "leader_distance" in value and "entry_delay" in value:
         raise ValueError("config 'initial_condition' sets both 'leader_distance' and 'entry_delay'; pick one")
+
+
+def _validate_event(config: Mapping[str, Any], event: str) -> None:
+    value = config[event]
+    if value is None:
+        return
+    keys = EVENT_KEYS[event]
+    if not isinstance(value, Mapping):
+        raise ValueError(f"config {event!r} must be None or a dict with keys {sorted(keys)}, got {value!r}")
+    unknown = set(value) - set(keys)
+    missing = set(keys) - set(value)
+    if unknown:
+        raise ValueError(f"unknown config key '{event}.{sorted(unknown)[0]}'; known keys: {sorted(keys)}")
+    if missing:
+        raise ValueError(f"config {event!r} misses key '{sorted(missing)[0]}' ({keys[sorted(missing)[0]]})")
+    for key in value:
+        sub = {f"{event}.{key}": value[key]}
+        if key.endswith("_range"):
+            _range(sub, f"{event}.{key}")
+        else:
+            _positive(sub, f"{event}.{key}")
+    if event == "cut_in":
+        far = 2 * int(config["target_lane"]) - int(config["ego_lane"])
+        if not 0 <= far < int(config["lanes_count"]):
+            raise ValueError(
+                "config 'cut_in' needs a lane beyond the target lane (ego_lane, target_lane, far lane "
+                f"{far}) within lanes_count={config['lanes_count']}; "
+                "e.g. lanes_count 3, ego_lane 2, target_lane 1"
+            )

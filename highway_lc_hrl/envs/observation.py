@@ -6,8 +6,8 @@ Features, in order (``LaneChangeObservation.features``):
 name            meaning                                                    unit        scale
 ==============  =========================================================  ==========  =========
 ``dx_leader``   ``x_leader - x_ego``, leader in the ego's lane              m           P
-``dx_target``   ``x_target_leader - x_ego``, the gap's front vehicle        m           P
-``dx_follow``   ``x_ego - x_target_follower``, the gap's rear vehicle       m           P
+``dx_target``   ``x_target_leader - x_ego``, the target gap's front vehicle m           P
+``dx_follow``   ``x_ego - x_target_follower``, the target gap's rear        m           P
 ``dv_leader``   ``v_leader - v_ego`` (the rate of change of ``dx_leader``)  m/s         V
 ``dv_target``   ``v_target_leader - v_ego``                                 m/s         V
 ``v_ego``       ego speed                                                   m/s         V
@@ -16,12 +16,20 @@ name            meaning                                                    unit 
                 ``observe_follower_speed``; not in the paper)
 ==============  =========================================================  ==========  =========
 
-Distances are centre to centre along the lane. With ``normalize`` (the default) each feature is
-divided by its scale: P = ``perception_distance`` (300 m by default), V = 40 m/s (highway-env's
-``Vehicle.MAX_SPEED``), A = the largest magnitude in ``acceleration_range``.
+The target gap is the one beside the ego: its front (rear) vehicle is the nearest target-lane
+vehicle ahead of (behind) the ego, found again every step, so that a vehicle cutting in, or the ego
+moving past a vehicle, changes the gap observed. At reset it is the scenario's selected gap when
+the ego starts alongside it. Distances are centre to centre along the lane. With ``normalize`` (the
+default) each feature is divided by its scale: P = ``perception_distance`` (300 m by default),
+V = 40 m/s (highway-env's ``Vehicle.MAX_SPEED``), A = the largest magnitude in
+``acceleration_range``.
 
 A vehicle that is absent or farther than P reads as a vehicle at distance P driving at the ego's
 speed: ``dx = P`` and ``dv = 0`` (for the follower: P behind).
+
+``noise_std`` (default 0) adds Gaussian sensor noise to every feature, with standard deviation
+``noise_std`` times the feature's scale (so ``noise_std`` is in normalised units), drawn from the
+env's random generator. Rewards and the env's execution rules keep using the true state.
 """
 
 from __future__ import annotations
@@ -101,6 +109,7 @@ class LaneChangeObservation(ObservationType):
     :param normalize: divide each feature by its scale.
     :param perception_distance: P [m], the sensing range and the distance scale.
     :param observe_follower_speed: append ``dv_follow``.
+    :param noise_std: sensor noise standard deviation, in units of each feature's scale.
     """
 
     env: LaneChangeBaseEnv
@@ -111,12 +120,14 @@ class LaneChangeObservation(ObservationType):
         normalize: bool = True,
         perception_distance: float = 300.0,
         observe_follower_speed: bool = False,
+        noise_std: float = 0.0,
         **kwargs: Any,
     ) -> None:
         super().__init__(env)
         self.normalize = normalize
         self.perception_distance = float(perception_distance)
         self.observe_follower_speed = observe_follower_speed
+        self.noise_std = float(noise_std)
         self.features = BASE_FEATURES + (("dv_follow",) if observe_follower_speed else ())
         low, high = env.config["acceleration_range"]
         self.acceleration_scale = max(abs(float(low)), abs(float(high)))
@@ -134,6 +145,9 @@ class LaneChangeObservation(ObservationType):
         self.scales = np.array([self._scale(name) for name in self.features], dtype=np.float64)
         raw_low = np.array([bounds[name][0] for name in self.features], dtype=np.float64)
         raw_high = np.array([bounds[name][1] for name in self.features], dtype=np.float64)
+        # Noise can push a feature past its physical bound: widen the box by 6 standard deviations.
+        raw_low = raw_low - 6.0 * self.noise_std * self.scales
+        raw_high = raw_high + 6.0 * self.noise_std * self.scales
         if normalize:
             raw_low, raw_high = raw_low / self.scales, raw_high / self.scales
         self._low = raw_low.astype(np.float32)
@@ -160,6 +174,8 @@ class LaneChangeObservation(ObservationType):
     def observe(self) -> np.ndarray:
         """The current observation (float32)."""
         row = np.array(self.values(self.env.measurements), dtype=np.float64)
+        if self.noise_std > 0:
+            row += self.env.np_random.normal(0.0, self.noise_std, size=row.shape) * self.scales
         if self.normalize:
             row /= self.scales
         return row.astype(np.float32)

@@ -36,20 +36,21 @@ from typing import Any
 import numpy as np
 
 #: Roles of the scenario's vehicles.
-EGO, LEADER, TARGET_LEADER, TARGET_FOLLOWER, OTHER = (
-    "ego",
-    "leader",
-    "target_leader",
-    "target_follower",
-    "other",
-)
+EGO = "ego"
+LEADER = "leader"
+TARGET_LEADER = "target_leader"
+TARGET_FOLLOWER = "target_follower"
+OTHER = "other"
+#: The stress scenario's vehicle that cuts into the gap from the lane beyond the target lane.
+CUT_IN = "cut_in"
 
 
 @dataclass(frozen=True)
 class VehicleSpec:
     """Initial state of one vehicle.
 
-    :param role: one of ``ego``, ``leader``, ``target_leader``, ``target_follower``, ``other``.
+    :param role: one of ``ego``, ``leader``, ``target_leader``, ``target_follower``, ``cut_in``,
+        ``other``.
     :param lane: lane index on the segment (0 is the leftmost).
     :param x: longitudinal position of the centre [m].
     :param speed: initial (and IDM desired) speed [m/s].
@@ -191,8 +192,17 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
         [target_lane, +1, vehicles[2].x, v_target_leader],
         [target_lane, -1, vehicles[3].x, v_target_follower],
     ]
+    far_lane = 2 * target_lane - ego_lane
+    if config.get("cut_in") is not None:
+        # The cut-in vehicle drives beside the gap in the lane beyond it, at the gap's mean speed.
+        x = gap_offset + _uniform(rng, *config["cut_in"]["offset_range"])
+        v = (v_target_leader + v_target_follower) / 2
+        vehicles.append(VehicleSpec(CUT_IN, far_lane, x, v))
+        chains += [[far_lane, +1, x, v], [far_lane, -1, x, v]]
     for lane in range(int(config["lanes_count"])):
-        if lane not in (ego_lane, target_lane):
+        if lane not in (ego_lane, target_lane) and not (
+            lane == far_lane and config.get("cut_in") is not None
+        ):
             chains.append([lane, +1, None, None])
     h_low, h_high = config["traffic_headway_range"]
     while len(vehicles) < int(config["vehicles_count"]) + 1:

@@ -336,6 +336,7 @@ class FastRoad(Road):
             if (
                 ok
                 and not vehicle.crashed
+                and vehicle.acceleration_override is None
                 and vehicle.lane_index == vehicle.target_lane_index
                 and vehicle.lane_index in table.straight_position
             ):

@@ -91,6 +91,9 @@ class PurePursuitEgo(Vehicle):
     LENGTH: float = 5.0
     WIDTH: float = 2.0
     MAX_STEERING_ANGLE: float = math.pi / 3
+    #: No reversing on a highway: highway-env's ``clip_actions`` stops braking below this speed
+    #: [m/s] (its default, -40 m/s, would let a braking ego drive backwards).
+    MIN_SPEED: float = 0.0
 
     # State set by highway-env's RoadObject / Vehicle constructors (declared for the type checker).
     position: np.ndarray

@@ -86,6 +86,10 @@ class LaneKeepingIDMVehicle(IDMVehicle):
     heading: float
     speed: float
     impact: np.ndarray | None
+    #: Scripted acceleration [m/s^2] for stress scenarios (a hard brake, an aggressive follower), or
+    #: ``None``. When set, the command is ``min(override, IDM acceleration)``: the script drives, but
+    #: never past what IDM's own collision avoidance allows.
+    acceleration_override: float | None = None
 
     #: Whether this class still uses the control laws the float fast path reproduces; computed once
     #: per class at class creation (see ``__init_subclass__``), never mutated afterwards.
@@ -137,12 +141,14 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         lane = self.lane
         if not self._FAST_PATH or self.lane_index != self.target_lane_index or type(lane) is not StraightLane:
             super().act(action)
+            self._apply_override()
             return
         x, y = self.position.tolist()
         s, lat = _straight_coordinates(lane, x, y)
         if s > lane.length - lane.VEHICLE_LENGTH / 2:
             # The lane ends here: highway-env's follow_road may hand over to a next road.
             super().act(action)
+            self._apply_override()
             return
         steering = _clip(
             self._straight_steering(lane, lat), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE
@@ -151,6 +157,12 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         acceleration = self._idm_acceleration(lane, s, front)
         acceleration = _clip(acceleration, -self.ACC_MAX, self.ACC_MAX)
         Vehicle.act(self, {"steering": steering, "acceleration": acceleration})
+        self._apply_override()
+
+    def _apply_override(self) -> None:
+        override = self.acceleration_override
+        if override is not None:
+            self.action["acceleration"] = min(float(override), float(self.action["acceleration"]))
 
     def _straight_steering(self, lane: StraightLane, lateral: float) -> float:
         """``ControlledVehicle.steering_control`` on a straight lane, in floats [rad]."""

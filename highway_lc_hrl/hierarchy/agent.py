@@ -1,0 +1,353 @@
+"""The composed agent of Fig. 2: the DQN decision layer over two frozen longitudinal modules.
+
+``HierarchicalAgent.predict(obs)`` returns a ``lane-change-v0`` action: the decision a_I, asked of
+the DQN every ``decision_period`` control steps and held in between, and the acceleration a_E of
+the module the decision selects (0: car following, 1: gap adjustment). The lane change itself is
+executed by the env's ego (quintic reference + Pure Pursuit). This is the same closed loop the
+decision layer was trained in (:class:`~highway_lc_hrl.hierarchy.MacroStepWrapper`).
+
+Bundles: :meth:`HierarchicalAgent.save` writes a directory with the three SB3 model zips and a
+``manifest.json`` (format version, package versions, env config, seeds, training steps, SHA-256 of
+each part); :meth:`HierarchicalAgent.load` checks all of it and names the part that is missing or
+corrupt. :meth:`HierarchicalAgent.pretrained` loads the bundle shipped in the package.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib.metadata
+import json
+import platform
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import DQN, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from highway_lc_hrl.algos.quadratic_q import QuadraticQ
+
+BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
+BUNDLE_VERSION = 1
+MANIFEST = "manifest.json"
+PARTS = ("decision", "car_following", "gap_adjustment")
+#: Algorithms a bundle part may hold, by the name stored in the manifest.
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
+PRETRAINED_NAME = "hrl-v0"
+_VERSIONED_PACKAGES = ("highway-lc-hrl", "highway-env", "gymnasium", "stable-baselines3", "torch", "numpy")
+
+
+class BundleError(ValueError):
+    """A bundle directory is missing a part, or a part is corrupt or inconsistent."""
+
+
+@dataclass
+class AgentState:
+    """What the agent remembers between control steps of one episode.
+
+    :param decision: the held decision a_I.
+    :param steps_since_decision: control steps since the DQN was last asked.
+    """
+
+    decision: int = 0
+    steps_since_decision: int = 0
+
+
+class LongitudinalModule:
+    """A frozen longitudinal module: ``observation -> acceleration`` [m/s^2] from an SB3 model.
+
+    Deterministic prediction (no exploration, no gradients, eval mode), as the decision layer's
+    training requires.
+
+    :param model: a trained SB3 model with a ``Box(1)`` action space (QuadraticQ, TD3, ...).
+    """
+
+    def __init__(self, model: BaseAlgorithm) -> None:
+        self.model = model
+
+    def __call__(self, observation: np.ndarray) -> float:
+        action, _ = self.model.predict(np.asarray(observation, dtype=np.float32), deterministic=True)
+        return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 16), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def package_versions() -> dict[str, str]:
+    """Installed versions of the packages a bundle depends on (and Python's)."""
+    versions = {"python": platform.python_version()}
+    for name in _VERSIONED_PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def _algorithm_name(model: BaseAlgorithm) -> str:
+    for name, cls in ALGORITHMS.items():
+        if type(model) is cls:
+            return name
+    raise ValueError(f"cannot bundle a {type(model).__name__}; supported: {sorted(ALGORITHMS)}")
+
+
+class HierarchicalAgent:
+    """The decision DQN plus the car-following and gap-adjustment modules (see the module docstring).
+
+    :param decision: the decision layer, an SB3 model with a ``Discrete(2)`` action space.
+    :param car_following: the car-following module (``Box(1)`` acceleration).
+    :param gap_adjustment: the gap-adjustment module (``Box(1)`` acceleration).
+    :param env_config: the env config the agent was trained with; ``decision_period`` is read from
+        it and :meth:`make_env` rebuilds the env from it.
+    :param metadata: free-form training record (seeds, training steps, command, durations) kept in
+        the manifest.
+    """
+
+    def __init__(
+        self,
+        decision: BaseAlgorithm,
+        car_following: BaseAlgorithm,
+        gap_adjustment: BaseAlgorithm,
+        env_config: Mapping[str, Any] | None = None,
+        metadata: Mapping[str, Any] | None = None,
+    ) -> None:
+        from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
+
+        config = default_config()
+        merge_config(config, env_config)
+        validate_config(config)
+        self.env_config: dict[str, Any] = config
+        self.decision_model = decision
+        self.car_following_model = car_following
+        self.gap_adjustment_model = gap_adjustment
+        self.car_following = LongitudinalModule(car_following)
+        self.gap_adjustment = LongitudinalModule(gap_adjustment)
+        self.decision_period = int(config["decision_period"])
+        self.metadata: dict[str, Any] = copy.deepcopy(dict(metadata or {}))
+        self.state = AgentState()
+        self._check_spaces()
+
+    def _check_spaces(self) -> None:
+        from gymnasium import spaces
+
+        if (
+            not isinstance(self.decision_model.action_space, spaces.Discrete)
+            or self.decision_model.action_space.n != 2
+        ):
+            raise ValueError(
+                f"the decision model must act in Discrete(2), got {self.decision_model.action_space}"
+            )
+        shapes = {self.decision_model.observation_space.shape}
+        for name, model in (
+            ("car_following", self.car_following_model),
+            ("gap_adjustment", self.gap_adjustment_model),
+        ):
+            if not isinstance(model.action_space, spaces.Box) or model.action_space.shape != (1,):
+                raise ValueError(
+                    f"the {name} model must act in a Box of shape (1,), got {model.action_space}"
+                )
+            shapes.add(model.observation_space.shape)
+        if len(shapes) != 1:
+            raise ValueError(
+                f"the three models must share one observation shape, got {sorted(map(str, shapes))}"
+            )
+
+    @property
+    def observation_shape(self) -> tuple[int, ...]:
+        """Shape of the observations the agent reads (``lane-change-v0``'s)."""
+        shape = self.decision_model.observation_space.shape
+        assert shape is not None
+        return tuple(shape)
+
+    # ------------------------------------------------------------------ acting
+    def reset(self) -> None:
+        """Forget the held decision (call at the start of an episode)."""
+        self.state = AgentState()
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: AgentState | None = None,
+        episode_start: bool | np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[dict[str, Any], AgentState]:
+        """The ``lane-change-v0`` action for one observation (SB3-style signature).
+
+        :param observation: a single observation of shape :attr:`observation_shape`.
+        :param state: the state returned by the previous call; ``None`` uses (and updates) the
+            agent's own state.
+        :param episode_start: ``True`` on the first step of an episode (forgets the held decision).
+        :param deterministic: greedy decision (the modules are always deterministic).
+        :return: (``{"decision": int, "acceleration": float32 array of shape (1,)}``, new state).
+        :raises ValueError: for an observation of the wrong shape.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        if obs.shape != self.observation_shape:
+            raise ValueError(
+                f"observation must have shape {self.observation_shape} (one lane-change-v0 observation), "
+                f"got {obs.shape}"
+            )
+        own_state = state is None
+        current = self.state if state is None else state
+        if episode_start is not None and bool(np.any(episode_start)):
+            current = AgentState()
+        if current.steps_since_decision == 0:
+            action, _ = self.decision_model.predict(obs, deterministic=deterministic)
+            decision = int(np.asarray(action).reshape(-1)[0])
+        else:
+            decision = current.decision
+        module = self.gap_adjustment if decision == 1 else self.car_following
+        acceleration = np.array([module(obs)], dtype=np.float32)
+        new_state = AgentState(
+            decision=decision, steps_since_decision=(current.steps_since_decision + 1) % self.decision_period
+        )
+        if own_state:
+            self.state = new_state
+        return {"decision": decision, "acceleration": acceleration}, new_state
+
+    def __call__(self, observation: np.ndarray) -> dict[str, Any]:
+        """``predict(observation)[0]`` with the agent's own state."""
+        return self.predict(observation)[0]
+
+    def make_env(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None) -> Any:
+        """A ``lane-change-v0`` env with the agent's training config, updated by ``config``."""
+        import gymnasium as gym
+
+        merged = copy.deepcopy(self.env_config)
+        merged.update(copy.deepcopy(dict(config or {})))
+        return gym.make("highway_lc_hrl:lane-change-v0", config=merged, render_mode=render_mode)
+
+    # ------------------------------------------------------------------ bundles
+    def save(self, directory: str | Path) -> Path:
+        """Write the bundle (three model zips + ``manifest.json``) into ``directory``.
+
+        :return: the directory.
+        """
+        path = Path(directory)
+        path.mkdir(parents=True, exist_ok=True)
+        parts: dict[str, Any] = {}
+        for part, model in zip(PARTS, self._models(), strict=True):
+            file = path / f"{part}.zip"
+            model.save(file)
+            parts[part] = {"file": file.name, "algorithm": _algorithm_name(model), "sha256": _sha256(file)}
+        manifest = {
+            "format": BUNDLE_FORMAT,
+            "format_version": BUNDLE_VERSION,
+            "packages": package_versions(),
+            "env_config": _jsonable(self.env_config),
+            "parts": parts,
+            "metadata": _jsonable(self.metadata),
+        }
+        (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+        return path
+
+    def _models(self) -> tuple[BaseAlgorithm, BaseAlgorithm, BaseAlgorithm]:
+        return self.decision_model, self.car_following_model, self.gap_adjustment_model
+
+    @classmethod
+    def read_manifest(cls, directory: str | Path) -> dict[str, Any]:
+        """The parsed and checked ``manifest.json`` of a bundle.
+
+        :raises BundleError: naming the missing or invalid entry.
+        """
+        path = Path(directory)
+        if not path.is_dir():
+            raise BundleError(f"bundle directory {str(path)!r} does not exist")
+        manifest_path = path / MANIFEST
+        if not manifest_path.is_file():
+            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is missing")
+        try:
+            manifest = json.loads(manifest_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not valid JSON ({exc})") from exc
+        if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
+            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not a {BUNDLE_FORMAT} manifest")
+        if manifest.get("format_version") != BUNDLE_VERSION:
+            raise BundleError(
+                f"bundle {str(path)!r}: format_version {manifest.get('format_version')!r} is not supported "
+                f"(this package reads version {BUNDLE_VERSION})"
+            )
+        parts = manifest.get("parts")
+        for part in PARTS:
+            if not isinstance(parts, dict) or not isinstance(parts.get(part), dict):
+                raise BundleError(f"bundle {str(path)!r}: the manifest has no entry for part {part!r}")
+            entry = parts[part]
+            if entry.get("algorithm") not in ALGORITHMS:
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} has unknown algorithm {entry.get('algorithm')!r}"
+                )
+        return manifest
+
+    @classmethod
+    def load(cls, directory: str | Path, device: str = "cpu") -> HierarchicalAgent:
+        """Load a bundle written by :meth:`save`.
+
+        :param directory: the bundle directory.
+        :param device: torch device for the models.
+        :raises BundleError: when the manifest or a part is missing, corrupt (checksum mismatch, not a
+            model zip) or inconsistent; the message names it.
+        """
+        path = Path(directory)
+        manifest = cls.read_manifest(path)
+        models = []
+        for part in PARTS:
+            entry = manifest["parts"][part]
+            file = path / str(entry.get("file", ""))
+            if not file.is_file():
+                raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is missing")
+            if _sha256(file) != entry.get("sha256"):
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)"
+                )
+            algorithm = ALGORITHMS[entry["algorithm"]]
+            try:
+                models.append(algorithm.load(file, device=device))
+            except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError) as exc:
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} ({file.name}) cannot be loaded: {exc}"
+                ) from exc
+        try:
+            decision, car_following, gap_adjustment = models
+            return cls(
+                decision,
+                car_following,
+                gap_adjustment,
+                env_config=manifest.get("env_config"),
+                metadata=manifest.get("metadata"),
+            )
+        except ValueError as exc:
+            raise BundleError(f"bundle {str(path)!r}: {exc}") from exc
+
+    @classmethod
+    def pretrained_path(cls, name: str = PRETRAINED_NAME) -> Path:
+        """Directory of a bundle shipped with the package."""
+        return Path(str(resources.files("highway_lc_hrl") / "pretrained" / name))
+
+    @classmethod
+    def pretrained(cls, name: str = PRETRAINED_NAME, device: str = "cpu") -> HierarchicalAgent:
+        """The shipped pretrained agent (``python -m train.pipeline`` made it; see its manifest)."""
+        return cls.load(cls.pretrained_path(name), device=device)
+
+
+def _jsonable(value: Any) -> Any:
+    """A JSON-serialisable copy (tuples to lists, numpy scalars to Python)."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, th.Tensor):
+        return value.tolist()
+    return value

@@ -1,0 +1,266 @@
+"""FastRoad and LaneKeepingIDMVehicle keep their parents' contracts, on our road and on highway-env's."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from highway_env.envs.highway_env import HighwayEnv
+from highway_env.road.lane import CircularLane, LineType, StraightLane
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.objects import Obstacle
+
+from highway_lc_hrl.envs import CarFollowingEnv, LaneChangeEnv
+from highway_lc_hrl.road import FastRoad, straight_road_network
+from highway_lc_hrl.road.fast_road import BATCH_MIN_VEHICLES
+from highway_lc_hrl.vehicle import LaneKeepingIDMVehicle
+
+STOCK = {"fast_simulation": False, "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"}
+
+
+def _states(road: Road) -> list[list[float]]:
+    return [[*v.position, v.heading, v.speed, float(v.crashed)] for v in road.vehicles]
+
+
+def _run_env(env_class: type, config: dict, seed: int, steps: int, accelerations: np.ndarray) -> np.ndarray:
+    env = env_class(config=config)
+    env.reset(seed=seed)
+    trajectory = []
+    for i in range(steps):
+        a = np.array([accelerations[i]], dtype=np.float32)
+        action = a if env_class is CarFollowingEnv else {"decision": int(i >= 20), "acceleration": a}
+        env.step(action)
+        trajectory.append(_states(env.road))
+    return np.array(trajectory)
+
+
+@pytest.mark.parametrize("vehicles_count", [10, 2 * BATCH_MIN_VEHICLES + 5])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("env_class", [CarFollowingEnv, LaneChangeEnv])
+def test_fast_classes_reproduce_stock_trajectories(env_class: type, seed: int, vehicles_count: int) -> None:
+    """Same seed, 100 steps: FastRoad + LaneKeepingIDMVehicle vs Road + IDMVehicle(lane change off)."""
+    accelerations = 2.0 * np.sin(0.1 * np.arange(100))
+    config = {"vehicles_count": vehicles_count}
+    fast = _run_env(env_class, config, seed, 100, accelerations)
+    stock = _run_env(env_class, {**config, **STOCK}, seed, 100, accelerations)
+    assert fast.shape == stock.shape
+    np.testing.assert_allclose(fast, stock, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("vehicles_count", [10, 2 * BATCH_MIN_VEHICLES + 5])
+def test_collisions_reproduce_stock(vehicles_count: int) -> None:
+    """A rear-end crash and its aftermath (impacts, crashed vehicles) match the stock simulation."""
+    config = {
+        "vehicles_count": vehicles_count,
+        "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0},
+    }
+    accelerations = np.full(80, 3.0)
+    fast = _run_env(CarFollowingEnv, config, 0, 80, accelerations)
+    stock = _run_env(CarFollowingEnv, {**config, **STOCK}, 0, 80, accelerations)
+    assert fast[-1, :, 4].sum() >= 2, "the scenario must produce a crash"
+    np.testing.assert_allclose(fast, stock, rtol=0, atol=1e-9)
+
+
+def _highway_env(road_class: type) -> HighwayEnv:
+    class Env(HighwayEnv):
+        def _create_road(self) -> None:
+            self.road = road_class(
+                network=RoadNetwork.straight_road_network(self.config["lanes_count"], speed_limit=30),
+                np_random=self.np_random,
+                record_history=self.config["show_trajectories"],
+            )
+
+    return Env(
+        config={"vehicles_count": 30, "lanes_count": 3, "simulation_frequency": 10, "policy_frequency": 2}
+    )
+
+
+def test_fast_road_swapped_into_highway_env_behaves_the_same() -> None:
+    """highway-v0 with MOBIL lane-changing IDM traffic: FastRoad in place of Road changes nothing."""
+    results = []
+    for road_class in (Road, FastRoad):
+        env = _highway_env(road_class)
+        env.reset(seed=3)
+        trajectory = []
+        for i in range(40):
+            env.step(i % 5)
+            trajectory.append(_states(env.road) + [[float(v.lane_index[2])] * 5 for v in env.road.vehicles])
+        results.append(np.array(trajectory))
+    np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-9)
+
+
+def _circle_network() -> RoadNetwork:
+    net = RoadNetwork()
+    for lane in range(2):
+        net.add_lane(
+            "a",
+            "b",
+            CircularLane(
+                [0.0, 0.0],
+                60.0 + 4.0 * lane,
+                0.0,
+                2 * np.pi - 1e-3,
+                clockwise=True,
+                line_types=(LineType.STRIPED, LineType.STRIPED),
+                speed_limit=20.0,
+            ),
+        )
+    net.add_lane("b", "c", StraightLane([0.0, 0.0], [100.0, 0.0], speed_limit=20.0))
+    return net
+
+
+def test_fast_road_falls_back_to_parent_on_curved_lanes() -> None:
+    """On circular lanes (not straight) FastRoad and the traffic class use the parent code paths."""
+    results = []
+    for road_class in (Road, FastRoad):
+        road = road_class(network=_circle_network(), np_random=np.random.RandomState(0))
+        for lane in range(2):
+            for k in range(6):
+                lane_index = ("a", "b", lane)
+                lane_obj = road.network.get_lane(lane_index)
+                s = 30.0 * k + 7.0 * lane
+                road.vehicles.append(
+                    LaneKeepingIDMVehicle(
+                        road,
+                        lane_obj.position(s, 0),
+                        lane_obj.heading_at(s),
+                        12.0 + k,
+                        target_lane_index=lane_index,
+                    )
+                )
+        trajectory = []
+        for _ in range(60):
+            road.act()
+            road.step(0.1)
+            trajectory.append(_states(road))
+        results.append(np.array(trajectory))
+    np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-9)
+
+
+def _random_road(road_class: type, seed: int, count: int = 40) -> Road:
+    rng = np.random.default_rng(seed)
+    road = road_class(network=straight_road_network(3, 3.75, 600.0), np_random=np.random.RandomState(seed))
+    for _ in range(count):
+        lane = int(rng.integers(3))
+        x = float(rng.uniform(0.0, 600.0))
+        y = lane * 3.75 + float(rng.normal(0.0, 0.6))
+        road.vehicles.append(LaneKeepingIDMVehicle(road, [x, y], 0.0, 25.0))
+    # Exact ties in longitudinal position, and an obstacle.
+    road.vehicles.append(LaneKeepingIDMVehicle(road, [road.vehicles[0].position[0], 3.75], 0.0, 20.0))
+    road.vehicles.append(LaneKeepingIDMVehicle(road, [road.vehicles[0].position[0], 3.75], 0.0, 21.0))
+    road.objects.append(Obstacle(road, [300.0, 0.0]))
+    return road
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_neighbour_vehicles_match_stock_for_every_vehicle_and_lane(seed: int) -> None:
+    fast = _random_road(FastRoad, seed)
+    stock = Road(network=fast.network, vehicles=fast.vehicles, road_objects=fast.objects)
+    lanes = [("0", "1", i) for i in range(3)]
+    for vehicle in fast.vehicles:
+        for lane_index in [None, *lanes]:
+            assert fast.neighbour_vehicles(vehicle, lane_index) == stock.neighbour_vehicles(
+                vehicle, lane_index
+            )
+
+
+def test_closest_lane_index_matches_network() -> None:
+    road = _random_road(FastRoad, 5)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        x, y, h = float(rng.uniform(-50, 700)), float(rng.uniform(-3, 11)), float(rng.uniform(-3.2, 3.2))
+        for heading in (h, None):
+            expected = road.network.get_closest_lane_index(np.array([x, y]), heading)
+            assert road.closest_lane_index(x, y, heading) == expected
+
+
+def test_connected_lanes_option_uses_parent_search() -> None:
+    fast = _random_road(FastRoad, 2)
+    fast.neighbour_vehicles_connected_lanes = True
+    stock = Road(network=fast.network, vehicles=fast.vehicles, road_objects=fast.objects)
+    stock.neighbour_vehicles_connected_lanes = True
+    for vehicle in fast.vehicles[:10]:
+        assert fast.neighbour_vehicles(vehicle) == stock.neighbour_vehicles(vehicle)
+
+
+def test_index_follows_vehicle_list_changes_and_invalidate() -> None:
+    road = _random_road(FastRoad, 1, count=10)
+    ego = road.vehicles[5]
+    front, _ = road.neighbour_vehicles(ego)
+    blocker = LaneKeepingIDMVehicle(road, ego.position + np.array([1e-3, 0.0]), 0.0, 10.0)
+    road.vehicles.append(blocker)
+    assert road.neighbour_vehicles(ego)[0] is blocker
+    blocker.position[0] += 1000.0  # moved by hand: stale until invalidate()
+    road.invalidate()
+    assert road.neighbour_vehicles(ego)[0] is front
+
+
+def test_lane_keeping_vehicle_matches_idm_without_lane_change_on_stock_road() -> None:
+    """The traffic subclass on highway-env's own Road and network behaves as its parent."""
+    results = []
+    for cls in (IDMVehicle, LaneKeepingIDMVehicle):
+        road = Road(
+            network=RoadNetwork.straight_road_network(3, speed_limit=30), np_random=np.random.RandomState(0)
+        )
+        for k in range(12):
+            lane = road.network.get_lane(("0", "1", k % 3))
+            x = 20.0 * k
+            kwargs = {"enable_lane_change": False} if cls is IDMVehicle else {}
+            road.vehicles.append(
+                cls(
+                    road, lane.position(x, 0.4 * (k % 2)), 0.01 * (k % 3), 18.0 + k, **kwargs
+                )  # off-centre starts
+            )
+        trajectory = []
+        for _ in range(80):
+            road.act()
+            road.step(1 / 15)
+            trajectory.append(_states(road))
+        results.append(np.array(trajectory))
+    np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-9)
+
+
+def test_lane_keeping_vehicle_refuses_lane_changes() -> None:
+    road = Road(network=straight_road_network(), np_random=np.random.RandomState(0))
+    with pytest.raises(ValueError, match="never changes lane"):
+        LaneKeepingIDMVehicle(road, [0.0, 0.0], enable_lane_change=True)
+
+
+def test_subclass_overriding_idm_uses_its_override() -> None:
+    class Timid(LaneKeepingIDMVehicle):
+        def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None):  # type: ignore[no-untyped-def]
+            return -1.0
+
+    assert Timid._FAST_PATH is False
+    road = FastRoad(network=straight_road_network(), np_random=np.random.RandomState(0))
+    road.vehicles = [Timid(road, [float(10 * k), 0.0], 0.0, 20.0) for k in range(2 * BATCH_MIN_VEHICLES)]
+    road.act()
+    assert all(v.action["acceleration"] == -1.0 for v in road.vehicles)
+
+
+def test_traffic_never_leaves_its_lane() -> None:
+    env = CarFollowingEnv(config={"vehicles_count": 30, "duration": 20.0})
+    env.reset(seed=4)
+    lanes = {id(v): v.lane_index for v in env.road.vehicles if v is not env.vehicle}
+    ys = {id(v): float(v.position[1]) for v in env.road.vehicles if v is not env.vehicle}
+    for _ in range(200):
+        _, _, terminated, truncated, _ = env.step(np.array([0.0], dtype=np.float32))
+        for v in env.road.vehicles:
+            if v is not env.vehicle:
+                assert v.lane_index == lanes[id(v)]
+                assert float(v.position[1]) == ys[id(v)]
+        if terminated or truncated:
+            break
+
+
+def test_deepcopy_of_fast_road_env_keeps_working() -> None:
+    env = CarFollowingEnv()
+    env.reset(seed=0)
+    clone = copy.deepcopy(env)
+    a = np.array([0.5], dtype=np.float32)
+    for _ in range(5):
+        o1 = env.step(a)[0]
+        o2 = clone.step(a)[0]
+    np.testing.assert_array_equal(o1, o2)

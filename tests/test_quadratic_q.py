@@ -1,0 +1,500 @@
+"""Tests of QuadraticQ (issue 4): SB3 behaviour, the paper's structure and initial values, real learning.
+
+Budgets are tiny, as in SB3's own tests; the two learning tests use problems whose answer is known:
+``IdentityEnvBox`` (greedy action = observation) and a scalar discounted LQR whose optimal linear feedback
+and Q-function come from the Riccati equation (``tests/_quadratic_q_lqr_env.py``).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.envs import IdentityEnv, IdentityEnvBox
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import DummyVecEnv
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _quadratic_q_lqr_env import ScalarLQREnv, solve_discounted_lqr
+
+from highway_lc_hrl import QuadraticQ
+from highway_lc_hrl.algos.quadratic_q import QuadraticQPolicy
+
+th.set_num_threads(1)
+
+REPO = Path(__file__).resolve().parents[1]
+TINY: dict[str, Any] = dict(learning_starts=100, buffer_size=250, batch_size=32)
+
+
+class _BoxEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Random observations, a multi-dimensional asymmetric action box, reward ``-|a - centre|^2``.
+
+    :param action_shape: shape of the action box
+    :param ep_length: episode length [steps]
+    """
+
+    def __init__(self, action_shape: tuple[int, ...] = (2, 3), ep_length: int = 20) -> None:
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        n = int(np.prod(action_shape))
+        low = np.linspace(-3.0, 0.0, n, dtype=np.float32).reshape(action_shape)
+        self.action_space = spaces.Box(
+            low, low + np.linspace(0.5, 4.0, n, dtype=np.float32).reshape(action_shape)
+        )
+        self.ep_length = ep_length
+        self._t = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._t = 0
+        return self.observation_space.sample(), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        self._t += 1
+        centre = (self.action_space.low + self.action_space.high) / 2
+        reward = -float(np.sum((np.asarray(action) - centre) ** 2))
+        return self.observation_space.sample(), reward, False, self._t >= self.ep_length, {}
+
+
+class _RecordingWriter(KVWriter):
+    """Keeps every key/value the SB3 logger dumps."""
+
+    def __init__(self) -> None:
+        self.records: list[dict[str, Any]] = []
+
+    def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
+        self.records.append(dict(key_values))
+
+    def keys(self) -> set[str]:
+        return {key for record in self.records for key in record}
+
+
+def _params(model: QuadraticQ) -> dict[str, th.Tensor]:
+    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+
+def _assert_same_params(p1: dict[str, th.Tensor], p2: dict[str, th.Tensor]) -> None:
+    assert p1.keys() == p2.keys()
+    for key in p1:
+        assert th.equal(p1[key], p2[key]), key
+
+
+# ----------------------------------------------------------------------------------------------- layout
+
+
+def test_public_import_and_policy_alias() -> None:
+    from highway_lc_hrl.algos.quadratic_q import QuadraticQ as Direct
+
+    assert QuadraticQ is Direct
+    assert QuadraticQ.policy_aliases["MlpPolicy"] is QuadraticQPolicy
+
+
+def test_algos_do_not_import_highway_env() -> None:
+    code = (
+        "import sys; import highway_lc_hrl.algos; import highway_lc_hrl.algos.quadratic_q; "
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('highway_env', 'rl_zoo3')); "
+        "assert not bad, bad"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=False
+    )
+    assert result.returncode == 0, result.stderr
+
+
+# ------------------------------------------------------------------------------ structure (Fig. 3, eq. 7)
+
+
+def _linear_sizes(net: nn.Module) -> list[tuple[int, int]]:
+    return [(m.in_features, m.out_features) for m in net.modules() if isinstance(m, nn.Linear)]
+
+
+def test_networks_follow_fig3_and_are_configurable() -> None:
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1", seed=0)
+    q = model.policy.q_net
+    assert _linear_sizes(q.a_net) == [(3, 150), (150, 1)]
+    assert _linear_sizes(q.b_net) == [(3, 200), (200, 200), (200, 1)]
+    assert _linear_sizes(q.c_net) == [(3, 150), (150, 1)]
+    assert sum(isinstance(m, nn.ReLU) for m in q.b_net.modules()) == 2
+
+    custom = QuadraticQ(
+        "MlpPolicy",
+        "Pendulum-v1",
+        policy_kwargs=dict(net_arch=dict(a=[8, 8], b=[16]), activation_fn=dict(c=nn.Tanh)),
+    )
+    q = custom.policy.q_net
+    assert _linear_sizes(q.a_net) == [(3, 8), (8, 8), (8, 1)]
+    assert _linear_sizes(q.b_net) == [(3, 16), (16, 1)]
+    assert _linear_sizes(q.c_net) == [(3, 150), (150, 1)]
+    assert any(isinstance(m, nn.Tanh) for m in q.c_net.modules())
+    assert not any(isinstance(m, nn.Tanh) for m in q.a_net.modules())
+
+
+def test_paper_initial_values_and_defaults() -> None:
+    model = QuadraticQ("MlpPolicy", _BoxEnv(), seed=3)
+    obs = np.random.default_rng(0).uniform(-1, 1, size=(50, 4)).astype(np.float32)
+    with th.no_grad():
+        a, b, c = model.policy.coefficients(obs)
+        _, b_target, c_target = model.policy.coefficients(obs, target=True)
+    assert a.shape == b.shape == (50, 6) and c.shape == (50, 1)
+    # B = 0 (the middle of the box) and C = -60 exactly; A at its documented near-zero start.
+    assert th.equal(b, th.zeros_like(b)) and th.equal(b_target, b)
+    assert th.equal(c, th.full_like(c, -60.0)) and th.equal(c_target, c)
+    assert th.allclose(a, th.full_like(a, -1e-3), rtol=1e-4)
+    # Section IV.B hyperparameters are the defaults.
+    assert model.learning_rate == 5e-4 and model.buffer_size == 5000 and model.batch_size == 64
+    assert (model.exploration_initial_eps, model.exploration_final_eps) == (1.0, 0.1)
+    assert model.exploration_steps == 300_000
+    # And the greedy action of a fresh model is the middle of the box, in env units.
+    action, _ = model.predict(obs, deterministic=True)
+    centre = (model.action_space.low + model.action_space.high) / 2
+    np.testing.assert_allclose(action, np.broadcast_to(centre, action.shape), atol=1e-6)
+
+
+def test_initial_a_and_c_are_configurable() -> None:
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(initial_a=-0.5, initial_c=3.0))
+    with th.no_grad():
+        a, _, c = model.policy.coefficients(np.zeros(3, dtype=np.float32))
+    assert a.item() == pytest.approx(-0.5, rel=1e-5) and c.item() == 3.0
+
+
+def test_closed_form_maximum_and_action_units() -> None:
+    model = QuadraticQ("MlpPolicy", _BoxEnv(), seed=1)
+    with th.no_grad():  # move away from the (state-independent) initial outputs
+        for p in model.policy.q_net.parameters():
+            p.add_(th.randn_like(p))
+    rng = np.random.default_rng(1)
+    obs = rng.uniform(-1, 1, size=(32, 4)).astype(np.float32)
+    with th.no_grad():
+        a, b, c = model.policy.coefficients(obs)
+        assert th.all(a < 0) and th.all(b.abs() <= 1)
+        assert th.allclose(model.policy.q_value(obs, b), c)
+        for _ in range(20):  # any action in the box is no better than B
+            actions = th.as_tensor(rng.uniform(-1, 1, size=(32, 6)), dtype=th.float32)
+            assert th.all(model.policy.q_value(obs, actions) <= c + 1e-5)
+        # Env units: same Q, B = predict(deterministic=True).
+        env_actions = model.policy.unscale_action(actions.numpy().reshape(32, 2, 3))
+        q_env = model.policy.q_value(obs, env_actions, action_units=True)
+        assert th.allclose(q_env, model.policy.q_value(obs, actions), atol=1e-4)
+        a_env, b_env, c_env = model.policy.coefficients(obs, action_units=True)
+        greedy, _ = model.predict(obs, deterministic=True)
+        np.testing.assert_allclose(b_env.numpy(), greedy.reshape(32, 6), atol=1e-5)
+        flat_env = th.as_tensor(env_actions.reshape(32, 6))
+        assert th.allclose((a_env * (b_env - flat_env) ** 2).sum(1, keepdim=True) + c_env, q_env, atol=1e-3)
+
+
+# ---------------------------------------------------------------------------------------- SB3 behaviour
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+@pytest.mark.parametrize("noise", [False, True])
+def test_run(n_envs: int, noise: bool) -> None:
+    env = DummyVecEnv([lambda: Monitor(IdentityEnvBox(ep_length=20)) for _ in range(n_envs)])
+    action_noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)) if noise else None
+    model = QuadraticQ("MlpPolicy", env, action_noise=action_noise, seed=0, **TINY)
+    writer = _RecordingWriter()
+    model.set_logger(Logger(folder=None, output_formats=[writer]))
+    model.learn(200, log_interval=1)
+    assert model.num_timesteps == 200
+    assert model._n_updates > 0
+    expected = {
+        "train/loss",
+        "train/A_mean",
+        "train/B_mean",
+        "train/C_mean",
+        "train/learning_rate",
+        "train/n_updates",
+        "rollout/exploration_rate",
+        "rollout/ep_rew_mean",
+        "rollout/ep_len_mean",
+        "time/fps",
+        "time/total_timesteps",
+    }
+    assert expected <= writer.keys()
+    losses = [r["train/loss"] for r in writer.records if "train/loss" in r]
+    assert all(np.isfinite(losses))
+
+
+def test_tensorboard_progress_bar_and_huber(tmp_path: Path) -> None:
+    model = QuadraticQ(
+        "MlpPolicy", IdentityEnvBox(ep_length=20), loss="huber", tensorboard_log=str(tmp_path), seed=0, **TINY
+    )
+    model.learn(150, progress_bar=True, tb_log_name="qq")
+    assert list(tmp_path.glob("qq_1/events.out.tfevents.*"))
+
+
+def test_multidimensional_box_learns_its_shape() -> None:
+    model = QuadraticQ("MlpPolicy", _BoxEnv(), seed=0, **TINY)
+    model.learn(150)
+    assert model.replay_buffer is not None and model.replay_buffer.actions.shape[-1] == 6
+    # Buffer actions are rescaled to [-1, 1] (SB3 convention).
+    stored = model.replay_buffer.actions[: model.replay_buffer.pos]
+    assert stored.min() >= -1.0 and stored.max() <= 1.0
+    assert stored.min() < -0.5 and stored.max() > 0.5
+
+
+@pytest.mark.parametrize("vectorized", [False, True])
+def test_predict_shapes_and_bounds(vectorized: bool) -> None:
+    env = _BoxEnv()
+    env.observation_space.seed(0)
+    model = QuadraticQ("MlpPolicy", env, seed=0)
+    with th.no_grad():
+        for p in model.policy.q_net.b_net.parameters():
+            p.add_(3 * th.randn_like(p))  # push B around, into saturation too
+    obs = np.stack([env.observation_space.sample() for _ in range(7)])
+    if not vectorized:
+        obs = obs[0]
+    shape = (7, 2, 3) if vectorized else (2, 3)
+    low, high = env.action_space.low, env.action_space.high
+    greedy, _ = model.predict(obs, deterministic=True)
+    model.exploration_rate = 1.0
+    explored, _ = model.predict(obs, deterministic=False)
+    for actions in (greedy, explored):
+        assert actions.shape == shape
+        assert np.all(actions >= low) and np.all(actions <= high)
+    assert not np.allclose(explored, greedy)
+    model.exploration_rate = 0.0
+    np.testing.assert_array_equal(model.predict(obs, deterministic=False)[0], greedy)
+
+
+def test_batched_prediction_equals_single_predictions() -> None:
+    env = _BoxEnv()
+    env.observation_space.seed(1)
+    model = QuadraticQ("MlpPolicy", env, seed=1)
+    with th.no_grad():
+        for p in model.policy.q_net.b_net.parameters():
+            p.add_(0.1 * th.randn_like(p))
+    obs = np.stack([env.observation_space.sample() for _ in range(7)])
+    batched, _ = model.predict(obs, deterministic=True)
+    single = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
+    # Equal up to float32 round-off (batched and single matrix products accumulate differently).
+    np.testing.assert_allclose(single, batched, atol=1e-5)
+    assert np.ptp(batched, axis=0).min() > 1e-3  # the actions do depend on the observation
+
+
+def test_wrong_observation_shape_is_rejected() -> None:
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1")
+    with pytest.raises(ValueError, match="observation shape"):
+        model.predict(np.zeros(5, dtype=np.float32))
+
+
+def test_epsilon_is_absolute_and_survives_save_load(tmp_path: Path) -> None:
+    def expected(steps: int) -> float:
+        return 1.0 - 0.9 * min(steps, 1000) / 1000
+
+    model = QuadraticQ("MlpPolicy", IdentityEnvBox(ep_length=20), exploration_steps=1000, seed=0, **TINY)
+    assert model.exploration_rate == 1.0
+    model.learn(300)
+    # Independent of learn(total_timesteps): 300 steps of a 1000-step schedule, not the end of it.
+    assert model.exploration_rate == pytest.approx(expected(300))
+    model.save(tmp_path / "m.zip")
+    loaded = QuadraticQ.load(tmp_path / "m.zip", env=IdentityEnvBox(ep_length=20))
+    assert loaded.exploration_rate == pytest.approx(expected(300)) and loaded.num_timesteps == 300
+    loaded.learn(400, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 700 and loaded.exploration_rate == pytest.approx(expected(700))
+    loaded.learn(400, reset_num_timesteps=False)
+    assert loaded.exploration_rate == pytest.approx(0.1)
+    loaded.learn(100)  # reset_num_timesteps=True restarts the schedule with the step count
+    assert loaded.exploration_rate == pytest.approx(expected(100))
+
+
+def test_save_load_and_set_parameters(tmp_path: Path) -> None:
+    env = IdentityEnvBox(ep_length=20)
+    model = QuadraticQ("MlpPolicy", env, seed=0, policy_kwargs=dict(net_arch=dict(b=[32, 32])), **TINY)
+    model.learn(250)
+    obs = np.linspace(-1, 1, 11, dtype=np.float32)[:, None]
+    before, _ = model.predict(obs, deterministic=True)
+    params = _params(model)
+    model.save(tmp_path / "qq")
+    del model
+
+    loaded = QuadraticQ.load(tmp_path / "qq")
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], before)
+    _assert_same_params(_params(loaded), params)
+    assert loaded.policy.net_arch["b"] == [32, 32]
+    assert loaded.buffer_size == 250 and loaded.batch_size == 32 and loaded.exploration_steps == 300_000
+    # The optimizer state comes back too: it is what makes continued training identical.
+    assert loaded.policy.optimizer.state_dict()["state"]
+
+    other = QuadraticQ("MlpPolicy", env, seed=123, policy_kwargs=dict(net_arch=dict(b=[32, 32])))
+    assert not np.array_equal(other.predict(obs, deterministic=True)[0], before)
+    other.set_parameters(loaded.get_parameters())
+    np.testing.assert_array_equal(other.predict(obs, deterministic=True)[0], before)
+    _assert_same_params(_params(other), params)
+
+
+def _seeded_run(seed: int) -> tuple[dict[str, th.Tensor], list[float]]:
+    env = Monitor(IdentityEnvBox(ep_length=20))
+    model = QuadraticQ(
+        "MlpPolicy", env, seed=seed, action_noise=NormalActionNoise(np.zeros(1), np.ones(1) * 0.1), **TINY
+    )
+    model.learn(400)
+    return _params(model), env.get_episode_rewards()
+
+
+def test_same_seed_gives_identical_runs() -> None:
+    params_1, curve_1 = _seeded_run(7)
+    params_2, curve_2 = _seeded_run(7)
+    assert len(curve_1) == 20
+    assert curve_1 == curve_2
+    _assert_same_params(params_1, params_2)
+    params_3, curve_3 = _seeded_run(8)
+    assert curve_3 != curve_1
+    assert any(not th.equal(params_1[k], params_3[k]) for k in params_1)
+
+
+def test_target_network_updates() -> None:
+    env = IdentityEnvBox(ep_length=20)
+    frozen = QuadraticQ("MlpPolicy", env, target_update_interval=10**6, seed=0, **TINY)
+    initial = {k: v.clone() for k, v in frozen.q_net_target.state_dict().items()}
+    frozen.learn(150)
+    _assert_same_params(frozen.q_net_target.state_dict(), initial)
+    assert not th.equal(frozen.q_net.c_net[-1].bias, frozen.q_net_target.c_net[-1].bias)
+
+    hard = QuadraticQ("MlpPolicy", env, tau=1.0, target_update_interval=1, seed=0, **TINY)
+    hard.learn(150)
+    _assert_same_params(hard.q_net_target.state_dict(), hard.q_net.state_dict())
+
+    soft = QuadraticQ("MlpPolicy", env, tau=0.1, seed=0, **TINY)
+    soft.learn(150)
+    target, online = soft.q_net_target.c_net[-1].bias, soft.q_net.c_net[-1].bias
+    assert target.item() != online.item() and target.item() != -60.0
+
+
+# ------------------------------------------------------------------------------------------ bad input
+
+
+def test_non_box_action_space_is_rejected() -> None:
+    with pytest.raises(TypeError, match="Discrete"):
+        QuadraticQ("MlpPolicy", IdentityEnv(dim=3))
+    with pytest.raises(TypeError, match="Box"):
+        QuadraticQPolicy(spaces.Box(-1, 1, (2,)), spaces.Discrete(3), lambda _: 1e-3)
+
+
+def test_unbounded_box_is_rejected() -> None:
+    env = _BoxEnv()
+    env.action_space = spaces.Box(-np.inf, np.inf, shape=(2,))
+    with pytest.raises(ValueError, match="bounded"):
+        QuadraticQ("MlpPolicy", env)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("buffer_size", -1),
+        ("buffer_size", 0),
+        ("batch_size", 0),
+        ("learning_starts", -5),
+        ("learning_rate", -1e-3),
+        ("tau", 0.0),
+        ("tau", 1.5),
+        ("gamma", 1.01),
+        ("exploration_initial_eps", 1.5),
+        ("exploration_final_eps", -0.1),
+        ("exploration_steps", 0),
+        ("exploration_steps", -300),
+        ("target_update_interval", 0),
+        ("gradient_steps", -2),
+        ("max_grad_norm", 0.0),
+        ("loss", "l1"),
+    ],
+)
+def test_bad_hyperparameters_name_the_problem(name: str, value: Any) -> None:
+    with pytest.raises(ValueError, match=rf"{name} must be .*got {value!r}"):
+        QuadraticQ("MlpPolicy", "Pendulum-v1", **{name: value})
+
+
+@pytest.mark.parametrize(
+    ("policy_kwargs", "match"),
+    [
+        (dict(initial_a=0.0), "initial_a"),
+        (dict(initial_a=0.2), "initial_a"),
+        (dict(net_arch=dict(q=[4])), "unknown keys"),
+        (dict(net_arch=dict(a=[0])), "positive ints"),
+        (dict(net_arch=[64, 64]), "dict"),
+    ],
+)
+def test_bad_policy_kwargs_name_the_problem(policy_kwargs: dict[str, Any], match: str) -> None:
+    with pytest.raises((ValueError, TypeError), match=match):
+        QuadraticQ("MlpPolicy", "Pendulum-v1", policy_kwargs=policy_kwargs)
+
+
+# ------------------------------------------------------------------------------------------- learning
+
+
+def test_learns_identity_env_box() -> None:
+    model = QuadraticQ(
+        "MlpPolicy", IdentityEnvBox(eps=0.5), learning_rate=1e-3, gamma=0.95, exploration_steps=500, seed=0
+    )
+    model.learn(1000)
+    eval_env = IdentityEnvBox(eps=0.5)
+    eval_env.action_space.seed(0)  # its observations are draws from the action space
+    evaluate_policy(model, Monitor(eval_env), n_eval_episodes=10, reward_threshold=90, warn=False)
+
+
+def test_recovers_lqr_optimal_feedback() -> None:
+    """Scalar discounted LQR, x' = x + u, reward -(x^2 + u^2), gamma 0.9, u in [-2, 2].
+
+    Riccati: P = 1.5884, K = 0.5884, Q* = -2.4296 (u + K x)^2 - P x^2. Tolerances, on x in [-1, 1]:
+    the fitted gain within 10 % of K, B(x) within 0.15 (action units) of -K x everywhere, the curvature A
+    within 20 % of -(r + gamma b^2 P).
+    """
+    gamma = 0.9
+    solution = solve_discounted_lqr(a=1.0, b=1.0, q=1.0, r=1.0, gamma=gamma)
+    assert solution.k == pytest.approx(0.5884, abs=1e-4) and solution.a_coef == pytest.approx(
+        -2.4296, abs=1e-4
+    )
+    model = QuadraticQ(
+        "MlpPolicy",
+        ScalarLQREnv(a=1.0, b=1.0, q=1.0, r=1.0, u_max=2.0),
+        gamma=gamma,
+        learning_rate=1e-3,
+        tau=0.02,
+        learning_starts=200,
+        exploration_steps=1500,
+        seed=0,
+    )
+    model.learn(3000)
+    x = np.linspace(-1.0, 1.0, 41, dtype=np.float32)[:, None]
+    with th.no_grad():
+        a, b, _ = model.policy.coefficients(x, action_units=True)
+    b_np, a_np = b.numpy()[:, 0], a.numpy()[:, 0]
+    gain = -float(np.polyfit(x[:, 0], b_np, 1)[0])
+    assert gain == pytest.approx(solution.k, rel=0.10)
+    assert np.max(np.abs(b_np + solution.k * x[:, 0])) < 0.15
+    assert float(np.mean(a_np)) == pytest.approx(solution.a_coef, rel=0.20)
+    np.testing.assert_allclose(model.predict(x, deterministic=True)[0][:, 0], b_np, atol=1e-5)
+
+
+# -------------------------------------------------------------------------------------------- rl-zoo3
+
+
+def test_rl_zoo3_trains_and_saves(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rl_zoo3.train
+    import rl_zoo3.utils
+
+    monkeypatch.setitem(rl_zoo3.utils.ALGOS, "quadratic_q", QuadraticQ)
+    argv = [
+        "train",
+        *("--algo", "quadratic_q", "--env", "Pendulum-v1"),
+        *("-conf", str(REPO / "train/hyperparams/zoo_quadratic_q.yml")),
+        *("-n", "300", "--eval-freq", "-1", "--seed", "0", "--num-threads", "1", "--verbose", "0"),
+        *("-f", str(tmp_path), "-params", "learning_starts:100"),
+    ]
+    monkeypatch.setattr(sys, "argv", argv)
+    rl_zoo3.train.train()
+    saved = tmp_path / "quadratic_q" / "Pendulum-v1_1" / "Pendulum-v1.zip"
+    model = QuadraticQ.load(saved)
+    assert model.num_timesteps == 300 and model.gamma == 0.98 and model.exploration_steps == 10_000
+    assert model._n_updates > 0

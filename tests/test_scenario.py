@@ -1,0 +1,118 @@
+"""The scenario of section IV.A: distributions, feasibility, determinism."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from highway_lc_hrl.envs import CarFollowingEnv, default_config
+from highway_lc_hrl.envs.scenario import (
+    EGO,
+    LEADER,
+    OTHER,
+    TARGET_FOLLOWER,
+    TARGET_LEADER,
+    feasible_distance,
+    sample_scenario,
+)
+
+LENGTH = 5.0
+
+
+def _scenarios(count: int, **overrides: object) -> list:
+    config = {**default_config(), **overrides}
+    rng = np.random.default_rng(123)
+    return [sample_scenario(config, rng, LENGTH) for _ in range(count)]
+
+
+def test_speeds_within_range_and_roles() -> None:
+    config = default_config()
+    low, high = config["initial_speed_range"]
+    for scenario in _scenarios(300):
+        roles = [v.role for v in scenario.vehicles]
+        assert roles[:4] == [EGO, LEADER, TARGET_LEADER, TARGET_FOLLOWER]
+        assert set(roles[4:]) <= {OTHER}
+        assert len(roles) == config["vehicles_count"] + 1
+        assert all(low <= v.speed <= high for v in scenario.vehicles)
+        assert scenario.by_role(EGO).x == 0.0
+        assert scenario.by_role(EGO).lane == config["ego_lane"] == scenario.by_role(LEADER).lane
+        assert scenario.by_role(TARGET_LEADER).lane == config["target_lane"]
+
+
+def test_initial_gap_is_leader_travel_during_entry_delay() -> None:
+    config = default_config()
+    te_low, te_high = config["entry_delay_range"]
+    delays = []
+    for scenario in _scenarios(500):
+        ego, leader = scenario.by_role(EGO), scenario.by_role(LEADER)
+        assert te_low <= scenario.entry_delay <= te_high
+        assert leader.x - ego.x == pytest.approx(leader.speed * scenario.entry_delay)
+        # feasible: the ego can brake to the leader's speed at feasibility_deceleration
+        d_min = feasible_distance(
+            ego.speed, leader.speed, LENGTH, config["minimum_distance"], config["feasibility_deceleration"]
+        )
+        assert leader.x - ego.x >= d_min - 1e-9
+        t_min = max(te_low, d_min / leader.speed)
+        delays.append((scenario.entry_delay - t_min) / (te_high - t_min))
+    # uniform on its feasible part: mean 1/2, variance 1/12
+    assert np.mean(delays) == pytest.approx(0.5, abs=0.04)
+    assert np.var(delays) == pytest.approx(1 / 12, abs=0.015)
+
+
+def test_gap_and_same_lane_pairs_are_feasible() -> None:
+    config = default_config()
+    g_low, g_high = config["gap_length_range"]
+    for scenario in _scenarios(300, vehicles_count=20):
+        tl, tf = scenario.by_role(TARGET_LEADER), scenario.by_role(TARGET_FOLLOWER)
+        assert g_low <= tl.x - tf.x <= g_high
+        for lane in {v.lane for v in scenario.vehicles}:
+            in_lane = sorted((v for v in scenario.vehicles if v.lane == lane), key=lambda v: v.x)
+            for rear, front in itertools.pairwise(in_lane):
+                d = feasible_distance(
+                    rear.speed,
+                    front.speed,
+                    LENGTH,
+                    config["minimum_distance"],
+                    config["feasibility_deceleration"],
+                )
+                assert front.x - rear.x >= d - 1e-9
+
+
+def test_nothing_behind_the_ego_in_its_lane() -> None:
+    for scenario in _scenarios(200, vehicles_count=15):
+        ego = scenario.by_role(EGO)
+        assert not [v for v in scenario.vehicles if v.lane == ego.lane and v.x < ego.x]
+
+
+def test_more_lanes_get_traffic() -> None:
+    scenarios = _scenarios(50, lanes_count=3, ego_lane=1, target_lane=0, vehicles_count=12)
+    assert any(v.lane == 2 for s in scenarios for v in s.vehicles)
+
+
+def test_fixed_initial_condition() -> None:
+    (scenario,) = _scenarios(
+        1, initial_condition={"ego_speed": 17.0, "leader_speed": 35.5, "leader_distance": 68.0}
+    )
+    assert scenario.by_role(EGO).speed == 17.0
+    assert scenario.by_role(LEADER).speed == 35.5
+    assert scenario.by_role(LEADER).x == 68.0
+    assert math.isnan(scenario.entry_delay)
+
+
+def test_same_seed_same_scenario_and_env_state() -> None:
+    a, b = CarFollowingEnv(), CarFollowingEnv()
+    a.reset(seed=11)
+    b.reset(seed=11)
+    assert a.scenario == b.scenario
+    c = CarFollowingEnv()
+    c.reset(seed=12)
+    assert c.scenario != a.scenario
+
+
+def test_impossible_ranges_raise() -> None:
+    config = {**default_config(), "gap_length_range": [6.0, 7.0]}
+    with pytest.raises(ValueError, match="gap_length_range"):
+        sample_scenario(config, np.random.default_rng(0), LENGTH)

@@ -1,0 +1,274 @@
+"""Shared plumbing of the training scripts: arguments, presets, vectorised envs, callbacks, logs.
+
+Each stage script reads top to bottom: parse :class:`TrainArgs`, load the stage's section of the
+preset (``train/hyperparams/<preset>.yml``), build the vectorised env, the learner, the callbacks,
+learn, save. Seeds: training env ``i`` of a run with ``--seed s`` is seeded ``1000 s + i``, its
+evaluation env ``1000 s + 999``; ``python -m evaluate`` uses seeds from 10^6 on, disjoint from both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import torch as th
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
+PRESETS = ("fast", "paper")
+STAGES = ("car_following", "gap_adjustment", "decision")
+EVAL_SEED_OFFSET = 999
+
+
+@dataclass
+class TrainArgs:
+    """Command-line arguments shared by every stage.
+
+    :param seed: master seed of the run.
+    :param preset: hyperparameter preset, a file ``train/hyperparams/<preset>.yml``.
+    :param total_timesteps: learner steps; ``None`` takes the preset's.
+    :param n_envs: parallel training envs (``SubprocVecEnv`` when > 1).
+    :param tensorboard_log: tensorboard directory, or ``None``.
+    :param progress_bar: show SB3's progress bar.
+    :param eval_freq: evaluate every this many learner steps (per env) and keep the best model; 0 off.
+    :param eval_episodes: episodes per evaluation.
+    :param checkpoint_freq: save a checkpoint every this many learner steps (per env); 0 off.
+    :param out: output directory of the stage.
+    :param device: torch device.
+    :param verbose: SB3 verbosity.
+    """
+
+    seed: int = 0
+    preset: str = "fast"
+    total_timesteps: int | None = None
+    n_envs: int = 1
+    tensorboard_log: str | None = None
+    progress_bar: bool = False
+    eval_freq: int = 0
+    eval_episodes: int = 10
+    checkpoint_freq: int = 0
+    out: str = "runs/default"
+    device: str = "cpu"
+    verbose: int = 1
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def argument_parser(description: str) -> argparse.ArgumentParser:
+    """The parser of :class:`TrainArgs`' options."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--preset", choices=PRESETS, default="fast")
+    p.add_argument("--total-timesteps", type=int, default=None)
+    p.add_argument("--n-envs", type=int, default=1)
+    p.add_argument("--tensorboard-log", default=None)
+    p.add_argument("--progress-bar", action="store_true")
+    p.add_argument("--eval-freq", type=int, default=0)
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--checkpoint-freq", type=int, default=0)
+    p.add_argument("--out", default=None)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--verbose", type=int, default=1)
+    return p
+
+
+def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:
+    """:class:`TrainArgs` from parsed options (unknown extras go to ``extra``)."""
+    known = {f for f in TrainArgs.__dataclass_fields__ if f != "extra"}
+    values = {k: v for k, v in vars(namespace).items() if k in known}
+    extra = {k: v for k, v in vars(namespace).items() if k not in known}
+    if values.get("out") is None:
+        values["out"] = default_out
+    args = TrainArgs(**values, extra=extra)
+    if args.n_envs < 1:
+        raise ValueError(f"--n-envs must be >= 1, got {args.n_envs}")
+    if args.total_timesteps is not None and args.total_timesteps < 1:
+        raise ValueError(f"--total-timesteps must be >= 1, got {args.total_timesteps}")
+    return args
+
+
+def load_preset(preset: str) -> dict[str, Any]:
+    """The parsed preset file (sections ``env``, ``car_following``, ``gap_adjustment``, ``decision``)."""
+    path = HYPERPARAMS / f"{preset}.yml"
+    if not path.is_file():
+        raise ValueError(f"unknown preset {preset!r}: {path} does not exist (choose from {PRESETS})")
+    data = yaml.safe_load(path.read_text())
+    for section in ("env", *STAGES):
+        if section not in data:
+            raise ValueError(f"preset {path} has no section {section!r}")
+    return data
+
+
+def stage_settings(
+    preset: str, stage: str, algorithm: str = "QuadraticQ"
+) -> tuple[dict[str, Any], dict[str, Any], int]:
+    """(env config, learner kwargs, total timesteps) of one stage of a preset.
+
+    :param algorithm: the learner: a stage's ``algo`` section is for its default learner (QuadraticQ
+        for the modules, DQN for the decision), a ``td3`` section holds TD3's kwargs for the
+        baseline that swaps TD3 in for QuadraticQ.
+    """
+    data = load_preset(preset)
+    section = copy.deepcopy(data[stage])
+    env_config = {**copy.deepcopy(data["env"]), **section.get("env", {})}
+    key = "td3" if algorithm == "TD3" else "algo"
+    if key not in section:
+        raise ValueError(f"preset {preset!r}, stage {stage!r} has no {key!r} section for {algorithm}")
+    algo = section[key]
+    # The learner's discount is the env's: the decision env sums macro-step rewards with it.
+    if "gamma" in algo:
+        env_config["gamma"] = algo["gamma"]
+    return env_config, algo, int(section["total_timesteps"])
+
+
+def setup_torch(seed: int) -> None:
+    """One torch thread (2-core machines: more made small runs erratic) and all seeds set."""
+    th.set_num_threads(1)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    set_random_seed(seed)
+
+
+def make_vec_env(
+    env_fn: Callable[[int], gym.Env], n_envs: int, seed: int, monitor_dir: Path | None
+) -> VecEnv:
+    """``n_envs`` monitored envs seeded ``1000 seed + i`` (``SubprocVecEnv`` when ``n_envs`` > 1).
+
+    :param env_fn: builds one env given its index (must be picklable for subprocesses).
+    """
+    if monitor_dir is not None:
+        monitor_dir.mkdir(parents=True, exist_ok=True)
+
+    def thunk(i: int) -> Callable[[], gym.Env]:
+        def make() -> gym.Env:
+            th.set_num_threads(1)
+            env = env_fn(i)
+            env = Monitor(env, str(monitor_dir / str(i)) if monitor_dir is not None else None)
+            env.reset(seed=1000 * seed + i)
+            env.action_space.seed(1000 * seed + i)
+            return env
+
+        return make
+
+    fns = [thunk(i) for i in range(n_envs)]
+    vec: VecEnv = SubprocVecEnv(fns, start_method="spawn") if n_envs > 1 else DummyVecEnv(fns)
+    vec.seed(1000 * seed)
+    return vec
+
+
+class EpisodeLogCallback(BaseCallback):
+    """Writes ``episodes.csv``: learner step, episode return and length, for Fig. 6."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+    def _on_training_start(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = self.path.open("w", buffering=1)
+        self._file.write("timesteps,episode_return,episode_length\n")
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            episode = info.get("episode")
+            if episode is not None:
+                self._file.write(f"{self.num_timesteps},{episode['r']:.6g},{episode['l']}\n")
+        return True
+
+    def _on_training_end(self) -> None:
+        self._file.close()
+
+
+class LossLogCallback(BaseCallback):
+    """Writes ``losses.csv``: learner step and the last ``train/loss``, for Fig. 6."""
+
+    def __init__(self, path: Path, every: int = 100) -> None:
+        super().__init__()
+        self.path = path
+        self.every = every
+
+    def _on_training_start(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = self.path.open("w", buffering=1)
+        self._file.write("timesteps,loss\n")
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.every == 0:
+            loss = self.model.logger.name_to_value.get("train/loss")
+            if loss is not None:
+                self._file.write(f"{self.num_timesteps},{loss:.6g}\n")
+        return True
+
+    def _on_training_end(self) -> None:
+        self._file.close()
+
+
+def callbacks(args: TrainArgs, out: Path, eval_env_fn: Callable[[], gym.Env] | None) -> CallbackList:
+    """Fig. 6 logs, plus evaluation (best model kept) and checkpoints when asked for."""
+    items: list[BaseCallback] = [
+        EpisodeLogCallback(out / "logs" / "episodes.csv"),
+        LossLogCallback(out / "logs" / "losses.csv"),
+    ]
+    if args.eval_freq > 0 and eval_env_fn is not None:
+        eval_env = Monitor(eval_env_fn())
+        eval_env.reset(seed=1000 * args.seed + EVAL_SEED_OFFSET)
+        items.append(
+            EvalCallback(
+                eval_env,
+                n_eval_episodes=args.eval_episodes,
+                eval_freq=args.eval_freq,
+                best_model_save_path=str(out / "best"),
+                log_path=str(out / "eval"),
+                deterministic=True,
+                verbose=0,
+            )
+        )
+    if args.checkpoint_freq > 0:
+        items.append(CheckpointCallback(save_freq=args.checkpoint_freq, save_path=str(out / "checkpoints")))
+    return CallbackList(items)
+
+
+def configure_logger(model: BaseAlgorithm, args: TrainArgs, out: Path, name: str) -> None:
+    """stdout + ``progress.csv`` (+ tensorboard) for the model."""
+    formats = ["csv"] + (["stdout"] if args.verbose > 0 else [])
+    folder = out / "logs"
+    if args.tensorboard_log:
+        formats.append("tensorboard")
+        folder_tb = Path(args.tensorboard_log) / name
+        folder_tb.mkdir(parents=True, exist_ok=True)
+        logger = configure(str(folder), formats[:-1])
+        tb = configure(str(folder_tb), ["tensorboard"])
+        logger.output_formats.extend(tb.output_formats)
+    else:
+        logger = configure(str(folder), formats)
+    model.set_logger(logger)
+
+
+def write_run_record(out: Path, args: TrainArgs, record: dict[str, Any]) -> None:
+    """``run.json``: the arguments and what the stage produced."""
+    out.mkdir(parents=True, exist_ok=True)
+    data = {"args": asdict(args), **record}
+    (out / "run.json").write_text(json.dumps(data, indent=2, default=str) + "\n")
+
+
+class Timer:
+    """Wall-clock seconds of a block."""
+
+    def __enter__(self) -> Timer:
+        self.start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.seconds = time.perf_counter() - self.start
