@@ -29,7 +29,7 @@ pytest: venv
 test: lint typecheck pytest
 
 demo: venv
-	$(PY) -m evaluate.demo
+	$(PY) -m highway_lc_hrl.demo
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

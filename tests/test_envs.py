@@ -92,7 +92,10 @@ def test_info_at_reset(env_id: str) -> None:
 def test_crash_terminates() -> None:
     env = gym.make(
         "highway_lc_hrl:car-following-v0",
-        config={"initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 40.0}},
+        config={
+            "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 40.0},
+            "safety_guard": None,
+        },
     )
     env.reset(seed=0)
     for _ in range(100):
@@ -150,7 +153,9 @@ def test_bad_actions_raise(env_id: str, action: object, match: str) -> None:
 
 
 def test_action_bounds_from_config() -> None:
-    env = gym.make("highway_lc_hrl:car-following-v0", config={"acceleration_range": [-3.0, 2.0]})
+    env = gym.make(
+        "highway_lc_hrl:car-following-v0", config={"acceleration_range": [-3.0, 2.0], "safety_guard": None}
+    )
     assert env.action_space.low[0] == -3.0 and env.action_space.high[0] == 2.0
     env.reset(seed=0)
     env.step(np.array([2.0], dtype=np.float32))

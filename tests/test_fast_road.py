@@ -55,6 +55,7 @@ def test_collisions_reproduce_stock(vehicles_count: int) -> None:
     config = {
         "vehicles_count": vehicles_count,
         "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0},
+        "safety_guard": None,
     }
     accelerations = np.full(80, 3.0)
     fast = _run_env(CarFollowingEnv, config, 0, 80, accelerations)

@@ -43,9 +43,15 @@ from highway_lc_hrl.metrics import (
 )
 from highway_lc_hrl.vehicle.telemetry import moving_average_jerk as telemetry_moving_average_jerk
 
-CRASH = {"initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0}}
+#: A rear-end crash (the safety guard, which would prevent it, is off).
+CRASH = {
+    "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0},
+    "safety_guard": None,
+}
 #: A wide, safe target gap at one common speed: the lane change starts after the first control step.
+#: (The safety guard is off so that the commanded acceleration is the applied one.)
 SAFE_GAP = {
+    "safety_guard": None,
     "initial_condition": {
         "ego_speed": 25.0,
         "leader_speed": 25.0,
@@ -54,7 +60,7 @@ SAFE_GAP = {
         "target_follower_speed": 25.0,
         "gap_length": 90.0,
         "gap_offset": 0.0,
-    }
+    },
 }
 
 
@@ -448,6 +454,7 @@ def test_real_lane_change_against_the_ego_telemetry() -> None:
 def test_aborted_then_completed_lane_change() -> None:
     config = {
         "vehicles_count": 3,
+        "safety_guard": None,  # the policy rushes at the target leader on purpose
         "initial_condition": {
             "ego_speed": 10.0,
             "leader_speed": 10.0,

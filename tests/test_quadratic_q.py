@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.envs import IdentityEnv, IdentityEnvBox
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import KVWriter, Logger
@@ -79,6 +80,24 @@ class _RecordingWriter(KVWriter):
 
     def keys(self) -> set[str]:
         return {key for record in self.records for key in record}
+
+
+class _CountingCallback(BaseCallback):
+    """Counts ``on_step`` calls and records the training start and end."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.steps, self.started, self.ended = 0, False, False
+
+    def _on_training_start(self) -> None:
+        self.started = True
+
+    def _on_step(self) -> bool:
+        self.steps += 1
+        return True
+
+    def _on_training_end(self) -> None:
+        self.ended = True
 
 
 def _params(model: QuadraticQ) -> dict[str, th.Tensor]:
@@ -205,8 +224,10 @@ def test_run(n_envs: int, noise: bool) -> None:
     model = QuadraticQ("MlpPolicy", env, action_noise=action_noise, seed=0, **TINY)
     writer = _RecordingWriter()
     model.set_logger(Logger(folder=None, output_formats=[writer]))
-    model.learn(200, log_interval=1)
+    calls = _CountingCallback()
+    model.learn(200, log_interval=1, callback=calls)
     assert model.num_timesteps == 200
+    assert calls.steps == 200 // n_envs and calls.started and calls.ended
     assert model._n_updates > 0
     expected = {
         "train/loss",
@@ -226,6 +247,7 @@ def test_run(n_envs: int, noise: bool) -> None:
     assert all(np.isfinite(losses))
 
 
+@pytest.mark.filterwarnings("ignore::tqdm.TqdmExperimentalWarning")
 def test_tensorboard_progress_bar_and_huber(tmp_path: Path) -> None:
     model = QuadraticQ(
         "MlpPolicy", IdentityEnvBox(ep_length=20), loss="huber", tensorboard_log=str(tmp_path), seed=0, **TINY
@@ -291,22 +313,22 @@ def test_wrong_observation_shape_is_rejected() -> None:
 
 def test_epsilon_is_absolute_and_survives_save_load(tmp_path: Path) -> None:
     def expected(steps: int) -> float:
-        return 1.0 - 0.9 * min(steps, 1000) / 1000
+        return 1.0 - 0.9 * min(steps, 400) / 400
 
-    model = QuadraticQ("MlpPolicy", IdentityEnvBox(ep_length=20), exploration_steps=1000, seed=0, **TINY)
+    model = QuadraticQ("MlpPolicy", IdentityEnvBox(ep_length=20), exploration_steps=400, seed=0, **TINY)
     assert model.exploration_rate == 1.0
-    model.learn(300)
-    # Independent of learn(total_timesteps): 300 steps of a 1000-step schedule, not the end of it.
-    assert model.exploration_rate == pytest.approx(expected(300))
+    model.learn(120)
+    # Independent of learn(total_timesteps): 120 steps into a 400-step schedule, not the end of it.
+    assert model.exploration_rate == pytest.approx(expected(120))
     model.save(tmp_path / "m.zip")
     loaded = QuadraticQ.load(tmp_path / "m.zip", env=IdentityEnvBox(ep_length=20))
-    assert loaded.exploration_rate == pytest.approx(expected(300)) and loaded.num_timesteps == 300
-    loaded.learn(400, reset_num_timesteps=False)
-    assert loaded.num_timesteps == 700 and loaded.exploration_rate == pytest.approx(expected(700))
-    loaded.learn(400, reset_num_timesteps=False)
+    assert loaded.exploration_rate == pytest.approx(expected(120)) and loaded.num_timesteps == 120
+    loaded.learn(150, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 270 and loaded.exploration_rate == pytest.approx(expected(270))
+    loaded.learn(200, reset_num_timesteps=False)
     assert loaded.exploration_rate == pytest.approx(0.1)
-    loaded.learn(100)  # reset_num_timesteps=True restarts the schedule with the step count
-    assert loaded.exploration_rate == pytest.approx(expected(100))
+    loaded.learn(50)  # reset_num_timesteps=True restarts the schedule with the step count
+    assert loaded.exploration_rate == pytest.approx(expected(50))
 
 
 def test_save_load_and_set_parameters(tmp_path: Path) -> None:
@@ -339,19 +361,63 @@ def _seeded_run(seed: int) -> tuple[dict[str, th.Tensor], list[float]]:
     model = QuadraticQ(
         "MlpPolicy", env, seed=seed, action_noise=NormalActionNoise(np.zeros(1), np.ones(1) * 0.1), **TINY
     )
-    model.learn(400)
+    model.learn(300)
     return _params(model), env.get_episode_rewards()
 
 
 def test_same_seed_gives_identical_runs() -> None:
     params_1, curve_1 = _seeded_run(7)
     params_2, curve_2 = _seeded_run(7)
-    assert len(curve_1) == 20
+    assert len(curve_1) == 15
     assert curve_1 == curve_2
     _assert_same_params(params_1, params_2)
     params_3, curve_3 = _seeded_run(8)
     assert curve_3 != curve_1
     assert any(not th.equal(params_1[k], params_3[k]) for k in params_1)
+
+
+@pytest.mark.parametrize(
+    ("done", "truncated", "bootstraps"), [(False, False, True), (True, False, False), (True, True, True)]
+)
+def test_td_target_is_closed_form(done: bool, truncated: bool, bootstraps: bool) -> None:
+    """One fresh-model update: Q(s, a) = -1e-3 (0 - a)^2 - 60, target r + gamma (1 - done) C_target(s')."""
+    model = QuadraticQ("MlpPolicy", IdentityEnvBox(), gamma=0.9, buffer_size=10, seed=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    assert model.replay_buffer is not None
+    info = {"TimeLimit.truncated": True} if truncated else {}
+    model.replay_buffer.add(
+        np.array([[0.2]]), np.array([[0.5]]), np.array([[0.4]]), np.array([1.5]), np.array([done]), [info]
+    )
+    model.train(gradient_steps=1, batch_size=1)
+    q = -1e-3 * 0.4**2 - 60.0
+    target = 1.5 + (0.9 * -60.0 if bootstraps else 0.0)
+    assert model.logger.name_to_value["train/loss"] == pytest.approx((q - target) ** 2, rel=1e-5)
+
+
+@pytest.mark.parametrize(("eps", "sigma"), [(0.0, None), (0.0, 10.0), (1.0, None)])
+def test_collected_actions(eps: float, sigma: float | None) -> None:
+    """Greedy B = 0 (no updates), plus clipped noise, or uniform random actions, stored in [-1, 1]."""
+    noise = NormalActionNoise(np.zeros(1), sigma * np.ones(1)) if sigma else None
+    model = QuadraticQ(
+        "MlpPolicy",
+        "Pendulum-v1",
+        learning_starts=0,
+        gradient_steps=0,
+        exploration_initial_eps=eps,
+        exploration_final_eps=eps,
+        action_noise=noise,
+        seed=0,
+    )
+    model.learn(200)
+    assert model.replay_buffer is not None
+    stored = model.replay_buffer.actions[:200, 0, 0]
+    if eps == 0.0 and sigma is None:
+        assert np.all(stored == 0.0)
+    elif sigma is not None:  # N(0, 10) clipped into the box: most actions on its faces
+        assert np.all(np.abs(stored) <= 1.0) and np.mean(np.abs(stored) == 1.0) > 0.8
+    else:  # uniform on [-1, 1]: mean 0, std 1/sqrt(3)
+        assert np.all(np.abs(stored) < 1.0)
+        assert abs(stored.mean()) < 0.15 and stored.std() == pytest.approx(3**-0.5, abs=0.06)
 
 
 def test_target_network_updates() -> None:
@@ -404,6 +470,7 @@ def test_unbounded_box_is_rejected() -> None:
         ("exploration_final_eps", -0.1),
         ("exploration_steps", 0),
         ("exploration_steps", -300),
+        ("exploration_steps", 1.5),
         ("target_update_interval", 0),
         ("gradient_steps", -2),
         ("max_grad_norm", 0.0),
@@ -413,6 +480,12 @@ def test_unbounded_box_is_rejected() -> None:
 def test_bad_hyperparameters_name_the_problem(name: str, value: Any) -> None:
     with pytest.raises(ValueError, match=rf"{name} must be .*got {value!r}"):
         QuadraticQ("MlpPolicy", "Pendulum-v1", **{name: value})
+
+
+def test_integral_floats_are_accepted_as_counts() -> None:
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1", buffer_size=5e3, exploration_steps=3e5)  # yaml !!float
+    assert model.buffer_size == 5000 and isinstance(model.buffer_size, int)
+    assert model.exploration_steps == 300_000 and isinstance(model.exploration_steps, int)
 
 
 @pytest.mark.parametrize(

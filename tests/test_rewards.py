@@ -50,6 +50,12 @@ def test_car_following_eq8_to_10() -> None:
     assert R.car_following_reward(100.0, 100.0, 25.0, 25.0, (1.0, 1.0))[2] == 0.0
 
 
+def test_comfort_term() -> None:
+    # -w_a a^2 - w_j (a - a_prev)^2 = -0.1*4 - 0.5*9
+    assert R.comfort_reward(2.0, -1.0, (0.1, 0.5)) == pytest.approx(-4.9)
+    assert R.comfort_reward(0.0, 0.0, (1.0, 1.0)) == 0.0
+
+
 def test_gap_adjustment_eq11_to_13() -> None:
     # min(dx_leader, dx_target) = 30; dx_follow = 10 -> r_dis = -0.1 * 20
     # min(v_leader, v_target) = 20 -> R_dv = -0.5 * |24 - 20|
@@ -97,14 +103,22 @@ def test_env_reward_terms_follow_the_functions() -> None:
 
 def test_gap_env_returns_r_a_and_collision_penalty_once() -> None:
     env = GapAdjustmentEnv(
-        config={"initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 40.0}}
+        config={
+            "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 40.0},
+            "safety_guard": None,
+        }
     )
     env.reset(seed=0)
     penalties = []
+    previous = 0.0
     for _ in range(100):
         _, reward, terminated, _, info = env.step(np.array([5.0], dtype=np.float32))
+        terms = info["rewards"]
+        w_a, w_j = env.config["comfort_reward_weights"]
+        assert terms["comfort"] == pytest.approx(-w_a * 25.0 - w_j * (5.0 - previous) ** 2)
+        previous = 5.0
         assert reward == pytest.approx(
-            info["rewards"]["gap_adjustment"] + info["rewards"]["collision"] + info["rewards"]["lane_change"]
+            terms["gap_adjustment"] + terms["comfort"] + terms["collision"] + terms["lane_change"]
         )
         penalties.append(info["rewards"]["collision"])
         if terminated:

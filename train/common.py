@@ -29,7 +29,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
-PRESETS = ("fast", "paper")
+PRESETS = ("fast", "paper", "exp_b1", "exp_b2", "exp_c1", "exp_c2")
 STAGES = ("car_following", "gap_adjustment", "decision")
 EVAL_SEED_OFFSET = 999
 

@@ -5,7 +5,8 @@
 Section IV.B: "We first train the longitudinal adjustment module under car-following and
 lane-changing situations, and then train the decision-making layer while holding the parameter in
 the controller layer fixed." Writes ``<out>/car_following``, ``<out>/gap_adjustment``,
-``<out>/decision`` (each with its logs) and the agent bundle ``<out>/bundle``; ``--install`` copies
+``<out>/decision`` (each with its logs) and the agent bundle ``<out>/bundle`` (with a copy of the
+logs under ``logs/<stage>/``); ``--install`` copies
 the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is how the shipped
 pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget to that many
 steps each (for quick runs).
@@ -13,7 +14,9 @@ steps each (for quick runs).
 
 from __future__ import annotations
 
+import multiprocessing
 import shutil
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,9 +24,15 @@ from stable_baselines3 import DQN
 
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.agent import ALGORITHMS
-from train.common import Timer, args_from, argument_parser, stage_settings
+from train.common import Timer, TrainArgs, args_from, argument_parser, stage_settings
 from train.decision import train_decision
 from train.longitudinal import train_module
+
+
+def _timed_module(stage: str, env_id: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
+    with Timer() as timer:
+        path = train_module(stage, env_id, args, algorithm)
+    return path, round(timer.seconds, 1)
 
 
 def main() -> None:
@@ -40,20 +49,31 @@ def main() -> None:
     parser.add_argument(
         "--install-name", default=None, help="name of the installed bundle (default hrl-v0, td3-v0)"
     )
+    parser.add_argument(
+        "--parallel", action="store_true", help="train the two modules at once, in two processes (2 cores)"
+    )
     ns = parser.parse_args()
     args = args_from(ns, default_out="runs/pipeline")
     out = Path(args.out)
     seconds: dict[str, float] = {}
     steps: dict[str, int] = {}
 
-    # 1-2. The adjustment modules (independent of each other).
-    paths = {}
-    for stage, env_id in (("car_following", "car-following-v0"), ("gap_adjustment", "gap-adjustment-v0")):
-        with Timer() as timer:
-            paths[stage] = train_module(
-                stage, env_id, replace(args, out=str(out / stage)), ns.module_algorithm
-            )
-        seconds[stage] = round(timer.seconds, 1)
+    # 1-2. The adjustment modules, independent of each other: in two processes with --parallel.
+    paths: dict[str, Path] = {}
+    jobs = [
+        (stage, env_id, replace(args, out=str(out / stage)), ns.module_algorithm)
+        for stage, env_id in (("car_following", "car-following-v0"), ("gap_adjustment", "gap-adjustment-v0"))
+    ]
+    if ns.parallel:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+            futures = {job[0]: pool.submit(_timed_module, *job) for job in jobs}
+            for stage, future in futures.items():
+                paths[stage], seconds[stage] = future.result()
+    else:
+        for job in jobs:
+            paths[job[0]], seconds[job[0]] = _timed_module(*job)
+    for stage, _, _, _ in jobs:
         steps[stage] = args.total_timesteps or stage_settings(args.preset, stage)[2]
 
     # 3. The decision layer over the frozen modules.
@@ -79,7 +99,8 @@ def main() -> None:
             "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
             + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
             + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
-            + (f" --module-algorithm {ns.module_algorithm}" if ns.module_algorithm != "QuadraticQ" else ""),
+            + (f" --module-algorithm {ns.module_algorithm}" if ns.module_algorithm != "QuadraticQ" else "")
+            + (" --parallel" if ns.parallel else ""),
             "module_algorithm": ns.module_algorithm,
             "seed": args.seed,
             "preset": args.preset,
@@ -88,6 +109,13 @@ def main() -> None:
         },
     )
     bundle = agent.save(out / "bundle")
+    # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
+    for stage in ("car_following", "gap_adjustment", "decision"):
+        for name in ("episodes.csv", "losses.csv", "progress.csv"):
+            source = out / stage / "logs" / name
+            if source.is_file():
+                (bundle / "logs" / stage).mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, bundle / "logs" / stage / name)
     print(f"bundle written to {bundle}; stage times [s]: {seconds}")
     if ns.install:
         default_name = "hrl-v0" if ns.module_algorithm == "QuadraticQ" else "td3-v0"

@@ -131,12 +131,17 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.lane_change_completed = False
         self.lane_change_aborts = 0
         self.abort_reasons: list[str] = []
+        self.guard_active = False
+        self.guard_interventions = 0
         self.lane_change_start_step: int | None = None
         self.lane_change_end_step: int | None = None
         self._completed_now = False
         self._crashed_before = False
+        self._previous_acceleration = 0.0
         self._nominal_duration = float(self.vehicle.planned_lane_change_duration(self.target_lane_index))
         self._measure()
+        if self.events:
+            self._process_events()
 
     def _create_road(self, scenario: Scenario) -> None:
         perception = float(self.config["observation"]["perception_distance"])
@@ -231,7 +236,8 @@ class LaneChangeBaseEnv(AbstractEnv):
             self.events["gap_closing"] = {"state": "pending", "vehicle": None}
 
     def _process_events(self) -> None:
-        """Start or stop the scripted behaviours due at the current time (before a control step)."""
+        """Start or stop the scripted behaviours due now (after reset and after each control step,
+        so they act from the next control step on)."""
         t = self.time
         brake = self.events.get("leader_brake")
         if brake is not None and self.leader is not None:
@@ -374,13 +380,20 @@ class LaneChangeBaseEnv(AbstractEnv):
     def _control_step(self, parsed: ParsedAction) -> None:
         """Advance one control step with a validated action."""
         self._crashed_before = bool(self.vehicle.crashed)
+        self._previous_acceleration = float(self.vehicle.acceleration_command)
         self._completed_now = False
-        if self.events:
-            self._process_events()
         if parsed.decision is not None:
             self._apply_decision(parsed.decision)
+        self.guard_active = False
         if parsed.acceleration is not None:
-            self.vehicle.act({"acceleration": parsed.acceleration})
+            acceleration = parsed.acceleration
+            if self.config["safety_guard"] is not None:
+                bound = self.guard_bound()
+                if acceleration > bound:
+                    acceleration = bound
+                    self.guard_active = True
+                    self.guard_interventions += 1
+            self.vehicle.act({"acceleration": acceleration})
         frames = int(self.config["simulation_frequency"]) // int(self.config["policy_frequency"])
         dt = 1.0 / float(self.config["simulation_frequency"])
         for frame in range(frames):
@@ -396,6 +409,8 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._update_phase()
         if self._completed_now:
             self._measure()
+        if self.events:
+            self._process_events()
 
     def _apply_decision(self, decision: int) -> None:
         """Move the phase with the decision layer's output.
@@ -434,6 +449,43 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.lane_change_aborts += 1
         self.abort_reasons.append(reason)
 
+    # ------------------------------------------------------------------ the longitudinal guard
+    def guard_bound(self) -> float:
+        """Upper bound [m/s^2] the safety guard puts on the ego's acceleration command.
+
+        Beyond the paper (config ``safety_guard``, on by default; ``None`` turns it off): an
+        adaptive-cruise-style layer under the learned modules, as every automated vehicle has. The
+        bound is the Intelligent Driver Model's acceleration with an unbounded desired speed,
+        ``a_max (1 - (s*/s)^2)``, ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the
+        bumper-to-bumper gap, ``dv`` the closing speed, ``a_max`` the action box's upper bound),
+        towards the front vehicle of the ego's lane and, while a lane change or an abort runs, of
+        both lanes involved. Far from any vehicle it is ``a_max`` (no constraint); it never goes
+        below the action box's lower bound. Interventions are counted in
+        ``info["guard_interventions"]``.
+        """
+        guard = self.config["safety_guard"]
+        low, high = (float(v) for v in self.config["acceleration_range"])
+        ego = self.vehicle
+        lanes = {self.leader_lane_index}
+        if self.phase in ("executing", "aborting"):
+            lanes |= {self.ego_lane_index, self.target_lane_index}
+        v = float(ego.speed)
+        t_headway = float(guard["time_headway"])
+        s0 = float(guard["minimum_gap"])
+        b = float(guard["comfort_deceleration"])
+        bound = high
+        for lane_index in lanes:
+            front, _ = self.road.neighbour_vehicles(ego, lane_index)
+            if front is None:
+                continue
+            gap = self._longitudinal(lane_index, front) - self._longitudinal(lane_index, ego)
+            gap -= (float(ego.LENGTH) + float(front.LENGTH)) / 2
+            closing = v - float(front.speed)
+            s_star = s0 + max(0.0, v * t_headway + v * closing / (2.0 * math.sqrt(high * b)))
+            a = low if gap <= 0 else high * (1.0 - (s_star / gap) ** 2)
+            bound = min(bound, max(a, low))
+        return bound
+
     # ------------------------------------------------------------------ execution rules
     @property
     def manoeuvre_duration(self) -> float:
@@ -451,15 +503,19 @@ class LaneChangeBaseEnv(AbstractEnv):
         """Whether the target gap admits the lane change now (the start rule, from eq. (5)-(6)).
 
         For each pair of vehicles that shares a lane during the manoeuvre (ego behind the target
-        leader, target follower behind the ego, ego behind its leader), the clearance c (bumper to
-        bumper) and its constant-speed prediction over the manoeuvre duration t must both be at least
-        ``d_0 + tau * v_rear``: the minimum distance plus the reaction-time distance of eq. (5).
-        For the leader in the lane being left only ``d_0`` is required, over the first half of t.
-        Absent (or unperceived) vehicles impose nothing.
+        leader, target follower behind the ego), the clearance c (bumper to bumper) and its
+        constant-speed prediction over the manoeuvre duration t (eq. (5)'s t) must both be at least
+        ``d_0 + tau_g * v_rear``: eq. (5)'s minimum distance d_0 plus a time gap ``tau_g``
+        (``lane_change_time_gap``, 0.6 s). For the leader in the lane being left only ``d_0`` is
+        required, over the first half of t. Absent (or unperceived) vehicles impose nothing.
+
+        ``tau_g`` is not eq. (5)'s reaction time tau (1 s): the IDM traffic keeps 1.5 s headways, so
+        with 1 s required on both sides no gap between two IDM vehicles at equilibrium could ever
+        take the ego; with 0.6 s such a gap admits it from about 25 m/s on.
         """
         m = self.measurements
         length = float(self.vehicle.LENGTH)
-        tau = float(self.config["reaction_time"])
+        tau = float(self.config["lane_change_time_gap"])
         d0 = float(self.config["minimum_distance"])
         t = self.manoeuvre_duration
 
@@ -556,6 +612,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             "weights": c["decision_reward_weights"],
         }
         crashed_now = bool(self.vehicle.crashed) and not self._crashed_before
+        comfort = rewards.comfort_reward(m.a_ego, self._previous_acceleration, c["comfort_reward_weights"])
         return {
             "car_following_distance": cf_dis,  # eq. (8)
             "car_following_speed": cf_dv,  # eq. (9)
@@ -567,6 +624,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             "desired_target_distance": d_target,  # eq. (5)
             "decision_not_now": rewards.decision_reward(0, **common),  # eq. (4), a_I = 0
             "decision_now": rewards.decision_reward(1, **common),  # eq. (4), a_I = 1
+            "comfort": comfort,  # not in the paper, see rewards.comfort_reward
             "collision": float(c["collision_reward"]) if crashed_now else 0.0,
             "lane_change": float(c["lane_change_reward"]) if self._completed_now else 0.0,
         }
@@ -609,6 +667,8 @@ class LaneChangeBaseEnv(AbstractEnv):
             "lane_change_phase": self.phase,
             "lane_change_aborts": self.lane_change_aborts,
             "lane_change_abort_reasons": list(self.abort_reasons),
+            "guard_active": self.guard_active,
+            "guard_interventions": self.guard_interventions,
             "decision": self.decision,
             "reached_end": self.reached_end,
             "control_step": self.control_steps,

@@ -11,11 +11,12 @@ from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 
 class CarFollowingEnv(LaneChangeBaseEnv):
     """Car-following module's task: action ``Box(1)`` acceleration [m/s^2]; reward
-    ``R_C = R_dis + R_dv`` (+ ``collision_reward`` on a crash). The ego never changes lane."""
+    ``R_C = R_dis + R_dv`` (+ the comfort term, + ``collision_reward`` on a crash). The ego never
+    changes lane."""
 
     ACTION_TYPE = AccelerationAction
     INITIAL_PHASE: ClassVar[str] = "following"
     ENDS_ON_LANE_CHANGE: ClassVar[bool] = False
 
     def _task_reward(self, terms: Mapping[str, float]) -> float:
-        return terms["car_following"] + terms["collision"]
+        return terms["car_following"] + terms["comfort"] + terms["collision"]

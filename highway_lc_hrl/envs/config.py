@@ -56,9 +56,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "vehicles_count": 8,  # surrounding vehicles: leader, target leader, target follower and others
     "initial_speed_range": [75.0 * KMH, 136.0 * KMH],  # [m/s] every vehicle's initial speed
     "entry_delay_range": [0.1, 7.0],  # [s] t_e: the ego enters t_e after its leader
-    "gap_length_range": [25.0, 90.0],  # [m] target follower to target leader, centre to centre
+    "gap_length_range": [40.0, 120.0],  # [m] target follower to target leader, centre to centre
     "gap_offset_range": [-30.0, 30.0],  # [m] centre of the target gap relative to the ego
-    "traffic_headway_range": [1.0, 3.0],  # [s] time headway between other traffic vehicles
+    "traffic_headway_range": [1.5, 4.0],  # [s] time headway between other traffic vehicles
     "feasibility_deceleration": 4.0,  # [m/s^2] initial gaps admit braking to the leader's speed
     "initial_condition": None,  # optional dict fixing parts of the initial state (see presets)
     # --- stress events (None: off); see highway_lc_hrl.envs.scenarios for the presets
@@ -73,6 +73,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "decision_period": 10,  # [control steps] between two decisions of the decision layer
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
+    "lane_change_time_gap": 0.6,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
+    "safety_guard": {"time_headway": 1.0, "minimum_gap": 2.0, "comfort_deceleration": 3.0},  # or None
     # --- desired distances, eq. (5)-(6)
     "reaction_time": 1.0,  # [s] tau
     "braking_deceleration": 5.0,  # [m/s^2] a in eq. (6): the stopping-distance term v^2 / (2a)
@@ -82,8 +84,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "car_following_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (8)-(9)
     "gap_adjustment_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (11)-(12)
     "decision_reward_weights": [0.02, 0.1, 0.02, 0.1],  # (w1, w2, w3, w4), eq. (4)
+    "comfort_reward_weights": [0.01, 0.02],  # (w_a, w_j): -w_a a^2 - w_j (a - a_prev)^2 (not in eq. 10/13)
     "collision_reward": -100.0,  # added on the step of a collision (not in the paper)
-    "lane_change_reward": 0.0,  # added on the step the lane change completes (not in the paper)
+    "lane_change_reward": 100.0,  # added on the step the lane change completes (not in the paper)
     "gamma": 0.99,  # discount of the decision env's macro step; must equal the learner's gamma
     # --- simulation and logging
     "fast_simulation": True,  # FastRoad; False builds highway-env's stock Road
@@ -106,6 +109,11 @@ EVENT_KEYS: dict[str, dict[str, str]] = {
         "time_range": "[min, max] time [s] at which the far-lane vehicle starts its lane change",
         "offset_range": "[min, max] position of that vehicle relative to the gap centre [m]",
     },
+    "safety_guard": {
+        "time_headway": "desired time headway T of the guard's IDM bound [s], > 0",
+        "minimum_gap": "jam distance s_0 of the guard's IDM bound, bumper to bumper [m], > 0",
+        "comfort_deceleration": "comfortable deceleration b of the guard's IDM bound [m/s^2], > 0",
+    },
 }
 
 #: Keys an ``initial_condition`` dict may fix.
@@ -123,9 +131,11 @@ INITIAL_CONDITION_KEYS = frozenset(
 )
 
 #: The paper's "typical initial condition" (section IV.B, Fig. 7): leader at 35.5 m/s, ego at 17 m/s,
-#: 68 m apart. Merge it into a config: ``config={**TYPICAL_INITIAL_CONDITION}``.
+#: 68 m apart, with only the leader and the target gap on the road (no traffic ahead of the leader
+#: that would make it brake). Merge it into a config: ``config={**TYPICAL_INITIAL_CONDITION}``.
 TYPICAL_INITIAL_CONDITION: dict[str, Any] = {
-    "initial_condition": {"leader_speed": 35.5, "ego_speed": 17.0, "leader_distance": 68.0}
+    "initial_condition": {"leader_speed": 35.5, "ego_speed": 17.0, "leader_distance": 68.0},
+    "vehicles_count": 3,
 }
 
 
@@ -159,6 +169,9 @@ def merge_config(config: dict[str, Any], update: Mapping[str, Any] | None) -> No
                         f"unknown config key 'observation.{sub}'; known keys: {sorted(OBSERVATION_KEYS)}"
                     )
             config["observation"] = {**config["observation"], **copy.deepcopy(dict(value))}
+        elif key == "safety_guard" and isinstance(value, Mapping) and isinstance(config.get(key), Mapping):
+            # merged key by key, like ``observation`` (unknown keys are caught by validate_config)
+            config[key] = {**config[key], **copy.deepcopy(dict(value))}
         elif key == "action":
             if not isinstance(value, Mapping) or set(value) - {"type"}:
                 raise ValueError(f"config 'action' only holds 'type', got {value!r}")
@@ -259,7 +272,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _positive(config, "feasibility_deceleration")
     _validate_initial_condition(config["initial_condition"])
     for event in EVENT_KEYS:
-        _validate_event(config, event)
+        _validate_event(config, event)  # the three stress events and the safety guard
     _positive(config, "duration")
     _boolean(config, "terminate_on_lane_change")
     sim = _integer(config, "simulation_frequency", 1)
@@ -283,6 +296,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     if config["lane_change_duration"] is not None:
         _positive(config, "lane_change_duration")
     _boolean(config, "abort_unsafe_lane_change")
+    _positive(config, "lane_change_time_gap", allow_zero=True)
     _positive(config, "reaction_time", allow_zero=True)
     _positive(config, "braking_deceleration")
     _positive(config, "safety_threshold", allow_zero=True)
@@ -290,6 +304,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _weights(config, "car_following_reward_weights", 2)
     _weights(config, "gap_adjustment_reward_weights", 2)
     _weights(config, "decision_reward_weights", 4)
+    _weights(config, "comfort_reward_weights", 2)
     _number(config, "collision_reward")
     _number(config, "lane_change_reward")
     gamma = _number(config, "gamma")

@@ -11,7 +11,8 @@ from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 
 class GapAdjustmentEnv(LaneChangeBaseEnv):
     """Gap-adjustment module's task: action ``Box(1)`` acceleration [m/s^2]; reward
-    ``R_A = r_dis + R_dv`` (+ ``collision_reward``, + ``lane_change_reward`` on completion).
+    ``R_A = r_dis + R_dv`` (+ the comfort term, + ``collision_reward``, + ``lane_change_reward`` on
+    completion).
 
     The episode starts in the ``adjusting`` phase: the lane change starts by itself as soon as the
     gap is safe (:meth:`~highway_lc_hrl.envs.base.LaneChangeBaseEnv.gap_is_safe`) and is executed by
@@ -23,4 +24,4 @@ class GapAdjustmentEnv(LaneChangeBaseEnv):
     INITIAL_PHASE: ClassVar[str] = "adjusting"
 
     def _task_reward(self, terms: Mapping[str, float]) -> float:
-        return terms["gap_adjustment"] + terms["collision"] + terms["lane_change"]
+        return terms["gap_adjustment"] + terms["comfort"] + terms["collision"] + terms["lane_change"]

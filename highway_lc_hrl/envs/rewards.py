@@ -158,3 +158,20 @@ def gap_adjustment_reward(
     r_dis = gap_distance_reward(dx_leader, dx_target, dx_follow, w_dis)
     r_dv = speed_difference_reward(v_ego, min(v_leader, v_target), w_dv)
     return r_dis, r_dv, r_dis + r_dv
+
+
+def comfort_reward(
+    acceleration: float, previous_acceleration: float, weights: tuple[float, float] | list[float]
+) -> float:
+    """Comfort penalty (not an equation of the paper; its text asks the modules to keep "the
+    acceleration of ego vehicle within a comfortable range"): ``-w_a a^2 - w_j (a - a_prev)^2``.
+
+    The previous command is part of the observation (``a_ego``), so the penalty keeps the task Markov.
+
+    :param acceleration: this step's command a [m/s^2].
+    :param previous_acceleration: the previous step's command [m/s^2].
+    :param weights: (w_a [s^4/m^2], w_j [s^4/m^2]), non-negative.
+    """
+    w_a, w_j = weights
+    change = acceleration - previous_acceleration
+    return -w_a * acceleration * acceleration - w_j * change * change

@@ -224,14 +224,19 @@ class HierarchicalAgent:
         """A ``lane-change-v0`` env with the agent's training config, updated by ``config``."""
         import gymnasium as gym
 
+        from highway_lc_hrl.envs.config import merge_config
+
         merged = copy.deepcopy(self.env_config)
-        merged.update(copy.deepcopy(dict(config or {})))
+        merge_config(merged, config)
         return gym.make("highway_lc_hrl:lane-change-v0", config=merged, render_mode=render_mode)
 
     # ------------------------------------------------------------------ bundles
-    def save(self, directory: str | Path) -> Path:
+    def save(self, directory: str | Path, optimizer_state: bool = False) -> Path:
         """Write the bundle (three model zips + ``manifest.json``) into ``directory``.
 
+        :param optimizer_state: keep the optimisers' moment estimates in the zips (needed only to
+            resume training a part; a bundle is for acting, and without them each QuadraticQ part is
+            about half the size).
         :return: the directory.
         """
         path = Path(directory)
@@ -239,7 +244,16 @@ class HierarchicalAgent:
         parts: dict[str, Any] = {}
         for part, model in zip(PARTS, self._models(), strict=True):
             file = path / f"{part}.zip"
-            model.save(file)
+            optimizers = _optimizers(model)
+            saved = [optimizer.state_dict() for optimizer in optimizers]
+            if not optimizer_state:
+                for optimizer in optimizers:
+                    optimizer.state.clear()
+            try:
+                model.save(file)
+            finally:
+                for optimizer, state in zip(optimizers, saved, strict=True):
+                    optimizer.load_state_dict(state)
             parts[part] = {"file": file.name, "algorithm": _algorithm_name(model), "sha256": _sha256(file)}
         manifest = {
             "format": BUNDLE_FORMAT,
@@ -338,6 +352,16 @@ class HierarchicalAgent:
     def pretrained(cls, name: str = PRETRAINED_NAME, device: str = "cpu") -> HierarchicalAgent:
         """The shipped pretrained agent (``python -m train.pipeline`` made it; see its manifest)."""
         return cls.load(cls.pretrained_path(name), device=device)
+
+
+def _optimizers(model: BaseAlgorithm) -> list[th.optim.Optimizer]:
+    """Every optimiser of an SB3 model (DQN/QuadraticQ: the policy's; TD3/SAC: actor and critic)."""
+    found = []
+    for owner in (model.policy, getattr(model, "actor", None), getattr(model, "critic", None)):
+        optimizer = getattr(owner, "optimizer", None) if owner is not None else None
+        if isinstance(optimizer, th.optim.Optimizer) and all(optimizer is not o for o in found):
+            found.append(optimizer)
+    return found
 
 
 def _jsonable(value: Any) -> Any:

@@ -86,9 +86,10 @@ class LaneKeepingIDMVehicle(IDMVehicle):
     heading: float
     speed: float
     impact: np.ndarray | None
-    #: Scripted acceleration [m/s^2] for stress scenarios (a hard brake, an aggressive follower), or
-    #: ``None``. When set, the command is ``min(override, IDM acceleration)``: the script drives, but
-    #: never past what IDM's own collision avoidance allows.
+    #: Scripted acceleration [m/s^2] for stress scenarios, or ``None``. A negative override (a hard
+    #: brake) gives ``min(override, IDM)``: IDM can only make it harder. A positive one (an aggressive
+    #: driver closing a gap) is applied unless IDM asks for braking harder than
+    #: ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` (2 m/s^2), in which case IDM's command is kept.
     acceleration_override: float | None = None
 
     #: Whether this class still uses the control laws the float fast path reproduces; computed once
@@ -161,8 +162,13 @@ class LaneKeepingIDMVehicle(IDMVehicle):
 
     def _apply_override(self) -> None:
         override = self.acceleration_override
-        if override is not None:
-            self.action["acceleration"] = min(float(override), float(self.action["acceleration"]))
+        if override is None:
+            return
+        idm = float(self.action["acceleration"])
+        if override < 0:
+            self.action["acceleration"] = min(float(override), idm)
+        elif idm >= -self.LANE_CHANGE_MAX_BRAKING_IMPOSED:
+            self.action["acceleration"] = float(override)
 
     def _straight_steering(self, lane: StraightLane, lateral: float) -> float:
         """``ControlledVehicle.steering_control`` on a straight lane, in floats [rad]."""

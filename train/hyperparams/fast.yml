@@ -8,7 +8,7 @@
 env: {}
 
 car_following:
-  total_timesteps: 60000
+  total_timesteps: 80000
   algo:
     learning_rate: 5.0e-4
     buffer_size: 5000
@@ -21,6 +21,7 @@ car_following:
     policy_kwargs:
       net_arch: {a: [150], b: [200, 200], c: [150]}
       initial_c: -60.0
+      optimizer_kwargs: {fused: true}
 
   td3:
     learning_rate: 5.0e-4
@@ -30,15 +31,16 @@ car_following:
     learning_starts: 1000
     action_noise_std: 0.1
     policy_kwargs:
-      net_arch: [200, 200]
+      net_arch: [128, 128]
+      optimizer_kwargs: {fused: true}
 
 gap_adjustment:
-  total_timesteps: 60000
+  total_timesteps: 120000
   algo:
     learning_rate: 5.0e-4
     buffer_size: 5000
     batch_size: 64
-    gamma: 0.95
+    gamma: 0.98
     learning_starts: 1000
     exploration_initial_eps: 1.0
     exploration_final_eps: 0.1
@@ -46,6 +48,7 @@ gap_adjustment:
     policy_kwargs:
       net_arch: {a: [150], b: [200, 200], c: [150]}
       initial_c: -60.0
+      optimizer_kwargs: {fused: true}
 
   td3:
     learning_rate: 5.0e-4
@@ -55,7 +58,8 @@ gap_adjustment:
     learning_starts: 1000
     action_noise_std: 0.1
     policy_kwargs:
-      net_arch: [200, 200]
+      net_arch: [128, 128]
+      optimizer_kwargs: {fused: true}
 
 decision:
   total_timesteps: 60000
@@ -63,7 +67,7 @@ decision:
     learning_rate: 5.0e-4
     buffer_size: 5000
     batch_size: 64
-    gamma: 0.95
+    gamma: 0.99
     learning_starts: 1000
     exploration_initial_eps: 1.0
     exploration_final_eps: 0.1
@@ -71,3 +75,4 @@ decision:
     target_update_interval: 1000
     policy_kwargs:
       net_arch: [64, 64]
+      optimizer_kwargs: {fused: true}

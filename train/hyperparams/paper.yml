@@ -20,6 +20,7 @@ car_following:
     policy_kwargs:
       net_arch: {a: [150], b: [200, 200], c: [150]}
       initial_c: -60.0
+      optimizer_kwargs: {fused: true}
 
   td3:
     learning_rate: 5.0e-4
@@ -29,7 +30,8 @@ car_following:
     learning_starts: 1000
     action_noise_std: 0.1
     policy_kwargs:
-      net_arch: [200, 200]
+      net_arch: [128, 128]
+      optimizer_kwargs: {fused: true}
 
 gap_adjustment:
   total_timesteps: 400000
@@ -45,6 +47,7 @@ gap_adjustment:
     policy_kwargs:
       net_arch: {a: [150], b: [200, 200], c: [150]}
       initial_c: -60.0
+      optimizer_kwargs: {fused: true}
 
   td3:
     learning_rate: 5.0e-4
@@ -54,7 +57,8 @@ gap_adjustment:
     learning_starts: 1000
     action_noise_std: 0.1
     policy_kwargs:
-      net_arch: [200, 200]
+      net_arch: [128, 128]
+      optimizer_kwargs: {fused: true}
 
 decision:
   total_timesteps: 400000
@@ -70,3 +74,4 @@ decision:
     target_update_interval: 1000
     policy_kwargs:
       net_arch: [64, 64]
+      optimizer_kwargs: {fused: true}

@@ -129,7 +129,7 @@ class QuadraticQNetwork(BasePolicy):
 
     :param observation_space: observation space
     :param action_space: a bounded ``Box`` action space (any shape; flattened for the heads)
-    :param features_extractor: network shared by the three heads (a ``nn.Flatten`` by default)
+    :param features_extractor: network shared by the three heads (``FlattenExtractor`` by default)
     :param features_dim: number of features output by ``features_extractor``
     :param net_arch: hidden layer sizes per head, ``{"a": [150], "b": [200, 200], "c": [150]}``
     :param activation_fn: hidden activation class per head

@@ -46,7 +46,12 @@ def _check_action_space(action_space: spaces.Space | None) -> None:
 
 
 def _is_int(value: Any) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    """Whether ``value`` is an integer, or a float with an integral value (yaml's ``!!float 3e5``)."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, numbers.Integral):
+        return True
+    return isinstance(value, float) and value.is_integer()
 
 
 def _is_real(value: Any) -> bool:
@@ -209,6 +214,9 @@ class QuadraticQ(OffPolicyAlgorithm):
             loss=loss,
             max_grad_norm=max_grad_norm,
         )
+        buffer_size, learning_starts, batch_size = int(buffer_size), int(learning_starts), int(batch_size)
+        gradient_steps, target_update_interval = int(gradient_steps), int(target_update_interval)
+        exploration_steps = int(exploration_steps)
         # Check the action space before SB3 does (it asserts), so that the error names the problem.
         env = maybe_make_env(env, verbose)
         _check_action_space(getattr(env, "action_space", None))

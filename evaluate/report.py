@@ -1,0 +1,601 @@
+"""Every agent on every scenario, the paper's figures, and ``docs/results.md``.
+
+    python -m evaluate.report [--episodes 200] [--hrl-nominal-episodes 500] [--workers 2]
+
+Runs each (agent, scenario) cell for ``--episodes`` episodes (``--hrl-nominal-episodes`` for the
+paper's agent on ``nominal``) with seeds ``--seed + i`` (default from 1_000_000, disjoint from the
+training seeds ``1000 s + i``), the same seeds in every cell; writes each cell's ``metrics.json`` and
+``episodes.csv`` under ``--cache`` (default ``runs/report/<agent>/<scenario>/``), makes the figures
+(``python -m evaluate.figures``) in ``--figures`` and writes ``--doc`` (default
+``docs/results.md``). A cell whose cached ``metrics.json`` has the same episodes, seeds, model
+checksum, env config and source checksum (of ``highway_lc_hrl/`` and ``evaluate/{agents,core}.py``)
+is reused
+(``--force`` recomputes). Models: the shipped ones
+(``highway_lc_hrl/pretrained/``) unless ``--hrl-bundle`` / ``--td3-bundle`` / ``--flat-model`` say
+otherwise; a missing shipped model stops the report with the command that makes it, or is made by
+that command with ``--train-missing``.
+
+If ``README.md`` holds the markers ``<!-- results-headline:start -->`` and
+``<!-- results-headline:end -->``, the headline table is written between them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import multiprocessing
+import os
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from evaluate.agents import (
+    AGENTS,
+    DESCRIPTIONS,
+    MAKE_COMMANDS,
+    EvalAgent,
+    ModelNotFoundError,
+    build_agent,
+    default_model_path,
+)
+from evaluate.core import EVAL_SEED, FORMAT_VERSION, evaluate, run_episodes, source_fingerprint
+from highway_lc_hrl.envs.config import default_config
+from highway_lc_hrl.envs.scenarios import SCENARIOS
+from highway_lc_hrl.metrics import json_safe
+
+SCENARIO_ORDER = ("nominal", "dense", "leader-hard-brake", "gap-closing", "cut-in", "sensor-noise")
+SCENARIO_NOTES = {
+    "nominal": "the paper's scenario (section IV.A)",
+    "dense": "more traffic, shorter headways, smaller gaps",
+    "leader-hard-brake": "the leader brakes hard once, at a random time",
+    "gap-closing": "the target follower accelerates while the ego executes its lane change",
+    "cut-in": "three lanes; a vehicle from the far lane cuts into the target gap at a random time",
+    "sensor-noise": "Gaussian noise on every observed feature (the env's rules see the true state)",
+}
+README_START = "<!-- results-headline:start -->"
+README_END = "<!-- results-headline:end -->"
+MODEL_AGENTS = ("hrl", "td3", "flat-dqn")
+
+
+# ============================================================================ running the cells
+
+
+def _cell_dir(cache: Path, agent: str, scenario: str) -> Path:
+    return cache / agent / scenario
+
+
+def _cached(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The cached metrics.json if it matches ``expected`` (episodes, seeds, model, env config)."""
+    file = path / "metrics.json"
+    if not file.is_file() or not (path / "episodes.csv").is_file():
+        return None
+    try:
+        data: dict[str, Any] = json.loads(file.read_text())
+    except json.JSONDecodeError:
+        return None
+    for key, value in expected.items():
+        if data.get(key) != value:
+            return None
+    return data
+
+
+def _run_cell(
+    agent_name: str, model: str | None, scenario: str, episodes: int, seed: int, out: str, command: str
+) -> dict[str, Any]:
+    """One cell (in a worker process)."""
+    import torch
+
+    torch.set_num_threads(1)
+    agent = build_agent(agent_name, model)
+    return evaluate(agent, scenario, episodes, out=Path(out), seed=seed, command=command)
+
+
+def _expected(agent: EvalAgent, scenario: str, episodes: int, seed: int) -> dict[str, Any]:
+    """What a reusable cached cell must have."""
+    return {
+        "format_version": FORMAT_VERSION,
+        "agent": agent.name,
+        "scenario": scenario,
+        "episodes": episodes,
+        "seeds": {"first": seed, "last": seed + episodes - 1, "rule": "episode i is reset with seed + i"},
+        "env_config": json_safe(agent.env_config(scenario)),
+        "agent_info": json_safe(agent.info),
+        "source_sha256": source_fingerprint(),
+    }
+
+
+def calibrate(agents: Mapping[str, EvalAgent], episodes: int = 2) -> dict[str, float]:
+    """Seconds per episode of each agent on ``nominal`` (a short run in this process, after a warm-up)."""
+    timing = {}
+    for name, agent in agents.items():
+        run_episodes(agent, "nominal", 1, seed=EVAL_SEED + episodes)
+        start = time.perf_counter()
+        run_episodes(agent, "nominal", episodes, seed=EVAL_SEED)
+        timing[name] = (time.perf_counter() - start) / episodes
+    return timing
+
+
+# ============================================================================ formatting
+
+
+def _num(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    if value == "inf":
+        return "inf"
+    return f"{float(value):.{digits}g}"
+
+
+def _rate(entry: Mapping[str, Any]) -> str:
+    if entry["estimate"] is None:
+        return "n/a"
+    return (
+        f"{100 * entry['estimate']:.1f} [{100 * entry['ci_low']:.1f}, {100 * entry['ci_high']:.1f}]"
+        if entry["ci_low"] is not None
+        else f"{100 * entry['estimate']:.1f}"
+    )
+
+
+def _mean(entry: Mapping[str, Any], with_ci: bool = True) -> str:
+    if entry["estimate"] is None:
+        return "n/a"
+    text = _num(entry["estimate"])
+    if with_ci and entry["ci_low"] is not None:
+        text += f" [{_num(entry['ci_low'])}, {_num(entry['ci_high'])}]"
+    return text
+
+
+#: Columns of the per-scenario tables: (header, metric, formatter).
+COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("success %", "lane_change_success_rate", "rate"),
+    ("collision %", "collision_rate", "rate"),
+    ("LC duration [s]", "lane_change_duration", "mean"),
+    ("time to LC [s]", "time_to_complete", "mean_only"),
+    ("peak a_lat [m/s^2]", "peak_lateral_acceleration", "mean_max"),
+    ("peak jerk [m/s^3]", "peak_lateral_jerk", "mean_only"),
+    ("a_lat > 3 %", "lateral_acceleration_above_iso_rate", "rate_only"),
+    ("peak braking [m/s^2]", "peak_longitudinal_deceleration", "mean_only"),
+    ("min TTC [s]", "min_ttc", "median"),
+    ("TTC < 1.5 s %", "ttc_below_threshold_rate", "rate_only"),
+    ("speed [m/s]", "mean_speed", "mean_only"),
+    ("abort %", "abort_rate", "rate_only"),
+)
+#: What each column is (printed under the headline table).
+LEGEND = (
+    "success %: lane change completed without collision, with its 95 % Wilson interval; "
+    "collision %: ego crashed (Wilson interval); LC duration: execution start to settle, mean over "
+    "completed lane changes [95 % t interval]; time to LC: episode start to completion, mean; "
+    "peak a_lat: per-episode peak lateral acceleration (vehicle frame, per frame), mean over episodes "
+    "(largest episode in brackets); peak jerk: per-episode peak of the 0.5 s moving-average lateral jerk "
+    "(ISO 11270), mean; a_lat > 3 %: episodes whose peak exceeds the ISO 11270 3 m/s^2; peak braking: "
+    "per-episode largest deceleration, mean; min TTC: median over episodes of the per-episode minimum "
+    "time to collision (episodes that never close in on anyone left out); TTC < 1.5 s %: episodes whose "
+    "minimum TTC falls below 1.5 s; speed: time-averaged ego speed, mean; abort %: episodes with at "
+    "least one withdrawn lane change."
+)
+
+
+def _cell_text(entry: Mapping[str, Any], kind: str) -> str:
+    if kind == "rate":
+        return _rate(entry)
+    if kind == "rate_only":
+        return "n/a" if entry["estimate"] is None else f"{100 * entry['estimate']:.1f}"
+    if kind == "mean":
+        return _mean(entry)
+    if kind == "mean_only":
+        return _mean(entry, with_ci=False)
+    if kind == "mean_max":
+        return "n/a" if entry["estimate"] is None else f"{_num(entry['estimate'])} ({_num(entry['max'])})"
+    if kind == "median":
+        return _num(entry["median"])
+    raise ValueError(kind)
+
+
+def scenario_table(cells: Mapping[str, Mapping[str, Any]], agents: Sequence[str]) -> str:
+    """Markdown table: one row per agent, the :data:`COLUMNS`."""
+    header = "| agent | episodes | " + " | ".join(c[0] for c in COLUMNS) + " |"
+    lines = [header, "|" + "---|" * (len(COLUMNS) + 2)]
+    for agent in agents:
+        data = cells.get(agent)
+        if data is None:
+            continue
+        metrics = data["summary"]["metrics"]
+        row = [f"`{agent}`", str(data["episodes"])] + [_cell_text(metrics[m], k) for _, m, k in COLUMNS]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def matrix_table(
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+    agents: Sequence[str],
+    scenarios: Sequence[str],
+    metric: str,
+    kind: str,
+) -> str:
+    """Markdown table of one metric: agents x scenarios."""
+    lines = [
+        "| agent | " + " | ".join(f"`{s}`" for s in scenarios) + " |",
+        "|" + "---|" * (len(scenarios) + 1),
+    ]
+    for agent in agents:
+        row = [f"`{agent}`"]
+        for scenario in scenarios:
+            data = results.get((agent, scenario))
+            row.append("-" if data is None else _cell_text(data["summary"]["metrics"][metric], kind))
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def config_differences(config: Mapping[str, Any], reference: Mapping[str, Any]) -> dict[str, Any]:
+    """Keys (``observation.*`` flattened) whose value differs from ``reference`` (or is new)."""
+    diff: dict[str, Any] = {}
+    for key, value in config.items():
+        if key == "observation" and isinstance(value, Mapping):
+            for sub, v in value.items():
+                if reference.get("observation", {}).get(sub) != v:
+                    diff[f"observation.{sub}"] = v
+        elif reference.get(key, object()) != value:
+            diff[key] = value
+    return diff
+
+
+def identical_episodes(a: Path, b: Path) -> bool:
+    """Whether two episodes.csv files hold the same episodes (the first ``min(n_a, n_b)`` rows)."""
+    with a.open() as fa, b.open() as fb:
+        rows_a, rows_b = list(csv.reader(fa)), list(csv.reader(fb))
+    n = min(len(rows_a), len(rows_b))
+    return n > 1 and rows_a[:n] == rows_b[:n]
+
+
+# ============================================================================ the document
+
+
+def _model_lines(results: Mapping[tuple[str, str], Mapping[str, Any]], agents: Sequence[str]) -> list[str]:
+    lines = []
+    for agent in agents:
+        data = next((d for (a, _), d in results.items() if a == agent), None)
+        if data is None:
+            continue
+        info = data["agent_info"]
+        if "model" not in info:
+            lines.append(f"- `{agent}`: rule-based ({info.get('rule', '')}); no model.")
+            continue
+        training = info.get("training", {})
+        steps = training.get("training_steps")
+        seconds = training.get("training_seconds")
+        lines.append(
+            f"- `{agent}`: `{info['model']}` (SHA-256 `{info['sha256'][:16]}...`), made by "
+            f"`{training.get('command', 'unknown')}`; training steps {json.dumps(steps)}, "
+            f"wall time [s] {json.dumps(seconds)}."
+        )
+    return lines
+
+
+def _relative(path: str, doc: Path) -> str:
+    return os.path.relpath(Path(path).resolve(), doc.parent.resolve())
+
+
+def write_document(
+    doc: Path,
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+    agents: Sequence[str],
+    scenarios: Sequence[str],
+    figures: Mapping[str, str],
+    run: Mapping[str, Any],
+) -> str:
+    """Write ``docs/results.md``; returns the headline table."""
+    nominal = {a: results[(a, "nominal")] for a in agents if (a, "nominal") in results}
+    headline = scenario_table(nominal, agents) if nominal else ""
+    first = next(iter(results.values()))
+    seed = first["seeds"]["first"]
+    counts = sorted({d["episodes"] for d in results.values()})
+    out: list[str] = [
+        "# Results",
+        "",
+        f"> Generated by `{run['command']}` on {run['date']} in {run['seconds']:.0f} s "
+        f"({run['workers']} worker process(es); {run['cached']} of {len(results)} cells from the cache; "
+        f"the cells took {run['cell_seconds']:.0f} s of evaluation in all); do not edit by hand, "
+        "rerun the command. "
+        "Per-episode data: `metrics.json` and `episodes.csv` of each cell under "
+        f"`{run['cache']}/<agent>/<scenario>/`.",
+        "",
+        "## Setup",
+        "",
+        f"- Episodes per cell: {run['episodes']} ({run['hrl_nominal_episodes']} for `hrl` on `nominal`); "
+        f"cells with {', '.join(map(str, counts))} episodes.",
+        f"- Seeds: episode i of every cell is reset with seed {seed} + i, so every agent meets the same "
+        "initial scenes in every scenario (paired comparison). Training seeds are `1000 s + i` "
+        "(training env i of a run with `--seed s`; `1000 s + 999` for its evaluation env), below "
+        f"10^6 for the shipped models (s = 0): evaluation seeds (>= {EVAL_SEED}) are disjoint from them.",
+        "- Sampling: safety (TTC, gaps) after every simulation frame (0.1 s); comfort from the ego's "
+        "per-frame telemetry; definitions in `docs/_fragments/metrics_mapping.md`, agents and "
+        "scenarios in `docs/_fragments/evaluation.md`.",
+        "- Intervals: 95 %; Wilson score intervals for rates, Student t for means. Means are over the "
+        "episodes where the quantity exists (lane-change duration: completed lane changes).",
+        "- Lane-change duration: from the start of the execution that completed to the settle test "
+        "(centre within 0.05 m of the target lane centre, heading within 0.01 rad), the same test for "
+        "every agent.",
+        "",
+        "Models:",
+        "",
+        *_model_lines(results, agents),
+        "",
+        "Agents:",
+        "",
+        *[f"- `{a}`: {DESCRIPTIONS[a]}." for a in agents],
+        "",
+        "Scenarios (env config on top of the defaults):",
+        "",
+        *[f"- `{s}`: {SCENARIO_NOTES[s]}; `{json.dumps(SCENARIOS[s])}`." for s in scenarios],
+        "",
+    ]
+    defaults = default_config()
+    diffs = []
+    for agent in agents:
+        data = next((d for (a, s), d in results.items() if a == agent and s == "nominal"), None)
+        if data is not None:
+            diff = config_differences(data["env_config"], defaults)
+            diff.pop("record_trajectory", None)
+            diffs.append(f"- `{agent}` (`{data['env_id']}`): {json.dumps(diff) if diff else 'none'}")
+    out += ["Env config of each agent on `nominal`, keys that differ from the package defaults:", ""]
+    out += [*diffs, ""]
+    stale = {a: d for a, d in run.get("training_differences", {}).items() if d}
+    if stale:
+        out += [
+            "Models trained on another scene distribution than the one evaluated (key: [training, "
+            "evaluation]); retrain them with their command for a like-for-like comparison:",
+            "",
+            *[f"- `{a}`: `{json.dumps(d)}`" for a, d in stale.items()],
+            "",
+        ]
+    out += ["## Headline: the nominal scenario", "", headline, LEGEND, ""]
+    out += ["## By scenario", ""]
+    for title, metric, kind in (
+        ("Lane-change success rate [%] (completed, no collision)", "lane_change_success_rate", "rate"),
+        ("Collision rate [%], 95 % CI", "collision_rate", "rate"),
+        ("Lane-change duration [s], mean [95 % CI]", "lane_change_duration", "mean"),
+        ("Peak lateral acceleration [m/s^2], mean (max)", "peak_lateral_acceleration", "mean_max"),
+        ("Episodes with a minimum TTC below 1.5 s [%]", "ttc_below_threshold_rate", "rate_only"),
+    ):
+        out += [f"### {title}", "", matrix_table(results, agents, scenarios, metric, kind)]
+    out += ["## Each scenario", ""]
+    for scenario in scenarios:
+        cells = {a: results[(a, scenario)] for a in agents if (a, scenario) in results}
+        out += [f"### `{scenario}`", "", scenario_table(cells, agents)]
+    out += ["## Figures", ""]
+    captions = {
+        "fig6": "Fig. 6: training loss and episode reward of the `hrl` agent, per training stage.",
+        "fig7": "Fig. 7: the car-following module from the typical initial condition.",
+        "fig8": "Fig. 8: a lane change of the `hrl` agent: (a) kinematics, (b) trajectory and reference.",
+        "fig9": "Lane changes of the agents compared: lateral offset and lateral acceleration.",
+    }
+    for name, caption in captions.items():
+        result = figures.get(name)
+        if result is None:
+            continue
+        if result.startswith("not made"):
+            out += [f"- {caption} {result}", ""]
+        else:
+            out += [f"![{caption}]({_relative(result, doc)})", "", f"*{caption}*", ""]
+    notes = run.get("notes", [])
+    if notes:
+        out += ["## Checks", "", *[f"- {note}" for note in notes], ""]
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text("\n".join(out).rstrip() + "\n")
+    return headline
+
+
+def update_readme(readme: Path, headline: str, doc: Path) -> bool:
+    """Write the headline between the README markers, if both are there."""
+    if not readme.is_file():
+        return False
+    text = readme.read_text()
+    if README_START not in text or README_END not in text:
+        return False
+    before, rest = text.split(README_START, 1)
+    _, after = rest.split(README_END, 1)
+    link = os.path.relpath(doc.resolve(), readme.parent.resolve())
+    block = f"{README_START}\nNominal scenario (from [{link}]({link})):\n\n{headline}{README_END}"
+    readme.write_text(before + block + after)
+    return True
+
+
+# ============================================================================ driver
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command-line parser."""
+    p = argparse.ArgumentParser(
+        prog="python -m evaluate.report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--episodes", type=int, default=200, help="episodes per cell (default 200)")
+    p.add_argument("--hrl-nominal-episodes", type=int, default=500, help="episodes of hrl on nominal (500)")
+    p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first seed (default {EVAL_SEED})")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--agents", nargs="+", default=list(AGENTS), choices=AGENTS)
+    p.add_argument("--scenarios", nargs="+", default=list(SCENARIO_ORDER), choices=SCENARIO_ORDER)
+    p.add_argument("--cache", default="runs/report", help="per-cell results (default runs/report)")
+    p.add_argument("--doc", default="docs/results.md", help="the document (default docs/results.md)")
+    p.add_argument("--figures", default="docs/figures", help="figure directory (default docs/figures)")
+    p.add_argument("--readme", default="README.md", help="README whose headline markers are updated")
+    p.add_argument("--force", action="store_true", help="recompute every cell")
+    p.add_argument("--skip-figures", action="store_true", help="do not make the figures")
+    p.add_argument("--hrl-bundle", default=None, help="hrl bundle (default the shipped hrl-v0)")
+    p.add_argument("--td3-bundle", default=None, help="td3 bundle (default the shipped td3-v0)")
+    p.add_argument("--flat-model", default=None, help="flat-dqn model zip (default the shipped one)")
+    p.add_argument(
+        "--train-missing", action="store_true", help="make missing shipped models with their commands"
+    )
+    return p
+
+
+def _ensure_models(agents: Sequence[str], models: Mapping[str, str | None], train_missing: bool) -> None:
+    missing = []
+    for agent in agents:
+        if agent not in MODEL_AGENTS or models.get(agent) is not None:
+            continue
+        path = default_model_path(agent)
+        present = path is not None and (
+            (path / "manifest.json").is_file() if agent != "flat-dqn" else path.is_file()
+        )
+        if not present:
+            missing.append(agent)
+    if not missing:
+        return
+    if not train_missing:
+        commands = "\n".join(f"  {agent}: {MAKE_COMMANDS[agent]}" for agent in missing)
+        raise ModelNotFoundError(
+            f"missing shipped models; make them with (or pass --train-missing):\n{commands}"
+        )
+    for agent in missing:
+        command = MAKE_COMMANDS[agent]
+        print(f"training the missing {agent} model: {command}", file=sys.stderr)
+        subprocess.run([sys.executable, *shlex.split(command)[1:]], check=True)
+
+
+def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, Any]]:
+    """Run the report; returns (agent, scenario) -> metrics.json content."""
+    p = parser()
+    args = p.parse_args(argv)
+    for name in ("episodes", "hrl_nominal_episodes", "workers"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1")
+    start = time.perf_counter()
+    models: dict[str, str | None] = {
+        "hrl": args.hrl_bundle,
+        "td3": args.td3_bundle,
+        "flat-dqn": args.flat_model,
+    }
+    agents = [a for a in AGENTS if a in args.agents]
+    scenarios = [s for s in SCENARIO_ORDER if s in args.scenarios]
+    try:
+        _ensure_models(agents, models, args.train_missing)
+        built = {agent: build_agent(agent, models.get(agent)) for agent in agents}
+    except (ModelNotFoundError, ValueError) as exc:
+        p.error(str(exc))
+    cache = Path(args.cache)
+    command = "python -m evaluate.report " + " ".join(
+        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
+    )
+
+    # 1. Which cells need computing.
+    results: dict[tuple[str, str], dict[str, Any]] = {}
+    todo: list[tuple[str, str, int]] = []
+    for agent in agents:
+        for scenario in scenarios:
+            episodes = args.hrl_nominal_episodes if (agent, scenario) == ("hrl", "nominal") else args.episodes
+            expected = _expected(built[agent], scenario, episodes, args.seed)
+            cached = None if args.force else _cached(_cell_dir(cache, agent, scenario), expected)
+            if cached is not None:
+                results[(agent, scenario)] = cached
+            else:
+                todo.append((agent, scenario, episodes))
+    print(f"{len(results)} cells cached, {len(todo)} to run", file=sys.stderr)
+
+    # 2. Estimate, then run (largest cells first, over the worker processes).
+    if todo:
+        timing = calibrate({a: built[a] for a in sorted({a for a, _, _ in todo})})
+        total = sum(timing[a] * n for a, _, n in todo)
+        workers = min(args.workers, len(todo))
+        print(
+            f"estimated {total / workers / 60:.1f} min for {sum(n for _, _, n in todo)} episodes on "
+            f"{workers} worker(s) (s/episode on nominal: "
+            f"{json.dumps({a: round(t, 3) for a, t in timing.items()})})",
+            file=sys.stderr,
+        )
+        todo.sort(key=lambda c: -timing[c[0]] * c[2])
+        jobs = [(a, models.get(a), s, n, args.seed, str(_cell_dir(cache, a, s)), command) for a, s, n in todo]
+        done = 0
+        if workers == 1:
+            for job in jobs:
+                data = _run_cell(*job)
+                results[(job[0], job[2])] = data
+                done += 1
+                print(f"[{done}/{len(jobs)}] {job[0]}/{job[2]}: {data['seconds']} s", file=sys.stderr)
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+                futures = {pool.submit(_run_cell, *job): job for job in jobs}
+                for future in as_completed(futures):
+                    job = futures[future]
+                    data = future.result()
+                    results[(job[0], job[2])] = data
+                    done += 1
+                    elapsed = time.perf_counter() - start
+                    print(
+                        f"[{done}/{len(jobs)}] {job[0]}/{job[2]}: {data['seconds']} s "
+                        f"(elapsed {elapsed:.0f} s)",
+                        file=sys.stderr,
+                    )
+
+    # 3. Figures.
+    figures: dict[str, str] = {}
+    if not args.skip_figures:
+        import torch
+
+        from evaluate.figures import generate
+
+        torch.set_num_threads(1)
+        figures = generate(Path(args.figures), bundle=models["hrl"], seed=args.seed, models=models)
+        for name, result in figures.items():
+            print(f"{name}: {result}", file=sys.stderr)
+
+    # 4. Checks derived from the results themselves.
+    notes = []
+    if "nominal" in scenarios:
+        for scenario in scenarios:
+            if scenario == "nominal":
+                continue
+            same = [
+                a
+                for a in agents
+                if identical_episodes(
+                    _cell_dir(cache, a, "nominal") / "episodes.csv",
+                    _cell_dir(cache, a, scenario) / "episodes.csv",
+                )
+            ]
+            if same:
+                notes.append(
+                    f"`{scenario}` gave exactly the episodes of `nominal` (every column of episodes.csv, "
+                    f"same seeds) for {', '.join(f'`{a}`' for a in same)}: the scenario changed nothing "
+                    "for them."
+                )
+
+    # 5. The document.
+    run = {
+        "command": command,
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "seconds": time.perf_counter() - start,
+        "workers": args.workers,
+        "cached": len(results) - len(todo),
+        "cell_seconds": sum(float(d["seconds"]) for d in results.values()),
+        "cache": args.cache,
+        "episodes": args.episodes,
+        "hrl_nominal_episodes": args.hrl_nominal_episodes,
+        "notes": notes,
+        "training_differences": {a: built[a].training_differences() for a in agents},
+    }
+    doc = Path(args.doc)
+    headline = write_document(doc, results, agents, scenarios, figures, run)
+    summary = {f"{a}/{s}": d["summary"] for (a, s), d in results.items()}
+    cache.mkdir(parents=True, exist_ok=True)
+    (cache / "summary.json").write_text(json.dumps({"run": run, "cells": summary}, indent=2) + "\n")
+    print(f"wrote {doc} ({run['seconds']:.0f} s)", file=sys.stderr)
+    if update_readme(Path(args.readme), headline, doc):
+        print(f"updated the headline table in {args.readme}", file=sys.stderr)
+    else:
+        print(f"{args.readme}: no {README_START} / {README_END} markers, not updated", file=sys.stderr)
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,428 @@
+"""The evaluation suite: baselines (mechanics, not scores), the CLI end to end, figures, the report.
+
+Models are untrained (built in a session fixture): these tests check that everything runs and
+records what it should, never how well an agent drives.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+import highway_lc_hrl  # noqa: F401  (registers the envs)
+from highway_lc_hrl.baselines import (
+    FlatLaneChangeEnv,
+    GapAcceptancePolicy,
+    IDMMobilLaneChangeEnv,
+    critical_lag_gap,
+    critical_lead_gap,
+)
+from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
+from highway_lc_hrl.metrics import CSV_FIELDS, EpisodeRecorder, run_episode
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:  # the evaluate/ scripts live at the repository root
+    sys.path.insert(0, str(REPO))
+#: A clear road: the target gap is wide and beside the ego, the leader far ahead.
+CLEAR = {
+    "vehicles_count": 3,
+    "initial_condition": {
+        "ego_speed": 25.0,
+        "leader_speed": 25.0,
+        "leader_distance": 150.0,
+        "target_leader_speed": 25.0,
+        "target_follower_speed": 25.0,
+        "gap_length": 200.0,
+        "gap_offset": 0.0,
+    },
+    "record_trajectory": True,
+}
+
+
+@pytest.fixture(scope="session")
+def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Untrained hrl and td3 bundles and a flat-DQN zip (tiny networks, no learning)."""
+    from stable_baselines3 import DQN, TD3
+
+    from highway_lc_hrl import HierarchicalAgent, QuadraticQ
+    from highway_lc_hrl.hierarchy import LaneChangeDecisionEnv
+
+    th.set_num_threads(1)
+    root = tmp_path_factory.mktemp("models")
+    cf_env = gym.make("highway_lc_hrl:car-following-v0")
+    decision = DQN("MlpPolicy", LaneChangeDecisionEnv(), policy_kwargs={"net_arch": [8]}, seed=0)
+    qq = QuadraticQ("MlpPolicy", cf_env, seed=0)
+    td3 = TD3("MlpPolicy", cf_env, policy_kwargs={"net_arch": [8]}, seed=0)
+    if not hasattr(td3.policy, "optimizer"):
+        # HierarchicalAgent.save reads model.policy.optimizer; SB3's TD3 keeps its optimisers on
+        # model.actor / model.critic (reported to the bundle's owner). Not what these tests check.
+        td3.policy.optimizer = td3.actor.optimizer
+    HierarchicalAgent(decision, qq, qq, metadata={"command": "test fixture"}).save(root / "hrl")
+    HierarchicalAgent(decision, td3, td3, metadata={"command": "test fixture"}).save(root / "td3")
+    flat = DQN("MlpPolicy", FlatLaneChangeEnv(), policy_kwargs={"net_arch": [8]}, seed=0)
+    flat.save(root / "flat.zip")
+    return {"hrl": root / "hrl", "td3": root / "td3", "flat-dqn": root / "flat.zip"}
+
+
+def _model_args(agent: str, models: dict[str, Path]) -> list[str]:
+    return ["--bundle", str(models[agent])] if agent in models else []
+
+
+# ============================================================================ gap acceptance
+
+
+def test_critical_gaps_hand_values() -> None:
+    # 2 + 1.0 * 20 + (20 - 15)^2 / (2 * 4) = 25.125; no closing term when the leader is faster.
+    assert critical_lead_gap(20.0, 15.0, 1.0, 2.0, 4.0) == pytest.approx(25.125)
+    assert critical_lead_gap(20.0, 25.0, 1.0, 2.0, 4.0) == pytest.approx(22.0)
+    # 2 + 1.5 * 24 + (24 - 20)^2 / 8 = 40; the slower follower: 2 + 1.5 * 18 = 29.
+    assert critical_lag_gap(20.0, 24.0, 1.5, 2.0, 4.0) == pytest.approx(40.0)
+    assert critical_lag_gap(20.0, 18.0, 1.5, 2.0, 4.0) == pytest.approx(29.0)
+
+
+def test_gap_acceptance_accepts_exactly_above_the_critical_gaps() -> None:
+    env = gym.make("highway_lc_hrl:lane-change-v0", config={"observation": {"observe_follower_speed": True}})
+    env.reset(seed=0)
+    policy = GapAcceptancePolicy(env)
+    length, far = 5.0, 300.0
+    features = {"v_ego": 20.0, "dv_target": -5.0, "dv_follow": -4.0, "dx_follow": far, "dx_leader": far}
+    assert policy.accepts({**features, "dx_target": length + 25.125 + 1e-6})
+    assert not policy.accepts({**features, "dx_target": length + 25.125 - 1e-6})
+    lag = {**features, "dx_target": far}  # the follower drives at 24 m/s (dv_follow = 20 - 24)
+    assert policy.accepts({**lag, "dx_follow": length + 40.0 + 1e-6})
+    assert not policy.accepts({**lag, "dx_follow": length + 40.0 - 1e-6})
+    assert policy.accepts({**features, "dx_target": far})  # nobody perceived: accepted
+    env.close()
+
+
+def test_gap_acceptance_needs_the_follower_speed() -> None:
+    env = gym.make("highway_lc_hrl:lane-change-v0")
+    with pytest.raises(ValueError, match="observe_follower_speed"):
+        GapAcceptancePolicy(env)
+    env.close()
+
+
+def test_gap_acceptance_changes_lane_on_a_clear_road_with_our_executor() -> None:
+    config = {**CLEAR, "observation": {"observe_follower_speed": True}}
+    env = gym.make("highway_lc_hrl:lane-change-v0", config=config)
+    metrics = run_episode(env, GapAcceptancePolicy(env), seed=0)
+    assert metrics.lane_change_success
+    assert metrics.lane_change_start_time == 0.1  # accepted at once, started by the env's start rule
+    assert metrics.comfort_source == "telemetry"
+    env.close()
+
+
+# ============================================================================ the external egos
+
+
+def test_same_seed_gives_the_same_initial_scene_in_every_env() -> None:
+    scenes = []
+    for env_id in (
+        "highway_lc_hrl:lane-change-v0",
+        "highway_lc_hrl.baselines:idm-mobil-lane-change-v0",
+        "highway_lc_hrl.baselines:flat-lane-change-v0",
+    ):
+        env = gym.make(env_id, config=scenario_config("cut-in"))
+        obs, _ = env.reset(seed=1_000_003)
+        scenes.append(
+            (obs, [(*v.position, v.speed) for v in env.unwrapped.road.vehicles], env.unwrapped.events)
+        )
+        env.close()
+    for obs, vehicles, events in scenes[1:]:
+        np.testing.assert_array_equal(obs, scenes[0][0])
+        assert vehicles == scenes[0][1]
+        assert events == scenes[0][2]
+
+
+def test_idm_mobil_lane_change_is_tracked_like_our_ego() -> None:
+    env = IDMMobilLaneChangeEnv(config=CLEAR)
+    recorder = EpisodeRecorder(env, per_frame=True)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    phases = [env.phase]
+    while not recorder.done:
+        obs, reward, terminated, truncated, info = env.step(0)
+        recorder.step(obs, reward, terminated, truncated, info)
+        phases.append(env.phase)
+    metrics = recorder.metrics()
+    ego = env.vehicle
+    assert [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]] == [
+        "following",
+        "executing",
+        "completed",
+    ]
+    assert metrics.lane_change_success and metrics.terminated
+    # The start is frame-exact and on the control-step grid (10 Hz / 10 Hz).
+    assert env.lane_change_start_step / 10 == pytest.approx(ego.lane_change_start_time)
+    assert metrics.lane_change_duration == pytest.approx(
+        ego.lane_change_end_time - ego.lane_change_start_time
+    )
+    # Settled by the rule of our ego: 0.05 m and 0.01 rad.
+    lane = env.road.network.get_lane(env.target_lane_index)
+    assert abs(lane.local_coordinates(ego.position)[1]) <= 0.05
+    assert abs(ego.heading) <= 0.01
+    assert ego.lane_index[2] == 0 and info["lane_change_completed"]
+    assert len(ego.telemetry) == env.control_steps  # one record per frame
+    assert metrics.comfort_source == "telemetry"
+    # highway-env's controller changes lanes much faster than the 4.5 s quintic.
+    assert metrics.lane_change_duration < 4.0
+
+
+def test_mobil_ego_saturates_its_acceleration() -> None:
+    config = {**CLEAR, "acceleration_range": [-1.0, 1.0]}
+    config["initial_condition"] = {**CLEAR["initial_condition"], "ego_speed": 21.0, "leader_distance": 300.0}
+    env = IDMMobilLaneChangeEnv(config=config)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(0)
+        assert abs(env.vehicle.action["acceleration"]) <= 1.0
+        assert abs(env.vehicle.acceleration_command) <= 1.0
+
+
+def test_flat_env_meta_actions_macro_step_and_reward() -> None:
+    env = FlatLaneChangeEnv(config=CLEAR)
+    env.reset(seed=0)
+    assert env.action_space == gym.spaces.Discrete(5)
+    with pytest.raises(ValueError, match="action must be one of"):
+        env.step(5)
+    _, reward, terminated, truncated, info = env.step(1)  # IDLE for one second
+    assert info["macro_steps"] == 10 and env.control_steps == 10
+    assert reward == pytest.approx(-0.2 * 10 / 10)  # -time_penalty per second
+    assert env.phase == "following"
+    rewards = []
+    _, reward, terminated, truncated, info = env.step(0)  # LANE_LEFT
+    rewards.append(reward)
+    assert env.phase in ("executing", "completed")
+    while not (terminated or truncated):
+        _, reward, terminated, truncated, info = env.step(1)
+        rewards.append(reward)
+    assert env.lane_change_completed and terminated and not env.vehicle.crashed
+    assert rewards[-1] == pytest.approx(10.0 - 0.02 * info["macro_steps"])
+
+
+def test_flat_env_rejects_bad_extra_keys() -> None:
+    with pytest.raises(ValueError, match="target_speeds"):
+        FlatLaneChangeEnv(config={"target_speeds": [30.0, 20.0]})
+    with pytest.raises(ValueError, match="time_penalty"):
+        FlatLaneChangeEnv(config={"time_penalty": "x"})
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_baselines_run_an_episode_on_every_scenario(scenario: str) -> None:
+    """Each rule-based / flat baseline runs one episode and yields metrics (not scored)."""
+    from evaluate.agents import build_agent
+    from evaluate.core import run_episodes
+
+    for name in ("gap-acceptance", "idm-mobil"):
+        (metrics,) = run_episodes(build_agent(name), scenario, 1, seed=1_000_000)
+        assert metrics.control_steps > 0 and metrics.comfort_source == "telemetry"
+    env = gym.make("highway_lc_hrl.baselines:flat-lane-change-v0", config=scenario_config(scenario))
+    rng = np.random.default_rng(0)
+    metrics = run_episode(env, lambda obs: int(rng.integers(5)), seed=1_000_000, per_frame=True)
+    assert metrics.control_steps > 0 and metrics.safety_interval == pytest.approx(0.1)
+    env.close()
+
+
+# ============================================================================ the CLI
+
+
+@pytest.mark.parametrize("agent", ["hrl", "td3", "gap-acceptance", "idm-mobil", "flat-dqn"])
+def test_cli_end_to_end(
+    agent: str, models: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from evaluate.__main__ import main
+
+    out = tmp_path / agent
+    args = ["--agent", agent, "--episodes", "2", "--scenario", "sensor-noise", "--noise-std", "0.05"]
+    data = main([*args, "--out", str(out), "--quiet", *_model_args(agent, models)])
+    printed = capsys.readouterr().out
+    assert "| lane_change_success_rate |" in printed and "| collision_rate |" in printed
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved == json.loads(json.dumps(data))
+    assert saved["agent"] == agent and saved["episodes"] == 2
+    assert saved["seeds"] == {
+        "first": 1_000_000,
+        "last": 1_000_001,
+        "rule": "episode i is reset with seed + i",
+    }
+    assert saved["env_config"]["observation"]["noise_std"] == 0.05
+    assert saved["env_config"]["record_trajectory"] is True
+    assert saved["summary"]["n_episodes"] == 2
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert rows[0].split(",") == list(CSV_FIELDS) and len(rows) == 3
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [1_000_000, 1_000_001]
+
+
+def test_cli_as_a_module_with_videos(models: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "evaluate", "--agent", "hrl", "--bundle", str(models["hrl"])]
+    command += ["--episodes", "1", "--record", "1", "--out", str(out), "--env-config", '{"duration": 2}']
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "## hrl on nominal: 1 episodes, seeds 1000000-1000000" in result.stdout
+    videos = sorted((out / "videos").glob("*.mp4"))
+    assert [v.name for v in videos] == ["hrl-nominal-episode-0.mp4"] and videos[0].stat().st_size > 0
+    assert json.loads((out / "metrics.json").read_text())["env_config"]["duration"] == 2
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--agent", "nobody"], "invalid choice: 'nobody'"),
+        (["--agent", "idm-mobil", "--scenario", "fog"], "invalid choice: 'fog'"),
+        (["--agent", "idm-mobil", "--episodes", "0"], "--episodes must be >= 1"),
+        (["--agent", "idm-mobil", "--noise-std", "0.1"], "--noise-std applies to --scenario sensor-noise"),
+        (["--agent", "hrl", "--bundle", "/nonexistent/bundle"], "no agent bundle at '/nonexistent/bundle'"),
+        (["--agent", "flat-dqn", "--bundle", "/nonexistent.zip"], "no model file at '/nonexistent.zip'"),
+        (["--agent", "idm-mobil", "--bundle", "x"], "rule-based and takes no --bundle"),
+        (["--agent", "idm-mobil", "--env-config", '{"fog": 1}'], "unknown config key 'fog'"),
+        (["--agent", "idm-mobil", "--record", "3", "--episodes", "2"], "--record 3 exceeds --episodes 2"),
+    ],
+)
+def test_cli_bad_arguments(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from evaluate.__main__ import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_missing_shipped_model_names_the_command(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from evaluate import agents
+
+    monkeypatch.setattr(agents, "pretrained_dir", lambda: tmp_path)
+    with pytest.raises(agents.ModelNotFoundError, match=r"python -m train\.flat_dqn"):
+        agents.build_agent("flat-dqn")
+    with pytest.raises(agents.ModelNotFoundError, match="--module-algorithm TD3 --install"):
+        agents.build_agent("td3")
+
+
+def test_evaluation_takes_only_the_agent_keys_from_the_training_config(
+    models: dict[str, Path], tmp_path: Path
+) -> None:
+    from evaluate.agents import build_agent
+    from highway_lc_hrl import HierarchicalAgent
+
+    trained = HierarchicalAgent.load(models["hrl"])
+    other = HierarchicalAgent(
+        trained.decision_model,
+        trained.car_following_model,
+        trained.gap_adjustment_model,
+        env_config={"decision_period": 5, "duration": 20.0, "observation": {"noise_std": 0.1}},
+    )
+    agent = build_agent("hrl", other.save(tmp_path / "bundle"))
+    config = agent.env_config("nominal")
+    assert config["decision_period"] == 5  # the agent's
+    assert config["duration"] == 40.0  # the scene's: the package default
+    assert config["observation"]["noise_std"] == 0.0  # the scenario's, not the training's
+    assert agent.training_differences() == {"duration": [20.0, 40.0]}
+    assert build_agent("idm-mobil").training_differences() == {}
+
+
+# ============================================================================ figures
+
+
+def _write_logs(root: Path) -> None:
+    rng = np.random.default_rng(0)
+    for stage in ("car_following", "gap_adjustment", "decision"):
+        logs = root / stage / "logs"
+        logs.mkdir(parents=True)
+        steps = np.arange(1, 41) * 100
+        lines = ["timesteps,episode_return,episode_length"]
+        lines += [f"{s},{-100 + s / 50 + rng.normal():.3f},100" for s in steps]
+        (logs / "episodes.csv").write_text("\n".join(lines) + "\n")
+        lines = ["timesteps,loss"] + [f"{s},{10.0 / (1 + s / 1000):.4f}" for s in steps]
+        (logs / "losses.csv").write_text("\n".join(lines) + "\n")
+
+
+def _is_png(path: Path) -> bool:
+    return path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+
+
+def test_figures_from_training_logs_and_the_agents(models: dict[str, Path], tmp_path: Path) -> None:
+    from evaluate import figures
+
+    _write_logs(tmp_path / "run")
+    found = figures.find_training_logs(tmp_path / "run")
+    assert sorted(found) == ["car_following", "decision", "gap_adjustment"]
+    out = tmp_path / "figures"
+    results = figures.main(
+        [
+            *("--bundle", str(models["hrl"]), "--logs", str(tmp_path / "run"), "--out", str(out)),
+            *("--figures", "fig6", "fig7", "fig8", "--lane-change-agent", "gap-acceptance"),
+        ]
+    )
+    for name, file in (
+        ("fig6", "fig6_training.png"),
+        ("fig7", "fig7_adjustment.png"),
+        ("fig8", "fig8_lane_change.png"),
+    ):
+        assert results[name] == str(out / file) and _is_png(out / file)
+    # The bundle has no logs: Fig. 6 says so instead of failing.
+    assert figures.generate(out, bundle=models["hrl"], figures=["fig6"])["fig6"].startswith("not made")
+
+
+def test_lane_change_trace_of_the_idm_mobil_ego() -> None:
+    from evaluate.agents import build_agent
+    from evaluate.figures import lane_change_trace
+
+    trace = lane_change_trace(build_agent("idm-mobil"), seed=1_000_000, max_episodes=10)
+    assert trace is not None and trace["reference"] is None  # highway-env plans no reference
+    assert trace["end"] > trace["start"] and trace["telemetry"]["t"].size > 0
+    assert trace["target_y"] == 0.0 and trace["origin_y"] == 3.75
+
+
+# ============================================================================ the report
+
+
+def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None:
+    from evaluate import report
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{report.README_START}\nold\n{report.README_END}\nrest\n")
+    args = ["--agents", "gap-acceptance", "idm-mobil", "--scenarios", "nominal", "gap-closing"]
+    args += ["--episodes", "2", "--hrl-nominal-episodes", "3", "--workers", "1", "--skip-figures"]
+    args += ["--cache", str(tmp_path / "cache"), "--doc", str(tmp_path / "results.md")]
+    args += ["--readme", str(readme)]
+    results = report.main(args)
+    assert sorted(results) == [
+        ("gap-acceptance", "gap-closing"),
+        ("gap-acceptance", "nominal"),
+        ("idm-mobil", "gap-closing"),
+        ("idm-mobil", "nominal"),
+    ]
+    text = (tmp_path / "results.md").read_text()
+    for needle in ("## Headline: the nominal scenario", "`gap-acceptance`", "`idm-mobil`", "`gap-closing`"):
+        assert needle in text
+    assert "seed 1000000 + i" in text and "python -m evaluate.report" in text
+    assert (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").is_file()
+    updated = readme.read_text()
+    assert "old" not in updated and "| `idm-mobil` | 2 |" in updated and updated.endswith("rest\n")
+    # Second run: every cell comes from the cache (same files, untouched).
+    stamp = (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").stat().st_mtime_ns
+    report.main(args)
+    assert (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").stat().st_mtime_ns == stamp
+
+
+def test_report_formatting_helpers() -> None:
+    from evaluate import report
+
+    rate = {"estimate": 0.25, "ci_low": 0.1, "ci_high": 0.5}
+    assert report._cell_text(rate, "rate") == "25.0 [10.0, 50.0]"
+    assert report._cell_text({"estimate": None}, "rate") == "n/a"
+    mean = {"estimate": 4.6, "ci_low": 4.5, "ci_high": 4.7, "max": 5.0, "median": 4.6}
+    assert report._cell_text(mean, "mean") == "4.6 [4.5, 4.7]"
+    assert report._cell_text(mean, "mean_max") == "4.6 (5)"
+    assert report.config_differences(
+        {"a": 1, "b": 2, "observation": {"x": 1, "y": 3}}, {"a": 1, "b": 3, "observation": {"x": 1, "y": 2}}
+    ) == {"b": 2, "observation.y": 3}
+    assert math.isclose(float(report._num(1 / 3)), 0.333)

@@ -1,0 +1,165 @@
+"""Stress scenarios: each is an env config whose scripted behaviour really happens, seeded."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from highway_lc_hrl.envs import SCENARIOS, GapAdjustmentEnv, LaneChangeEnv, scenario_config
+from highway_lc_hrl.envs.scenario import CUT_IN
+
+ZERO = np.array([0.0], dtype=np.float32)
+
+
+def _act(decision: int, a: float = 0.0) -> dict:
+    return {"decision": decision, "acceleration": np.array([a], dtype=np.float32)}
+
+
+def test_every_named_scenario_builds_and_steps() -> None:
+    for name in SCENARIOS:
+        env = LaneChangeEnv(config=scenario_config(name))
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space.contains(obs)
+        env.step(_act(0))
+    with pytest.raises(ValueError, match="unknown scenario"):
+        scenario_config("rainy")
+    with pytest.raises(ValueError, match="sensor-noise"):
+        scenario_config("dense", noise_std=0.1)
+
+
+def test_leader_hard_brake_decelerates_at_six() -> None:
+    config = {
+        "leader_brake": {"deceleration": 6.0, "time_range": [1.0, 1.0], "duration": 2.0},
+        "vehicles_count": 3,
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    leader = env.leader
+    speeds = []
+    for _ in range(40):
+        env.step(_act(0, -5.0))
+        speeds.append(float(leader.speed))
+    accelerations = np.diff(speeds) / 0.1
+    # braking from t = 1 s to t = 3 s at exactly -6 m/s^2 (one control step of latency), IDM afterwards
+    assert np.allclose(accelerations[10:29], -6.0)
+    assert accelerations[5] > -6.0 and accelerations[35] > -6.0
+    assert env.events["leader_brake"]["state"] == "done"
+
+
+def test_gap_closing_follower_accelerates_during_execution() -> None:
+    config = {
+        "gap_closing": {"acceleration": 2.5},
+        "vehicles_count": 3,
+        "initial_condition": {
+            "gap_length": 120.0,
+            "gap_offset": 0.0,
+            "ego_speed": 25.0,
+            "target_leader_speed": 25.0,
+            "target_follower_speed": 25.0,
+            "leader_distance": 150.0,
+            "leader_speed": 25.0,
+        },
+        "abort_unsafe_lane_change": False,
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    follower = env.target_follower
+    env.step(_act(1))
+    assert env.phase == "executing"
+    env.step(_act(1))
+    assert follower.acceleration_override == 2.5
+    v0 = float(follower.speed)
+    env.step(_act(1))
+    assert float(follower.speed) - v0 == pytest.approx(0.25, abs=1e-6)
+    for _ in range(80):
+        _, _, terminated, _, _ = env.step(_act(1))
+        if terminated:
+            break
+    assert follower.acceleration_override is None
+
+
+def test_cut_in_vehicle_moves_into_the_target_lane() -> None:
+    config = {**scenario_config("cut-in"), "cut_in": {"time_range": [1.0, 1.0], "offset_range": [0.0, 0.0]}}
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    intruder = env.roles[CUT_IN]
+    assert intruder.lane_index[2] == 0
+    for _ in range(60):
+        env.step(_act(0))
+    assert intruder.lane_index == env.target_lane_index
+
+
+def test_sensor_noise_is_seeded_and_only_in_the_observation() -> None:
+    def run(seed: int) -> tuple[np.ndarray, float]:
+        env = LaneChangeEnv(config=scenario_config("sensor-noise"))
+        obs, _ = env.reset(seed=seed)
+        clean = env.observation_type.values(env.measurements)
+        return obs, clean[0]
+
+    a, clean_a = run(3)
+    b, _ = run(3)
+    c, _ = run(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    env = LaneChangeEnv(config=scenario_config("sensor-noise"))
+    obs, _ = env.reset(seed=3)
+    p = env.config["observation"]["perception_distance"]
+    assert obs[0] * p != pytest.approx(clean_a, abs=1e-3)  # noisy
+    assert env.measurements.dx_leader == pytest.approx(clean_a)  # the truth is untouched
+
+
+def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
+    config = {
+        "vehicles_count": 3,
+        "initial_condition": {
+            "gap_length": 120.0,
+            "gap_offset": 0.0,
+            "ego_speed": 25.0,
+            "target_leader_speed": 25.0,
+            "target_follower_speed": 25.0,
+            "leader_distance": 150.0,
+            "leader_speed": 25.0,
+        },
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    env.step(_act(1))
+    env.step(_act(1))
+    assert env.phase == "executing"
+    _, _, _, _, info = env.step(_act(0))
+    assert info["lane_change_phase"] == "aborting" and info["lane_change_abort_reasons"] == ["withdrawn"]
+    for _ in range(80):
+        _, _, _, _, info = env.step(_act(0))
+    assert info["lane_change_phase"] == "following" and info["lane_index"] == env.ego_lane_index
+
+    # once across the lane line the manoeuvre is committed
+    env.reset(seed=0)
+    for _ in range(60):
+        _, _, terminated, _, info = env.step(
+            _act(1 if env.phase != "executing" or not env._crossed_into_target_lane() else 0)
+        )
+        if terminated:
+            break
+    assert info["lane_change_completed"] and info["lane_change_aborts"] == 0
+
+
+def test_no_lane_change_planned_at_standstill() -> None:
+    env = GapAdjustmentEnv(
+        config={
+            "vehicles_count": 3,
+            "initial_condition": {
+                "ego_speed": 10.0,
+                "leader_speed": 10.0,
+                "leader_distance": 150.0,
+                "target_leader_speed": 10.0,
+                "target_follower_speed": 10.0,
+                "gap_length": 50.0,
+                "gap_offset": -40.0,
+            },
+        }
+    )
+    env.reset(seed=0)
+    for _ in range(40):  # brake to a stop: the ego must not reverse, and nothing may raise
+        *_, info = env.step(np.array([-5.0], dtype=np.float32))
+        assert env.vehicle.speed >= -0.5
+    assert not info["lane_change_started"]
