@@ -50,6 +50,16 @@ def test_car_following_eq8_to_10() -> None:
     assert R.car_following_reward(100.0, 100.0, 25.0, 25.0, (1.0, 1.0))[2] == 0.0
 
 
+def test_gap_distance_without_a_follower_is_zero() -> None:
+    # a missing follower reads as one 300 m behind: eq. (11) would pull the ego back 150 m
+    assert R.gap_distance_reward(40.0, 30.0, 300.0, 0.1) == pytest.approx(-27.0)
+    assert R.gap_distance_reward(40.0, 30.0, 300.0, 0.1, follower_present=False) == 0.0
+    r_dis, r_dv, r_a = R.gap_adjustment_reward(
+        40.0, 30.0, 300.0, 24.0, 26.0, 20.0, (0.1, 0.5), follower_present=False
+    )
+    assert (r_dis, r_dv, r_a) == pytest.approx((0.0, -2.0, -2.0))
+
+
 def test_comfort_term() -> None:
     # -w_a a^2 - w_j (a - a_prev)^2 = -0.1*4 - 0.5*9
     assert R.comfort_reward(2.0, -1.0, (0.1, 0.5)) == pytest.approx(-4.9)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -29,7 +30,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
-PRESETS = ("fast", "paper", "exp_b1", "exp_b2", "exp_c1", "exp_c2")
+PRESETS = ("fast", "paper")
 STAGES = ("car_following", "gap_adjustment", "decision")
 EVAL_SEED_OFFSET = 999
 
@@ -142,20 +143,31 @@ def setup_torch(seed: int) -> None:
 
 
 def make_vec_env(
-    env_fn: Callable[[int], gym.Env], n_envs: int, seed: int, monitor_dir: Path | None
+    env_fn: Callable[[int], gym.Env],
+    n_envs: int,
+    seed: int,
+    monitor_dir: Path | None,
+    reward_scale: float = 1.0,
 ) -> VecEnv:
     """``n_envs`` monitored envs seeded ``1000 seed + i`` (``SubprocVecEnv`` when ``n_envs`` > 1).
 
     :param env_fn: builds one env given its index (must be picklable for subprocesses).
+    :param monitor_dir: where the Monitor CSVs go (``None``: not written).
+    :param reward_scale: multiplies the rewards the learner sees; the Monitor (and so the logs of
+        Fig. 6) records the unscaled ones.
     """
     if monitor_dir is not None:
         monitor_dir.mkdir(parents=True, exist_ok=True)
+    if not (math.isfinite(reward_scale) and reward_scale > 0):
+        raise ValueError(f"reward_scale must be > 0, got {reward_scale!r}")
 
     def thunk(i: int) -> Callable[[], gym.Env]:
         def make() -> gym.Env:
             th.set_num_threads(1)
             env = env_fn(i)
             env = Monitor(env, str(monitor_dir / str(i)) if monitor_dir is not None else None)
+            if reward_scale != 1.0:
+                env = gym.wrappers.TransformReward(env, lambda r: reward_scale * float(r))
             env.reset(seed=1000 * seed + i)
             env.action_space.seed(1000 * seed + i)
             return env

@@ -7,6 +7,9 @@ Section III.A: a Q-network with two fully connected layers decides every ``decis
 control steps; the macro step is a semi-Markov transition whose bootstrap discount gamma^k the
 :class:`~highway_lc_hrl.hierarchy.SMDPReplayBuffer` hands to SB3's DQN. The epsilon schedule of
 section IV.B (1 -> 0.1) runs over an absolute number of learner steps (``exploration_steps``).
+The learner sees the rewards times the preset's ``reward_scale`` (SB3's DQN uses a Huber loss,
+whose unit gradient beyond errors of 1 makes a +100 lane-change reward propagate very slowly); the
+logs keep the unscaled rewards.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from train.common import (
     argument_parser,
     callbacks,
     configure_logger,
+    load_preset,
     make_vec_env,
     setup_torch,
     stage_settings,
@@ -69,7 +73,8 @@ def train_decision(
 
     # 2. Envs: the SMDP over the frozen modules.
     factory = DecisionEnvFactory(env_config, car_following, gap_adjustment, module_algorithm)
-    env = make_vec_env(factory, args.n_envs, args.seed, out / "monitor")
+    reward_scale = float(load_preset(args.preset)["decision"].get("reward_scale", 1.0))
+    env = make_vec_env(factory, args.n_envs, args.seed, out / "monitor", reward_scale=reward_scale)
 
     # 3. The learner: SB3 DQN, two hidden layers, SMDP discounts, absolute epsilon schedule.
     algo = dict(algo_kwargs)
@@ -111,7 +116,7 @@ def train_decision(
             "env_id": "lane-change-decision-v0",
             "env_config": env_config,
             "algorithm": "DQN",
-            "hyperparameters": {**algo_kwargs},
+            "hyperparameters": {**algo_kwargs, "reward_scale": reward_scale},
             "total_timesteps": total_timesteps,
             "modules": {"car_following": car_following, "gap_adjustment": gap_adjustment},
             "seconds": timer.seconds,

@@ -597,6 +597,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             m.v_leader,
             m.v_target,
             c["gap_adjustment_reward_weights"],
+            m.follower_present,
         )
         d_target = rewards.desired_target_distance(
             m.v_ego, m.dx_target, m.v_target, self.manoeuvre_duration, tau, d0

@@ -81,9 +81,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "safety_threshold": 5.0,  # [m] d_t in eq. (6)
     "minimum_distance": 5.0,  # [m] d_0 in eq. (5), also the bumper-to-bumper minimum of a safe gap
     # --- reward weights
-    "car_following_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (8)-(9)
+    "car_following_reward_weights": [0.02, 0.3],  # [1/m, s/m] (w_dis, w_dv), eq. (8)-(9)
     "gap_adjustment_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (11)-(12)
-    "decision_reward_weights": [0.02, 0.1, 0.02, 0.1],  # (w1, w2, w3, w4), eq. (4)
+    "decision_reward_weights": [0.002, 0.01, 0.002, 0.01],  # (w1, w2, w3, w4), eq. (4), per control step
     "comfort_reward_weights": [0.01, 0.02],  # (w_a, w_j): -w_a a^2 - w_j (a - a_prev)^2 (not in eq. 10/13)
     "collision_reward": -100.0,  # added on the step of a collision (not in the paper)
     "lane_change_reward": 100.0,  # added on the step the lane change completes (not in the paper)

@@ -120,17 +120,24 @@ def car_following_reward(
     return r_dis, r_dv, r_dis + r_dv
 
 
-def gap_distance_reward(dx_leader: float, dx_target: float, dx_follow: float, w_dis: float) -> float:
+def gap_distance_reward(
+    dx_leader: float, dx_target: float, dx_follow: float, w_dis: float, follower_present: bool = True
+) -> float:
     """Eq. (11): ``r_dis = -w_dis |min(dx_leader, dx_target) - dx_follow|``.
 
     Zero when the ego sits midway between the target follower and the closer of its leader and the
-    target leader.
+    target leader. Without a (perceived) target follower there is no "middle" to aim at and the term
+    is 0: reading the missing follower as one far behind would pull the ego backwards, towards the
+    middle of a gap hundreds of metres long.
 
     :param dx_leader: ``x_leader - x_ego`` [m].
     :param dx_target: ``x_target_leader - x_ego`` [m].
     :param dx_follow: ``x_ego - x_target_follower`` [m].
     :param w_dis: weight [1/m].
+    :param follower_present: whether a target follower is perceived.
     """
+    if not follower_present:
+        return 0.0
     return -w_dis * abs(min(dx_leader, dx_target) - dx_follow)
 
 
@@ -142,6 +149,7 @@ def gap_adjustment_reward(
     v_leader: float,
     v_target: float,
     weights: tuple[float, float] | list[float],
+    follower_present: bool = True,
 ) -> tuple[float, float, float]:
     """Eq. (11)-(13): ``R_A = r_dis + R_dv`` with ``R_dv = -w_dv |v_ego - min(v_leader, v_target)|``.
 
@@ -152,10 +160,11 @@ def gap_adjustment_reward(
     :param v_leader: leader speed [m/s].
     :param v_target: target-lane leader speed [m/s].
     :param weights: (w_dis, w_dv) [1/m, s/m].
+    :param follower_present: whether a target follower is perceived (see :func:`gap_distance_reward`).
     :return: (r_dis, R_dv, R_A).
     """
     w_dis, w_dv = weights
-    r_dis = gap_distance_reward(dx_leader, dx_target, dx_follow, w_dis)
+    r_dis = gap_distance_reward(dx_leader, dx_target, dx_follow, w_dis, follower_present)
     r_dv = speed_difference_reward(v_ego, min(v_leader, v_target), w_dv)
     return r_dis, r_dv, r_dis + r_dv
 

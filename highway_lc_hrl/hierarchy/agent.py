@@ -356,7 +356,7 @@ class HierarchicalAgent:
 
 def _optimizers(model: BaseAlgorithm) -> list[th.optim.Optimizer]:
     """Every optimiser of an SB3 model (DQN/QuadraticQ: the policy's; TD3/SAC: actor and critic)."""
-    found = []
+    found: list[th.optim.Optimizer] = []
     for owner in (model.policy, getattr(model, "actor", None), getattr(model, "critic", None)):
         optimizer = getattr(owner, "optimizer", None) if owner is not None else None
         if isinstance(optimizer, th.optim.Optimizer) and all(optimizer is not o for o in found):

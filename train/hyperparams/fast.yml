@@ -1,9 +1,7 @@
-# FAST PRESET (experimental)
-# The paper's settings (section IV.B): learning rate 5e-4, replay buffer 5,000, batch 64, epsilon
-# decayed from 1 to 0.1 over 300,000 steps, the Q-function networks of Fig. 3 (A: 150, B: 200-200,
-# C: 150, C initialised at -60), a decision Q-network with two fully connected layers.
-# What the paper leaves open (discount, training length, learning starts, target updates, layer
-# width of the DQN) is chosen here and listed in docs/paper-mapping.md.
+# The fast preset: the paper's learning rate (5e-4), replay buffer (5,000), batch (64), epsilon
+# 1 -> 0.1 and networks (Fig. 3), with shorter runs (epsilon decayed over 20,000 steps instead of
+# 300,000) so that `python -m train.pipeline --preset fast --parallel` fits in 30 minutes on 2 cores.
+# Every choice the paper leaves open is listed, with its reason, in docs/paper-mapping.md.
 
 env: {}
 
@@ -62,6 +60,7 @@ gap_adjustment:
       optimizer_kwargs: {fused: true}
 
 decision:
+  reward_scale: 0.05  # DQN's Huber loss learns values of order 1; the logs keep the true rewards
   total_timesteps: 60000
   algo:
     learning_rate: 5.0e-4

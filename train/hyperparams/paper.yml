@@ -61,6 +61,7 @@ gap_adjustment:
       optimizer_kwargs: {fused: true}
 
 decision:
+  reward_scale: 0.05  # DQN's Huber loss learns values of order 1; the logs keep the true rewards
   total_timesteps: 400000
   algo:
     learning_rate: 5.0e-4
