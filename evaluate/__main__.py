@@ -8,7 +8,7 @@ Writes ``<out>/metrics.json`` (aggregate with 95 % intervals, env config, seeds,
 first K episodes, real time); prints the summary row (the report's columns) and the full markdown
 table of every metric with its 95 % interval. Episode i is reset with seed ``--seed + i``;
 keep seeds >= 1000000 (training uses ``1000 s + i``). Agents and scenarios: see
-``docs/_fragments/evaluation.md``.
+``docs/paper-mapping.md`` (section "Evaluation").
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 - ``hrl``: the paper's agent, a DQN decision layer over two QuadraticQ modules, our executor;
   bundle ``highway_lc_hrl/pretrained/hrl-v0``; env ``lane-change-v0``.
+- ``hrl-now``: an ablation of ``hrl``: the same bundle's modules and executor with the decision
+  layer replaced by "1: change lane now" at every step (what the learned decision adds).
 - ``td3``: the same hierarchy with SB3 TD3 modules in place of QuadraticQ; bundle
   ``highway_lc_hrl/pretrained/td3-v0``; env ``lane-change-v0``.
 - ``gap-acceptance``: a critical-gap rule (when), IDM / gap-seeking rules (longitudinal), our
@@ -40,12 +42,13 @@ from highway_lc_hrl.baselines import FlatLaneChangeEnv, GapAcceptancePolicy, IDM
 from highway_lc_hrl.envs.config import default_config, merge_config
 from highway_lc_hrl.envs.scenarios import scenario_config
 
-AGENTS: tuple[str, ...] = ("hrl", "td3", "gap-acceptance", "idm-mobil", "flat-dqn")
+AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil", "flat-dqn")
 
 #: One-line definitions (the report prints them).
 DESCRIPTIONS: dict[str, str] = {
     "hrl": "the paper's hierarchy: DQN decides when, QuadraticQ modules the acceleration, quintic + Pure "
     "Pursuit execute",
+    "hrl-now": "ablation: the hrl bundle's modules and executor, the decision fixed at 1 (change lane now)",
     "td3": "the same hierarchy with SB3 TD3 modules in place of QuadraticQ (same training pipeline)",
     "gap-acceptance": "critical lead/lag gap rule decides when, IDM / gap-seeking rules the acceleration, "
     "our executor the lane change",
@@ -57,11 +60,12 @@ DESCRIPTIONS: dict[str, str] = {
 #: Commands that make the shipped models (printed when one is missing).
 MAKE_COMMANDS: dict[str, str] = {
     "hrl": "python -m train.pipeline --seed 0 --preset fast --install",
+    "hrl-now": "python -m train.pipeline --seed 0 --preset fast --install",
     "td3": "python -m train.pipeline --seed 0 --preset fast --module-algorithm TD3 --install",
     "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
 }
 
-PRETRAINED_BUNDLES = {"hrl": "hrl-v0", "td3": "td3-v0"}
+PRETRAINED_BUNDLES = {"hrl": "hrl-v0", "hrl-now": "hrl-v0", "td3": "td3-v0"}
 
 #: Env config keys taken from a model's training config: the agent's interface (observation, action
 #: bounds, rates), our executor's parameters (its start and abort rules, the longitudinal safety
@@ -249,6 +253,28 @@ class _HierarchicalEvalAgent(EvalAgent):
         return self.agent
 
 
+class _AlwaysNow:
+    """The decision layer replaced by "1: change lane now"; the gap-adjustment module drives."""
+
+    def __init__(self, agent: Any) -> None:
+        self.agent = agent
+
+    def reset(self) -> None:
+        """Nothing to forget (the decision never changes)."""
+
+    def __call__(self, observation: Any) -> dict[str, Any]:
+        acceleration = np.array([self.agent.gap_adjustment(observation)], dtype=np.float32)
+        return {"decision": 1, "acceleration": acceleration}
+
+
+class _AlwaysNowEvalAgent(_HierarchicalEvalAgent):
+    def __init__(self, bundle: Path) -> None:
+        super().__init__("hrl-now", bundle)
+
+    def make_policy(self, env: gym.Env) -> Any:
+        return _AlwaysNow(self.agent)
+
+
 class _GapAcceptanceEvalAgent(EvalAgent):
     def __init__(self) -> None:
         config = merged_config(default_config(), {"observation": {"observe_follower_speed": True}})
@@ -309,7 +335,7 @@ def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
     if name in PRETRAINED_BUNDLES:
         if not (path / "manifest.json").is_file():
             raise ModelNotFoundError(f"agent {name!r}: no agent bundle at {str(path)!r}; {hint}")
-        return _HierarchicalEvalAgent(name, path)
+        return _AlwaysNowEvalAgent(path) if name == "hrl-now" else _HierarchicalEvalAgent(name, path)
     if not path.is_file():
         raise ModelNotFoundError(f"agent {name!r}: no model file at {str(path)!r}; {hint}")
     return _FlatDQNEvalAgent(path)

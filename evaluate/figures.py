@@ -32,6 +32,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import FuncFormatter
 
 from evaluate.agents import AGENTS, EvalAgent, ModelNotFoundError, build_agent, merged_config
 from evaluate.core import EVAL_SEED, ResetPolicyOnReset
@@ -129,6 +130,9 @@ def plot_training(logs: Mapping[str, Path], out: Path) -> Path:
         ax.set_xlabel("learner steps")
         ax.set_ylabel("episode reward")
         ax.grid(alpha=0.3)
+    thousands = FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0")
+    for ax in axes.flat:
+        ax.xaxis.set_major_formatter(thousands)
     fig.suptitle("Fig. 6: training loss and episode reward")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -181,6 +185,26 @@ def adjustment_trace(agent: Any, seed: int = EVAL_SEED, steps: int = 200) -> dic
     data = np.array(rows)
     names = ("t", "v_ego", "v_leader", "distance", "desired_distance", "acceleration")
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def adjustment_summary(trace: Mapping[str, np.ndarray], tolerance: float = 1.0) -> str:
+    """The issue's Fig. 7 target in one sentence: when the speed difference first falls below
+    ``tolerance`` [m/s], the smallest distance, and the largest speed overshoot (ego faster than the
+    leader, which would close the distance) after that.
+
+    :param trace: :func:`adjustment_trace`'s output.
+    :param tolerance: speed-difference threshold [m/s].
+    """
+    t, dv = trace["t"], trace["v_ego"] - trace["v_leader"]
+    matched = np.flatnonzero(np.abs(dv) < tolerance)
+    when = f"from t = {t[matched[0]]:.1f} s" if matched.size else f"never within {t[-1]:.1f} s"
+    overshoot = float(np.max(dv[matched[0] :])) if matched.size else float("nan")
+    return (
+        f"|v_ego - v_leader| < {tolerance:g} m/s {when}; distance {trace['distance'][0]:.1f} m at the start, "
+        f"{np.min(trace['distance']):.1f} m at least, {trace['distance'][-1]:.1f} m after {t[-1]:.1f} s "
+        f"(eq. (6) desired distance {trace['desired_distance'][-1]:.1f} m); largest speed overshoot after "
+        f"the match {overshoot:+.2f} m/s."
+    )
 
 
 def plot_adjustment(trace: Mapping[str, np.ndarray], out: Path) -> Path:
@@ -406,6 +430,7 @@ def generate(
             hierarchical: Any = getattr(hrl, "agent", None)
             trace7 = adjustment_trace(hierarchical, seed)
             results["fig7"] = str(plot_adjustment(trace7, out / "fig7_adjustment.png"))
+            results["fig7_summary"] = adjustment_summary(trace7)
     traces: dict[str, dict[str, Any]] = {}
     if "fig8" in figures:
         chosen = agent(lane_change_agent)
@@ -419,6 +444,8 @@ def generate(
             results["fig8"] = str(plot_lane_change(trace, out / "fig8_lane_change.png", lane_change_agent))
     if "fig9" in figures:
         for name in AGENTS:
+            if name == "hrl-now":  # the hrl agent's own executor and modules: nothing new to show
+                continue
             other = agent(name) if name not in traces else None
             if other is not None:
                 other_trace = lane_change_trace(other, seed)

@@ -61,7 +61,7 @@ SCENARIO_NOTES = {
 }
 README_START = "<!-- results-headline:start -->"
 README_END = "<!-- results-headline:end -->"
-MODEL_AGENTS = ("hrl", "td3", "flat-dqn")
+MODEL_AGENTS = ("hrl", "hrl-now", "td3", "flat-dqn")
 
 
 # ============================================================================ running the cells
@@ -315,8 +315,8 @@ def write_document(
         "(training env i of a run with `--seed s`; `1000 s + 999` for its evaluation env), below "
         f"10^6 for the shipped models (s = 0): evaluation seeds (>= {EVAL_SEED}) are disjoint from them.",
         "- Sampling: safety (TTC, gaps) after every simulation frame (0.1 s); comfort from the ego's "
-        "per-frame telemetry; definitions in `docs/_fragments/metrics_mapping.md`, agents and "
-        "scenarios in `docs/_fragments/evaluation.md`.",
+        "per-frame telemetry; definitions in `docs/paper-mapping.md` (Evaluation metrics), agents and "
+        "scenarios in `docs/paper-mapping.md` (Evaluation).",
         "- Intervals: 95 %; Wilson score intervals for rates, Student t for means. Means are over the "
         "episodes where the quantity exists (lane-change duration: completed lane changes).",
         "- Lane-change duration: from the start of the execution that completed to the settle test "
@@ -384,6 +384,8 @@ def write_document(
             out += [f"- {caption} {result}", ""]
         else:
             out += [f"![{caption}]({_relative(result, doc)})", "", f"*{caption}*", ""]
+            if name == "fig7" and "fig7_summary" in figures:
+                out += [f"Typical initial condition: {figures['fig7_summary']}", ""]
     notes = run.get("notes", [])
     if notes:
         out += ["## Checks", "", *[f"- {note}" for note in notes], ""]
@@ -472,6 +474,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     start = time.perf_counter()
     models: dict[str, str | None] = {
         "hrl": args.hrl_bundle,
+        "hrl-now": args.hrl_bundle,
         "td3": args.td3_bundle,
         "flat-dqn": args.flat_model,
     }

@@ -17,7 +17,7 @@ Three layers, each usable on its own:
    :func:`json_safe` for a strict-JSON ``metrics.json``.
 
 Every definition (units, resolution, which episodes a mean is taken over) is in
-``docs/_fragments/metrics_mapping.md``; the short version:
+``docs/paper-mapping.md`` (section "Evaluation metrics"); the short version:
 
 - The road is the project's straight road along +x: the world x is the longitudinal and the world y
   the lateral coordinate.
@@ -465,7 +465,7 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
 
 @dataclass(frozen=True)
 class EpisodeMetrics:
-    """The metrics of one episode (definitions in ``docs/_fragments/metrics_mapping.md``).
+    """The metrics of one episode (definitions in ``docs/paper-mapping.md`` (section "Evaluation metrics")).
 
     :param seed: the reset seed, if known.
     :param env_id: the env's registered id, if known.

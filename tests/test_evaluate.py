@@ -69,7 +69,7 @@ def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     HierarchicalAgent(decision, td3, td3, metadata={"command": "test fixture"}).save(root / "td3")
     flat = DQN("MlpPolicy", FlatLaneChangeEnv(), policy_kwargs={"net_arch": [8]}, seed=0)
     flat.save(root / "flat.zip")
-    return {"hrl": root / "hrl", "td3": root / "td3", "flat-dqn": root / "flat.zip"}
+    return {"hrl": root / "hrl", "hrl-now": root / "hrl", "td3": root / "td3", "flat-dqn": root / "flat.zip"}
 
 
 def _model_args(agent: str, models: dict[str, Path]) -> list[str]:
@@ -234,7 +234,7 @@ def test_baselines_run_an_episode_on_every_scenario(scenario: str) -> None:
 # ============================================================================ the CLI
 
 
-@pytest.mark.parametrize("agent", ["hrl", "td3", "gap-acceptance", "idm-mobil", "flat-dqn"])
+@pytest.mark.parametrize("agent", ["hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil", "flat-dqn"])
 def test_cli_end_to_end(
     agent: str, models: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -371,6 +371,28 @@ def test_figures_from_training_logs_and_the_agents(models: dict[str, Path], tmp_
     assert figures.generate(out, bundle=models["hrl"], figures=["fig6"])["fig6"].startswith("not made")
 
 
+def test_adjustment_summary_on_a_known_trace() -> None:
+    """Speed difference 10 m/s shrinking by 1 m/s per second: below 1 m/s from t = 9.5 s."""
+    from evaluate.figures import adjustment_summary
+
+    t = np.arange(0.0, 12.01, 0.5)
+    v_leader = np.full_like(t, 30.0)
+    v_ego = np.minimum(20.0 + t, 30.4)  # reaches the leader's speed at t = 10 s, overshoots by 0.4 m/s
+    distance = np.full_like(t, 70.0)
+    distance[3] = 55.0
+    trace = {
+        "t": t,
+        "v_ego": v_ego,
+        "v_leader": v_leader,
+        "distance": distance,
+        "desired_distance": np.full_like(t, 80.0),
+        "acceleration": np.ones_like(t),
+    }
+    text = adjustment_summary(trace)
+    assert "from t = 9.5 s" in text and "+0.40 m/s" in text and "55.0 m at least" in text
+    assert "never within" in adjustment_summary({**trace, "v_ego": v_leader - 5.0})
+
+
 def test_lane_change_trace_of_the_idm_mobil_ego() -> None:
     from evaluate.agents import build_agent
     from evaluate.figures import lane_change_trace
@@ -426,3 +448,22 @@ def test_report_formatting_helpers() -> None:
         {"a": 1, "b": 2, "observation": {"x": 1, "y": 3}}, {"a": 1, "b": 3, "observation": {"x": 1, "y": 2}}
     ) == {"b": 2, "observation.y": 3}
     assert math.isclose(float(report._num(1 / 3)), 0.333)
+
+
+def test_hrl_now_ablation_always_decides_now(models: dict[str, Path]) -> None:
+    """The ablation keeps the bundle's gap-adjustment module and replaces only the decision."""
+    from evaluate.agents import build_agent
+
+    ablation = build_agent("hrl-now", models["hrl-now"])
+    env = ablation.make_env("nominal")
+    policy = ablation.make_policy(env)
+    obs, _ = env.reset(seed=1_000_000)
+    policy.reset()
+    for _ in range(15):
+        action = policy(obs)
+        assert action["decision"] == 1
+        assert action["acceleration"][0] == pytest.approx(ablation.agent.gap_adjustment(obs))  # type: ignore[attr-defined]
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()

@@ -207,3 +207,29 @@ def test_agent_rejects_mismatched_models(models: tuple) -> None:
     _, cf, ga = models
     with pytest.raises(ValueError, match="Discrete"):
         HierarchicalAgent(cf, cf, ga)
+
+
+def test_pretrained_agent_loads_and_acts() -> None:
+    """The shipped bundle loads on CPU, carries its manifest, and drives lane-change-v0."""
+    agent = HierarchicalAgent.pretrained()
+    manifest = json.loads((HierarchicalAgent.pretrained_path() / "manifest.json").read_text())
+    assert manifest["metadata"]["command"].startswith("python -m train.pipeline")
+    env = agent.make_env()
+    obs, _ = env.reset(seed=1_000_000)
+    agent.reset()
+    decisions = set()
+    for _ in range(30):
+        action, _ = agent.predict(obs)
+        assert env.action_space.contains(action)
+        decisions.add(int(action["decision"]))
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    assert decisions <= {0, 1}
+    env.close()
+
+
+def test_pretrained_parts_are_small() -> None:
+    """Each shipped part is well under 1 MB (the optimiser state is not shipped)."""
+    for part in HierarchicalAgent.pretrained_path().glob("*.zip"):
+        assert part.stat().st_size < 500_000, part

@@ -289,3 +289,17 @@ def test_viewer_rejects_too_few_reference_points(bad: int) -> None:
     with pytest.raises(ValueError, match="reference_points"):
         LaneChangeViewer(_base(env), reference_points=bad)
     env.close()
+
+
+def test_runtime_dir_is_provided_only_when_missing(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import os
+
+    from highway_lc_hrl.envs.rendering import _ensure_runtime_dir
+
+    monkeypatch.delenv("XDG_RUNTIME_DIR", raising=False)
+    _ensure_runtime_dir()
+    made = os.environ["XDG_RUNTIME_DIR"]
+    assert os.path.isdir(made) and (os.stat(made).st_mode & 0o777) == 0o700
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+    _ensure_runtime_dir()
+    assert os.environ["XDG_RUNTIME_DIR"] == str(tmp_path)

@@ -506,12 +506,12 @@ class LaneChangeBaseEnv(AbstractEnv):
         leader, target follower behind the ego), the clearance c (bumper to bumper) and its
         constant-speed prediction over the manoeuvre duration t (eq. (5)'s t) must both be at least
         ``d_0 + tau_g * v_rear``: eq. (5)'s minimum distance d_0 plus a time gap ``tau_g``
-        (``lane_change_time_gap``, 0.6 s). For the leader in the lane being left only ``d_0`` is
+        (``lane_change_time_gap``, 0.5 s). For the leader in the lane being left only ``d_0`` is
         required, over the first half of t. Absent (or unperceived) vehicles impose nothing.
 
         ``tau_g`` is not eq. (5)'s reaction time tau (1 s): the IDM traffic keeps 1.5 s headways, so
-        with 1 s required on both sides no gap between two IDM vehicles at equilibrium could ever
-        take the ego; with 0.6 s such a gap admits it from about 25 m/s on.
+        with 1 s required on both sides almost no gap between two IDM vehicles could take the ego
+        (``docs/paper-mapping.md`` has the measured trade-off).
         """
         m = self.measurements
         length = float(self.vehicle.LENGTH)

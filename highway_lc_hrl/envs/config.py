@@ -73,8 +73,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "decision_period": 10,  # [control steps] between two decisions of the decision layer
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
-    "lane_change_time_gap": 0.6,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
-    "safety_guard": {"time_headway": 1.0, "minimum_gap": 2.0, "comfort_deceleration": 3.0},  # or None
+    "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
+    "safety_guard": {"time_headway": 1.0, "minimum_gap": 2.0, "comfort_deceleration": 3.0},  # cap on a_E
     # --- desired distances, eq. (5)-(6)
     "reaction_time": 1.0,  # [s] tau
     "braking_deceleration": 5.0,  # [m/s^2] a in eq. (6): the stopping-distance term v^2 / (2a)
@@ -82,7 +82,7 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "minimum_distance": 5.0,  # [m] d_0 in eq. (5), also the bumper-to-bumper minimum of a safe gap
     # --- reward weights
     "car_following_reward_weights": [0.02, 0.3],  # [1/m, s/m] (w_dis, w_dv), eq. (8)-(9)
-    "gap_adjustment_reward_weights": [0.02, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (11)-(12)
+    "gap_adjustment_reward_weights": [0.05, 0.1],  # [1/m, s/m] (w_dis, w_dv), eq. (11)-(12)
     "decision_reward_weights": [0.002, 0.01, 0.002, 0.01],  # (w1, w2, w3, w4), eq. (4), per control step
     "comfort_reward_weights": [0.01, 0.02],  # (w_a, w_j): -w_a a^2 - w_j (a - a_prev)^2 (not in eq. 10/13)
     "collision_reward": -100.0,  # added on the step of a collision (not in the paper)

@@ -23,6 +23,8 @@ set ``SDL_VIDEODRIVER=dummy``: highway-env's viewer then disables itself and eve
 
 from __future__ import annotations
 
+import os
+import tempfile
 from typing import Any, ClassVar
 
 import numpy as np
@@ -81,6 +83,7 @@ class LaneChangeViewer(EnvViewer):
     ) -> None:
         if int(reference_points) < 2:
             raise ValueError(f"reference_points must be >= 2, got {reference_points!r}")
+        _ensure_runtime_dir()
         super().__init__(env, config)
         # EnvViewer hands the surface the config's list (or WorldSurface.INITIAL_CENTERING itself),
         # which its key handler then edits in place: give this viewer its own copy.
@@ -194,6 +197,16 @@ class LaneChangeViewer(EnvViewer):
             return
         radius = max(2, surface.pix(self.TARGET_POINT_RADIUS))
         pygame.draw.circle(surface, self.TARGET_POINT_COLOR, surface.vec2pix(point), radius)
+
+
+def _ensure_runtime_dir() -> None:
+    """Give SDL a private ``XDG_RUNTIME_DIR`` when the session has none (headless machines, CI).
+
+    Without one, pygame's display init prints "error: XDG_RUNTIME_DIR is invalid or not set" on
+    every render, though offscreen rendering works. An existing value is never changed.
+    """
+    if not os.environ.get("XDG_RUNTIME_DIR"):
+        os.environ["XDG_RUNTIME_DIR"] = tempfile.mkdtemp(prefix="highway_lc_hrl-xdg-")
 
 
 def _role_coloured_graphics(viewer: LaneChangeViewer) -> type[VehicleGraphics]:

@@ -61,7 +61,7 @@ gap_adjustment:
 
 decision:
   reward_scale: 0.05  # DQN's Huber loss learns values of order 1; the logs keep the true rewards
-  total_timesteps: 60000
+  total_timesteps: 120000
   algo:
     learning_rate: 5.0e-4
     buffer_size: 5000
