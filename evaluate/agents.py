@@ -60,10 +60,11 @@ DESCRIPTIONS: dict[str, str] = {
 #: Commands that make the shipped models (printed when one is missing).
 MAKE_COMMANDS: dict[str, str] = {
     "hrl": "python -m train.pipeline --seed 0 --preset fast --install",
-    "hrl-now": "python -m train.pipeline --seed 0 --preset fast --install",
     "td3": "python -m train.pipeline --seed 0 --preset fast --module-algorithm TD3 --install",
     "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
 }
+
+MAKE_COMMANDS["hrl-now"] = MAKE_COMMANDS["hrl"]  # the ablation runs the hrl bundle
 
 PRETRAINED_BUNDLES = {"hrl": "hrl-v0", "hrl-now": "hrl-v0", "td3": "td3-v0"}
 

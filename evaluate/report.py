@@ -458,9 +458,12 @@ def _ensure_models(agents: Sequence[str], models: Mapping[str, str | None], trai
         raise ModelNotFoundError(
             f"missing shipped models; make them with (or pass --train-missing):\n{commands}"
         )
+    # hrl and hrl-now share one bundle, hence one command: run each distinct command once.
+    by_command: dict[str, list[str]] = {}
     for agent in missing:
-        command = MAKE_COMMANDS[agent]
-        print(f"training the missing {agent} model: {command}", file=sys.stderr)
+        by_command.setdefault(MAKE_COMMANDS[agent], []).append(agent)
+    for command, needing in by_command.items():
+        print(f"training the missing {' / '.join(needing)} model: {command}", file=sys.stderr)
         subprocess.run([sys.executable, *shlex.split(command)[1:]], check=True)
 
 

@@ -467,3 +467,17 @@ def test_hrl_now_ablation_always_decides_now(models: dict[str, Path]) -> None:
         if terminated or truncated:
             break
     env.close()
+
+
+def test_train_missing_runs_a_shared_command_once(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """hrl and hrl-now share one bundle: a missing one is trained once, not once per agent."""
+    from evaluate import report
+
+    calls: list[list[str]] = []
+    monkeypatch.setattr(report, "default_model_path", lambda agent: tmp_path / agent)
+    monkeypatch.setattr(report.subprocess, "run", lambda argv, check: calls.append(argv))
+    report._ensure_models(["hrl", "hrl-now", "td3"], {}, train_missing=True)
+    assert [argv[1:4] for argv in calls] == [["-m", "train.pipeline", "--seed"]] * 2
+    assert sum("TD3" in argv for argv in calls) == 1
+    with pytest.raises(report.ModelNotFoundError, match="hrl-now"):
+        report._ensure_models(["hrl", "hrl-now"], {}, train_missing=False)
