@@ -49,6 +49,15 @@ FIGURES = ("fig6", "fig7", "fig8", "fig9")
 DPI = 120
 
 
+def _save(fig: Any, out: Path) -> Path:
+    """Lay out, write ``out`` (PNG at :data:`DPI`, creating its directory) and close the figure."""
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
 # ============================================================================ Fig. 6
 
 
@@ -134,11 +143,7 @@ def plot_training(logs: Mapping[str, Path], out: Path) -> Path:
     for ax in axes.flat:
         ax.xaxis.set_major_formatter(thousands)
     fig.suptitle("Fig. 6: training loss and episode reward")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 # ============================================================================ Fig. 7
@@ -225,11 +230,7 @@ def plot_adjustment(trace: Mapping[str, np.ndarray], out: Path) -> Path:
     fig.suptitle(
         "Fig. 7: adjustment step, typical initial condition\n(leader 35.5 m/s, ego 17 m/s, 68 m apart)"
     )
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 # ============================================================================ Fig. 8 and 9
@@ -327,11 +328,7 @@ def plot_lane_change(trace: Mapping[str, Any], out: Path, agent_name: str = "hrl
         f"Fig. 8: {agent_name} lane change (nominal, seed {trace['seed']}, "
         f"{trace['end'] - trace['start']:.1f} s from start to settle)"
     )
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_lane_change_comparison(traces: Mapping[str, Mapping[str, Any]], out: Path) -> Path:
@@ -365,11 +362,7 @@ def plot_lane_change_comparison(traces: Mapping[str, Mapping[str, Any]], out: Pa
         "Lane changes compared (nominal, first completed lane change of each agent)\n"
         "top: offset from the lane of origin; bottom: vehicle-frame lateral acceleration, axis cut at 8"
     )
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 # ============================================================================ driver
