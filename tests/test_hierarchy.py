@@ -17,6 +17,7 @@ from highway_lc_hrl.hierarchy import (
     HierarchicalAgent,
     LaneChangeDecisionEnv,
     LongitudinalModule,
+    MacroStepError,
     MacroStepWrapper,
 )
 from highway_lc_hrl.hierarchy.agent import BundleError
@@ -114,6 +115,60 @@ def test_macro_step_uses_the_module_the_decision_selects() -> None:
     assert calls == ["ga"] * info["macro_steps"]
     with pytest.raises(ValueError, match="lane-change-v0"):
         MacroStepWrapper(gym.make("highway_lc_hrl:car-following-v0"))
+
+
+class _FailsOnCall:
+    """A longitudinal policy that returns ``value`` [m/s^2], except on call ``fail_on`` (1-based)."""
+
+    def __init__(self, fail_on: int, value: float = 0.5, bad: float | None = None) -> None:
+        self.fail_on, self.value, self.bad, self.calls = fail_on, value, bad, 0
+
+    def __call__(self, obs: np.ndarray) -> float:
+        self.calls += 1
+        if self.calls == self.fail_on:
+            if self.bad is not None:
+                return self.bad
+            raise RuntimeError("policy blew up")
+        return self.value
+
+
+def test_macro_step_failing_part_way_reports_the_partial_step_and_needs_a_reset() -> None:
+    """A policy failing on its 3rd call: MacroStepError with the 2 steps taken, then no stale stepping."""
+    policy = _FailsOnCall(fail_on=3)
+    wrapper = MacroStepWrapper(
+        gym.make("highway_lc_hrl:lane-change-v0", config=CONFIG), car_following_policy=policy
+    )
+    wrapper.reset(seed=0)
+    with pytest.raises(MacroStepError, match="after 2 of 4 control steps") as caught:
+        wrapper.step(0)
+    error = caught.value
+    assert isinstance(error.__cause__, RuntimeError) and "blew up" in str(error.__cause__)
+    assert error.control_steps == 2 and len(error.step_rewards) == 2
+    assert wrapper.base.control_steps == 2
+    # The reported observation is the inner env's current one, not the one the macro step started from.
+    np.testing.assert_array_equal(error.observation, wrapper.base.observation_type.observe())
+    with pytest.raises(RuntimeError, match="call reset"):
+        wrapper.step(0)
+    assert wrapper.base.control_steps == 2  # the refused step did not advance anything
+    wrapper.reset(seed=0)
+    policy.fail_on = -1
+    _, _, _, _, info = wrapper.step(0)
+    assert info["macro_steps"] == 4 and wrapper.base.control_steps == 4
+
+
+def test_macro_step_failing_on_its_first_call_changes_nothing() -> None:
+    """An out-of-range output before any control step: ValueError, nothing advanced, stepping goes on."""
+    policy = _FailsOnCall(fail_on=1, bad=99.0)
+    wrapper = MacroStepWrapper(
+        gym.make("highway_lc_hrl:lane-change-v0", config=CONFIG), car_following_policy=policy
+    )
+    obs, _ = wrapper.reset(seed=0)
+    with pytest.raises(ValueError, match="acceleration_range"):
+        wrapper.step(0)
+    assert wrapper.base.control_steps == 0
+    np.testing.assert_array_equal(wrapper.base.observation_type.observe(), obs)
+    _, _, _, _, info = wrapper.step(0)
+    assert info["macro_steps"] == 4 and wrapper.base.control_steps == 4
 
 
 def test_agent_holds_its_decision_for_a_period(models: tuple) -> None:

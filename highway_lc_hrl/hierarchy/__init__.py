@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from highway_lc_hrl.hierarchy.macro_step import LaneChangeDecisionEnv, MacroStepWrapper
+from highway_lc_hrl.hierarchy.macro_step import LaneChangeDecisionEnv, MacroStepError, MacroStepWrapper
 
 if TYPE_CHECKING:
     from highway_lc_hrl.hierarchy.agent import HierarchicalAgent, LongitudinalModule
@@ -23,6 +23,7 @@ __all__ = [
     "HierarchicalAgent",
     "LaneChangeDecisionEnv",
     "LongitudinalModule",
+    "MacroStepError",
     "MacroStepWrapper",
     "SMDPReplayBuffer",
 ]

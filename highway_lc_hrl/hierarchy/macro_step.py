@@ -14,6 +14,20 @@ plus the collision and lane-change terms), with ``gamma`` from the env config; `
 must bootstrap with: :class:`~highway_lc_hrl.hierarchy.SMDPReplayBuffer` reads it) and
 ``step_rewards``.
 
+**Failures inside a macro step.** A longitudinal policy is called on each control step's fresh
+observation, so its output cannot be validated before the macro step starts, and highway-env has no
+snapshot/restore of a running simulation. The wrapper therefore keeps this contract:
+
+- a failure before the first control step (the policy raises, or returns something that is not an
+  acceleration in ``acceleration_range``) propagates unchanged and leaves everything as it was: the
+  inner env has not moved, and ``step`` may be called again;
+- a failure after ``k >= 1`` control steps (or inside the inner env's ``step``) raises
+  :class:`MacroStepError`, chained to the original exception, carrying the partial transition
+  (``control_steps``, the last ``observation``, ``step_rewards``, the discounted ``reward``,
+  ``info``). The inner env has advanced ``k`` control steps and cannot be rewound, so the wrapper
+  marks the episode as failed: every later ``step`` raises ``RuntimeError`` until ``reset``. No
+  stale observation is ever used.
+
 :class:`LaneChangeDecisionEnv` is the registered ``lane-change-decision-v0``: the wrapper around a
 freshly built ``lane-change-v0``, constructed from a config dict like every highway-env env.
 """
@@ -32,6 +46,35 @@ from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 
 #: A longitudinal policy: observation (as the env returns it) -> acceleration [m/s^2].
 LongitudinalPolicy = Callable[[np.ndarray], Any]
+
+
+class MacroStepError(RuntimeError):
+    """A macro step failed after the inner env had advanced; the episode cannot go on (see the module).
+
+    :param message: what failed, and after how many control steps.
+    :param control_steps: control steps the inner env advanced before the failure (k >= 1, or 0 when
+        the inner env's own ``step`` failed on the first one).
+    :param observation: the inner env's last observation (after those ``control_steps``).
+    :param step_rewards: the inner rewards of those control steps.
+    :param reward: their discounted sum ``sum_i gamma^i r_i``.
+    :param info: the inner env's last ``info`` (empty if none).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        control_steps: int,
+        observation: np.ndarray,
+        step_rewards: list[float],
+        reward: float,
+        info: dict[str, Any],
+    ) -> None:
+        super().__init__(message)
+        self.control_steps = control_steps
+        self.observation = observation
+        self.step_rewards = step_rewards
+        self.reward = reward
+        self.info = info
 
 
 class MacroStepWrapper(gym.Wrapper):
@@ -66,12 +109,15 @@ class MacroStepWrapper(gym.Wrapper):
         self.gap_adjustment_policy: LongitudinalPolicy = gap_adjustment_policy or GapSeekingPolicy(base)
         self.action_space = gym.spaces.Discrete(2)
         self._obs: np.ndarray | None = None
+        #: why the episode cannot go on (a macro step failed part-way), or None.
+        self._failed: str | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict]:
         obs, info = self.env.reset(seed=seed, options=options)
         self._obs = obs
+        self._failed = None
         return obs, info
 
     def policy_for(self, decision: int) -> LongitudinalPolicy:
@@ -82,26 +128,52 @@ class MacroStepWrapper(gym.Wrapper):
         """One decision: up to ``decision_period`` control steps (see the module docstring).
 
         :param action: the decision, 0 or 1.
-        :raises ValueError: for an invalid decision or a policy output outside ``acceleration_range``.
+        :raises ValueError: for an invalid decision, or a policy output outside ``acceleration_range``
+            on the first control step (nothing has moved; see the module docstring).
+        :raises MacroStepError: when a policy or the inner env fails after the inner env has started
+            to advance; the episode must then be reset.
+        :raises RuntimeError: before ``reset``, and after a :class:`MacroStepError` until ``reset``.
         """
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
+        if self._failed is not None:
+            raise RuntimeError(f"{self._failed}; call reset() before step()")
         decision = _Base._decision(action)
         config = self.base.config
         gamma = float(config["gamma"])
+        period = int(config["decision_period"])
         obs = self._obs
         total, discount = 0.0, 1.0
         step_rewards: list[float] = []
         terminated = truncated = False
         info: dict[str, Any] = {}
-        for _ in range(int(config["decision_period"])):
+        role = "gap-adjustment" if decision == 1 else "car-following"
+        for _ in range(period):
             policy = self.policy_for(decision)
-            acceleration = self.base.action_type._acceleration(
-                policy(obs), f"output of {type(policy).__name__}"
-            )
-            obs, reward, terminated, truncated, info = self.env.step(
-                {"decision": decision, "acceleration": np.array([acceleration], dtype=np.float32)}
-            )
+            stage = f"{type(policy).__name__} (the {role} policy)"
+            try:
+                acceleration = self.base.action_type._acceleration(policy(obs), f"output of {stage}")
+                stage = "the inner env's step"
+                obs, reward, terminated, truncated, info = self.env.step(
+                    {"decision": decision, "acceleration": np.array([acceleration], dtype=np.float32)}
+                )
+            except Exception as exc:
+                if not step_rewards and stage != "the inner env's step":
+                    raise  # nothing has moved: the macro step is atomic
+                self._obs = obs
+                self._failed = (
+                    f"the last macro step failed in {stage} after {len(step_rewards)} of {period} "
+                    "control steps"
+                )
+                raise MacroStepError(
+                    f"{self._failed} ({type(exc).__name__}: {exc}); the inner env has advanced and "
+                    "cannot be rewound: call reset()",
+                    control_steps=len(step_rewards),
+                    observation=obs,
+                    step_rewards=step_rewards,
+                    reward=total,
+                    info=info,
+                ) from exc
             total += discount * float(reward)
             discount *= gamma
             step_rewards.append(float(reward))
