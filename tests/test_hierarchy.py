@@ -288,3 +288,149 @@ def test_pretrained_parts_are_small() -> None:
     """Each shipped part is well under 1 MB (the optimiser state is not shipped)."""
     for part in HierarchicalAgent.pretrained_path().glob("*.zip"):
         assert part.stat().st_size < 500_000, part
+
+
+def _edit_manifest(directory: Path, edit) -> None:  # type: ignore[no-untyped-def]
+    manifest = json.loads((directory / "manifest.json").read_text())
+    edit(manifest)
+    (directory / "manifest.json").write_text(json.dumps(manifest))
+
+
+def _replace_part(directory: Path, part: str, content: bytes) -> None:
+    """Overwrite a part and record its new SHA-256, so that only the content is wrong."""
+    import hashlib
+
+    (directory / f"{part}.zip").write_bytes(content)
+    digest = hashlib.sha256(content).hexdigest()
+    _edit_manifest(directory, lambda m: m["parts"][part].update(sha256=digest))
+
+
+def _zip_bytes(entries: dict[str, bytes]) -> bytes:
+    import io
+    import zipfile
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    return buffer.getvalue()
+
+
+def _set_algorithm(part: str, name: str):  # type: ignore[no-untyped-def]
+    return lambda d: _edit_manifest(d, lambda m: m["parts"][part].update(algorithm=name))
+
+
+def _set_file(part: str, file: object):  # type: ignore[no-untyped-def]
+    return lambda d: _edit_manifest(d, lambda m: m["parts"][part].update(file=file))
+
+
+def _outside_copy(d: Path) -> None:
+    """A part moved next to the bundle and referenced as ``../``: it must not be read."""
+    import shutil
+
+    shutil.copy(d / "car_following.zip", d.parent / "outside.zip")
+    _edit_manifest(d, lambda m: m["parts"]["car_following"].update(file="../outside.zip"))
+
+
+def _absolute_copy(d: Path) -> None:
+    import shutil
+
+    shutil.copy(d / "car_following.zip", d.parent / "absolute.zip")
+    _edit_manifest(d, lambda m: m["parts"]["car_following"].update(file=str(d.parent / "absolute.zip")))
+
+
+def _env_config(update):  # type: ignore[no-untyped-def]
+    def edit(m: dict) -> None:
+        m["env_config"]["observation"].update(update.get("observation", {}))
+        m["env_config"].update({k: v for k, v in update.items() if k != "observation"})
+
+    return lambda d: _edit_manifest(d, edit)
+
+
+@pytest.mark.parametrize(
+    ("damage", "match"),
+    [
+        # corrupt parts whose SHA-256 matches the manifest
+        (lambda d: _replace_part(d, "decision", b"garbage"), "'decision'.*cannot be loaded as DQN"),
+        (
+            lambda d: _replace_part(d, "car_following", _zip_bytes({"other": b"x"})),
+            "'car_following'.*cannot be loaded as QuadraticQ",
+        ),
+        (
+            lambda d: _replace_part(d, "gap_adjustment", _zip_bytes({"data": b"{", "policy.pth": b"\x80"})),
+            "'gap_adjustment'.*cannot be loaded",
+        ),
+        # the manifest's algorithm against the zip
+        (_set_algorithm("car_following", "DQN"), "'car_following'.*declared DQN.*QuadraticQPolicy"),
+        (_set_algorithm("decision", "QuadraticQ"), "'decision'.*QuadraticQ"),
+        (_set_algorithm("gap_adjustment", "TD3"), "'gap_adjustment'.*TD3"),
+        (_set_algorithm("decision", "PPO"), "unknown algorithm 'PPO'"),
+        (_set_algorithm("decision", ["DQN"]), "unknown algorithm"),
+        # part paths confined to the bundle
+        (_outside_copy, "'car_following' file '../outside.zip' must be a bare file name"),
+        (_absolute_copy, "'car_following' file .* must be a bare file name"),
+        (_set_file("decision", "sub/decision.zip"), "'decision' file 'sub/decision.zip'"),
+        (_set_file("decision", None), "'decision' file None"),
+        (_set_file("decision", ".."), "'decision' file '..'"),
+        # env_config against the models' spaces
+        (
+            _env_config({"observation": {"observe_follower_speed": True}}),
+            "observes.*env_config 'observation'",
+        ),
+        (_env_config({"observation": {"normalize": False}}), "observes.*'normalize': False"),
+        (_env_config({"acceleration_range": [-3.0, 3.0]}), "acts in \\[-5.0, 5.0\\].*acceleration_range"),
+        (lambda d: _edit_manifest(d, lambda m: m.pop("env_config")), "env_config must be a JSON object"),
+        (lambda d: _edit_manifest(d, lambda m: m.update(env_config=None)), "env_config.*got None"),
+        (lambda d: _edit_manifest(d, lambda m: m.update(packages=["torch"])), "packages must map"),
+    ],
+)
+def test_every_broken_bundle_is_a_bundle_error_naming_it(
+    models: tuple,
+    tmp_path: Path,
+    damage,  # type: ignore[no-untyped-def]
+    match: str,
+) -> None:
+    HierarchicalAgent(*models, env_config=CONFIG).save(tmp_path / "b")
+    damage(tmp_path / "b")
+    with pytest.raises(BundleError, match=match):
+        HierarchicalAgent.load(tmp_path / "b")
+
+
+def test_bundle_trained_at_another_noise_level_loads(models: tuple, tmp_path: Path) -> None:
+    """Sensor noise widens the observation box; a noise-free model with a noisy env_config is consistent."""
+    HierarchicalAgent(*models, env_config=CONFIG).save(tmp_path / "b")
+    _env_config({"observation": {"noise_std": 0.05}})(tmp_path / "b")
+    assert HierarchicalAgent.load(tmp_path / "b").env_config["observation"]["noise_std"] == 0.05
+
+
+def test_bundle_package_versions_are_recorded_and_a_mismatch_warned(models: tuple, tmp_path: Path) -> None:
+    import warnings
+
+    from highway_lc_hrl.hierarchy.agent import BundleVersionWarning, package_versions
+
+    HierarchicalAgent(*models, env_config=CONFIG).save(tmp_path / "b")
+    manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    assert manifest["packages"] == package_versions()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BundleVersionWarning)
+        HierarchicalAgent.load(tmp_path / "b")  # same versions: no warning
+    _edit_manifest(tmp_path / "b", lambda m: m["packages"].update({"stable-baselines3": "1.8.0"}))
+    with pytest.warns(BundleVersionWarning, match=r"stable-baselines3 1\.8\.0 \(installed"):
+        HierarchicalAgent.load(tmp_path / "b")
+    # A manifest written before versions were recorded loads, silently.
+    _edit_manifest(tmp_path / "b", lambda m: m.pop("packages"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BundleVersionWarning)
+        HierarchicalAgent.load(tmp_path / "b")
+
+
+@pytest.mark.parametrize("name", ["hrl-v0", "td3-v0"])
+def test_shipped_bundles_load_without_a_version_warning(name: str) -> None:
+    import warnings
+
+    from highway_lc_hrl.hierarchy.agent import BundleVersionWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BundleVersionWarning)
+        agent = HierarchicalAgent.pretrained(name)
+    assert agent.decision_period == 10

@@ -10,6 +10,18 @@ Bundles: :meth:`HierarchicalAgent.save` writes a directory with the three SB3 mo
 ``manifest.json`` (format version, package versions, env config, seeds, training steps, SHA-256 of
 each part); :meth:`HierarchicalAgent.load` checks all of it and names the part that is missing or
 corrupt. :meth:`HierarchicalAgent.pretrained` loads the bundle shipped in the package.
+
+What :meth:`HierarchicalAgent.load` checks, each failure a :class:`BundleError` naming the part or
+manifest entry: the manifest's format and version; ``env_config`` present and a JSON object; for
+each part an entry with a ``file`` that is a bare file name inside the bundle (no directories, no
+``..``, no absolute path), an existing file, a matching SHA-256, a declared algorithm among
+:data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or torch raise is
+caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused); the
+models' spaces against the env the ``env_config`` builds (observation space, the ``Box``
+acceleration range, ``Discrete(2)`` decisions). ``decision_period`` is not recorded by the models
+and so cannot be checked against them. The manifest's ``packages`` are compared with the installed
+versions: a difference gives a :class:`BundleVersionWarning` (a manifest without ``packages`` loads
+without one).
 """
 
 from __future__ import annotations
@@ -19,7 +31,7 @@ import hashlib
 import importlib.metadata
 import json
 import platform
-import zipfile
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -30,8 +42,13 @@ import numpy as np
 import torch as th
 from stable_baselines3 import DQN, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.dqn.policies import DQNPolicy
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import TD3Policy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
+from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
 
 BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
 BUNDLE_VERSION = 1
@@ -39,12 +56,23 @@ MANIFEST = "manifest.json"
 PARTS = ("decision", "car_following", "gap_adjustment")
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
+#: The policy base class each algorithm's zip must hold.
+POLICY_CLASSES: dict[str, type[BasePolicy]] = {
+    "DQN": DQNPolicy,
+    "QuadraticQ": QuadraticQPolicy,
+    "TD3": TD3Policy,
+    "SAC": SACPolicy,
+}
 PRETRAINED_NAME = "hrl-v0"
 _VERSIONED_PACKAGES = ("highway-lc-hrl", "highway-env", "gymnasium", "stable-baselines3", "torch", "numpy")
 
 
 class BundleError(ValueError):
     """A bundle directory is missing a part, or a part is corrupt or inconsistent."""
+
+
+class BundleVersionWarning(UserWarning):
+    """A bundle was saved with package versions other than the installed ones."""
 
 
 @dataclass
@@ -162,6 +190,67 @@ class HierarchicalAgent:
             raise ValueError(
                 f"the three models must share one observation shape, got {sorted(map(str, shapes))}"
             )
+        self._check_against_env_config()
+
+    def _check_against_env_config(self) -> None:
+        """The models' spaces against those of the ``lane-change-v0`` env that ``env_config`` builds.
+
+        Sensor noise widens the observation box (by ``6 noise_std`` feature scales), and a model may be
+        evaluated at another noise level than it was trained at: a model's observation box is
+        consistent when it is the env's box for *some* ``noise_std >= 0`` (same shape and
+        normalisation).
+
+        :raises ValueError: naming the model, the env config key and both spaces.
+        """
+        from gymnasium import spaces
+
+        probe_noise = 0.1
+        core, acceleration_space = self._env_spaces(0.0)
+        probe, _ = self._env_spaces(probe_noise)
+        widening = (probe.high - core.high) / probe_noise  # per unit of noise_std, >= 0
+        observation = self.env_config.get("observation", {})
+        for name, model in zip(PARTS, self._models(), strict=True):
+            space = model.observation_space
+            consistent = isinstance(space, spaces.Box) and space.shape == core.shape
+            if consistent:
+                assert isinstance(space, spaces.Box)
+                low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+                noise = float(np.mean((high - core.high) / widening))
+                consistent = (
+                    noise >= -1e-6
+                    and np.allclose(high, core.high + noise * widening, rtol=1e-4, atol=1e-4)
+                    and np.allclose(low, core.low - noise * widening, rtol=1e-4, atol=1e-4)
+                )
+            if not consistent:
+                raise ValueError(
+                    f"the {name} model observes {space}, but env_config builds observations in "
+                    f"{core} (at noise_std 0; env_config 'observation': {observation!r})"
+                )
+        for name, model in (
+            ("car_following", self.car_following_model),
+            ("gap_adjustment", self.gap_adjustment_model),
+        ):
+            space = model.action_space
+            assert isinstance(space, spaces.Box)
+            if not (
+                np.allclose(space.low, acceleration_space.low)
+                and np.allclose(space.high, acceleration_space.high)
+            ):
+                raise ValueError(
+                    f"the {name} model acts in [{float(space.low[0])}, {float(space.high[0])}] m/s^2, but "
+                    f"env_config 'acceleration_range' is {self.env_config.get('acceleration_range')!r}"
+                )
+
+    def _env_spaces(self, noise_std: float) -> tuple[Any, Any]:
+        """(observation space, acceleration space) of ``lane-change-v0`` under ``env_config``.
+
+        :param noise_std: the observation's ``noise_std`` to build it with.
+        """
+        env = self.make_env({"observation": {"noise_std": noise_std}})
+        try:
+            return env.observation_space, env.action_space["acceleration"]
+        finally:
+            env.close()
 
     @property
     def observation_shape(self) -> tuple[int, ...]:
@@ -292,14 +381,44 @@ class HierarchicalAgent:
                 f"bundle {str(path)!r}: format_version {manifest.get('format_version')!r} is not supported "
                 f"(this package reads version {BUNDLE_VERSION})"
             )
+        if not isinstance(manifest.get("env_config"), dict):
+            raise BundleError(
+                f"bundle {str(path)!r}: the manifest's env_config must be a JSON object (the config the "
+                f"agent was trained with), got {manifest.get('env_config')!r}"
+            )
+        packages = manifest.get("packages")
+        if packages is not None and not (
+            isinstance(packages, dict) and all(isinstance(v, str) for v in packages.values())
+        ):
+            raise BundleError(
+                f"bundle {str(path)!r}: the manifest's packages must map package names to version "
+                f"strings, got {packages!r}"
+            )
         parts = manifest.get("parts")
         for part in PARTS:
             if not isinstance(parts, dict) or not isinstance(parts.get(part), dict):
                 raise BundleError(f"bundle {str(path)!r}: the manifest has no entry for part {part!r}")
             entry = parts[part]
-            if entry.get("algorithm") not in ALGORITHMS:
+            if not isinstance(entry.get("algorithm"), str) or entry["algorithm"] not in ALGORITHMS:
                 raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} has unknown algorithm {entry.get('algorithm')!r}"
+                    f"bundle {str(path)!r}: part {part!r} has unknown algorithm {entry.get('algorithm')!r}; "
+                    f"supported: {sorted(ALGORITHMS)}"
+                )
+            file = entry.get("file")
+            if (
+                not isinstance(file, str)
+                or file in ("", ".", "..")
+                or Path(file).name != file
+                or "\\" in file
+                or Path(file).is_absolute()
+            ):
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} file {file!r} must be a bare file name inside "
+                    "the bundle directory (no directories, '..' or absolute paths)"
+                )
+            if not isinstance(entry.get("sha256"), str):
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} has no sha256 string, got {entry.get('sha256')!r}"
                 )
         return manifest
 
@@ -314,34 +433,47 @@ class HierarchicalAgent:
         """
         path = Path(directory)
         manifest = cls.read_manifest(path)
+        _warn_on_version_mismatch(path, manifest.get("packages"))
         models = []
         for part in PARTS:
             entry = manifest["parts"][part]
-            file = path / str(entry.get("file", ""))
+            file = path / entry["file"]
             if not file.is_file():
                 raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is missing")
-            if _sha256(file) != entry.get("sha256"):
+            if file.resolve().parent != path.resolve():
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} ({file.name}) resolves outside the bundle "
+                    f"directory, to {str(file.resolve())!r}"
+                )
+            if _sha256(file) != entry["sha256"]:
                 raise BundleError(
                     f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)"
                 )
-            algorithm = ALGORITHMS[entry["algorithm"]]
+            name = entry["algorithm"]
             try:
-                models.append(algorithm.load(file, device=device))
-            except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError) as exc:
+                model = ALGORITHMS[name].load(file, device=device)
+            except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
                 raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} ({file.name}) cannot be loaded: {exc}"
+                    f"bundle {str(path)!r}: part {part!r} ({file.name}) cannot be loaded as {name}: "
+                    f"{type(exc).__name__}: {exc}"
                 ) from exc
+            if not isinstance(model.policy, POLICY_CLASSES[name]):
+                raise BundleError(
+                    f"bundle {str(path)!r}: part {part!r} ({file.name}) is declared {name} in the manifest "
+                    f"but holds a {type(model.policy).__name__}, not a {POLICY_CLASSES[name].__name__}"
+                )
+            models.append(model)
         try:
             decision, car_following, gap_adjustment = models
             return cls(
                 decision,
                 car_following,
                 gap_adjustment,
-                env_config=manifest.get("env_config"),
+                env_config=manifest["env_config"],
                 metadata=manifest.get("metadata"),
             )
-        except ValueError as exc:
-            raise BundleError(f"bundle {str(path)!r}: {exc}") from exc
+        except (ValueError, TypeError) as exc:
+            raise BundleError(f"bundle {str(path)!r}: env_config or models inconsistent: {exc}") from exc
 
     @classmethod
     def pretrained_path(cls, name: str = PRETRAINED_NAME) -> Path:
@@ -352,6 +484,39 @@ class HierarchicalAgent:
     def pretrained(cls, name: str = PRETRAINED_NAME, device: str = "cpu") -> HierarchicalAgent:
         """The shipped pretrained agent (``python -m train.pipeline`` made it; see its manifest)."""
         return cls.load(cls.pretrained_path(name), device=device)
+
+
+def _release_series(version: str) -> str:
+    """``major.minor`` of a version string (the whole string when it has no such prefix)."""
+    parts = version.split("+")[0].split(".")
+    return ".".join(parts[:2]) if len(parts) >= 2 else version
+
+
+def _warn_on_version_mismatch(path: Path, recorded: Mapping[str, str] | None) -> None:
+    """Warn (:class:`BundleVersionWarning`) when a bundle's recorded package versions differ from ours.
+
+    Only the release series counts (major.minor: ``1.12.1`` and ``1.12.2`` agree, ``2.13.0+cpu`` and
+    ``2.13.0`` too); patch releases do not change the saved formats or the models' behaviour.
+
+    :param path: the bundle directory (named in the warning).
+    :param recorded: the manifest's ``packages`` (None: saved without versions; no warning).
+    """
+    if not recorded:
+        return
+    installed = package_versions()
+    differing = {
+        name: (recorded[name], installed[name])
+        for name in sorted(recorded)
+        if name in installed and _release_series(recorded[name]) != _release_series(installed[name])
+    }
+    if differing:
+        listed = ", ".join(f"{name} {saved} (installed {now})" for name, (saved, now) in differing.items())
+        warnings.warn(
+            f"bundle {str(path)!r} was saved with other package versions: {listed}; "
+            "it may load or act differently",
+            BundleVersionWarning,
+            stacklevel=3,
+        )
 
 
 def _optimizers(model: BaseAlgorithm) -> list[th.optim.Optimizer]:
