@@ -571,3 +571,101 @@ def test_rl_zoo3_trains_and_saves(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     model = QuadraticQ.load(saved)
     assert model.num_timesteps == 300 and model.gamma == 0.98 and model.exploration_steps == 10_000
     assert model._n_updates > 0
+
+
+class _FaultyEnv(_BoxEnv):
+    """``_BoxEnv`` (one episode of 1000 steps) whose step ``at`` returns ``value`` as its ``what``.
+
+    :param what: ``"reward"``, ``"observation"`` or ``"reset"`` (the reset observation).
+    :param at: the faulty env step (1-based) [steps]
+    :param value: the value returned there
+    """
+
+    def __init__(self, what: str, at: int = 150, value: float = float("nan")) -> None:
+        super().__init__(action_shape=(1,), ep_length=1000)
+        self.what, self.at, self.value, self.steps = what, at, value, 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        obs, info = super().reset(seed=seed, options=options)
+        if self.what == "reset":
+            obs = np.full_like(obs, self.value)
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = super().step(action)
+        self.steps += 1
+        if self.steps == self.at:
+            if self.what == "reward":
+                reward = self.value
+            elif self.what == "observation":
+                obs = obs.copy()
+                obs[1] = self.value
+        return obs, reward, terminated, truncated, info
+
+
+@pytest.mark.parametrize(
+    ("what", "value", "match"),
+    [
+        ("reward", float("nan"), "env 0 returned a non-finite reward at env step 150"),
+        ("reward", float("-inf"), "non-finite reward at env step 150"),
+        ("observation", float("nan"), "env 0 returned a non-finite observation at env step 150"),
+        ("observation", float("inf"), "non-finite observation at env step 150"),
+        ("reset", float("nan"), "reset observation is not finite"),
+    ],
+)
+def test_non_finite_data_raises_at_the_step_it_happens(what: str, value: float, match: str) -> None:
+    from highway_lc_hrl.algos.quadratic_q import NonFiniteError
+
+    env = _FaultyEnv(what, at=150, value=value)
+    model = QuadraticQ("MlpPolicy", env, seed=0, **TINY)
+    with pytest.raises(NonFiniteError, match=match):
+        model.learn(300)
+    assert what == "reset" or model.num_timesteps == 150
+    for name, p in model.policy.state_dict().items():
+        assert th.isfinite(p).all(), name  # nothing non-finite reached the networks
+    assert model.replay_buffer is not None and np.isfinite(model.replay_buffer.rewards).all()
+
+
+def test_non_finite_loss_raises_before_the_update() -> None:
+    """Finite rewards of 3e38 overflow the squared TD error: the update is refused, not applied."""
+    from highway_lc_hrl.algos.quadratic_q import NonFiniteError
+
+    env = _FaultyEnv("reward", at=50, value=3e38)
+    model = QuadraticQ("MlpPolicy", env, seed=0, **{**TINY, "buffer_size": 60, "batch_size": 60})
+    model.learn(100)  # warm-up only: no gradient step yet
+    before = _params(model)
+    with pytest.raises(NonFiniteError, match="TD loss is inf at gradient step 1"):
+        model.learn(10, reset_num_timesteps=False)
+    _assert_same_params(before, _params(model))
+
+
+@pytest.mark.parametrize("bound", [1e7, 1e30])
+def test_action_bounds_beyond_the_documented_magnitude_are_refused(bound: float) -> None:
+    from highway_lc_hrl.algos.quadratic_q import MAX_ACTION_MAGNITUDE
+
+    assert MAX_ACTION_MAGNITUDE == 1e6
+    env = _BoxEnv()
+    env.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
+    with pytest.raises(ValueError, match=r"magnitude <= 1e\+06 \(MAX_ACTION_MAGNITUDE\)"):
+        QuadraticQ("MlpPolicy", env)
+    env.action_space = spaces.Box(-1e6, 1e6, shape=(2,), dtype=np.float32)
+    QuadraticQ("MlpPolicy", env)  # at the limit: accepted
+
+
+def test_zero_width_action_dimension_is_refused() -> None:
+    env = _BoxEnv()
+    env.action_space = spaces.Box(np.array([-1.0, 2.0]), np.array([1.0, 2.0]), dtype=np.float32)
+    with pytest.raises(ValueError, match="high > low"):
+        QuadraticQ("MlpPolicy", env)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_predict_refuses_a_non_finite_observation(bad: float) -> None:
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1")
+    obs = np.array([1.0, 0.0, bad], dtype=np.float32)
+    with pytest.raises(ValueError, match="finite observation"):
+        model.predict(obs, deterministic=True)
+    with pytest.raises(ValueError, match="finite observation"):
+        model.predict(np.stack([np.zeros(3, np.float32), obs]))

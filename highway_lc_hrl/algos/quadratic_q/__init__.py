@@ -5,6 +5,13 @@ Independent of highway-env: usable on any gymnasium env with a bounded ``Box`` a
 """
 
 from highway_lc_hrl.algos.quadratic_q.policies import MlpPolicy, QuadraticQNetwork, QuadraticQPolicy
-from highway_lc_hrl.algos.quadratic_q.quadratic_q import QuadraticQ
+from highway_lc_hrl.algos.quadratic_q.quadratic_q import MAX_ACTION_MAGNITUDE, NonFiniteError, QuadraticQ
 
-__all__ = ["MlpPolicy", "QuadraticQ", "QuadraticQNetwork", "QuadraticQPolicy"]
+__all__ = [
+    "MAX_ACTION_MAGNITUDE",
+    "MlpPolicy",
+    "NonFiniteError",
+    "QuadraticQ",
+    "QuadraticQNetwork",
+    "QuadraticQPolicy",
+]

@@ -21,9 +21,26 @@ from torch.nn import functional as F
 
 from highway_lc_hrl.algos.quadratic_q.policies import MlpPolicy, QuadraticQNetwork, QuadraticQPolicy
 
-__all__ = ["QuadraticQ"]
+__all__ = ["MAX_ACTION_MAGNITUDE", "NonFiniteError", "QuadraticQ"]
 
 SelfQuadraticQ = TypeVar("SelfQuadraticQ", bound="QuadraticQ")
+
+#: Largest accepted ``|low|`` and ``|high|`` of the action box [env action units]. The TD loss squares
+#: rewards that typically scale with the squared action; beyond this, float32 overflows within a few
+#: hundred steps (a ``Box(+-1e30)`` diverged to NaN in 120).
+MAX_ACTION_MAGNITUDE = 1e6
+
+
+class NonFiniteError(ValueError):
+    """A NaN or infinite observation, reward, loss or gradient met by :class:`QuadraticQ`."""
+
+
+def _is_finite(value: Any) -> bool:
+    """Whether every entry of an observation (array or dict of arrays) or reward array is finite."""
+    if isinstance(value, dict):
+        return all(_is_finite(v) for v in value.values())
+    array = np.asarray(value)
+    return array.dtype.kind not in "fc" or bool(np.isfinite(array).all())
 
 
 def _check_action_space(action_space: spaces.Space | None) -> None:
@@ -42,6 +59,17 @@ def _check_action_space(action_space: spaces.Space | None) -> None:
         raise ValueError(
             f"QuadraticQ needs a bounded Box action space (finite low and high), got {action_space}: "
             "the greedy action B(s) is bounded to the box."
+        )
+    low, high = np.asarray(action_space.low, np.float64), np.asarray(action_space.high, np.float64)
+    if np.any(np.abs(low) > MAX_ACTION_MAGNITUDE) or np.any(np.abs(high) > MAX_ACTION_MAGNITUDE):
+        raise ValueError(
+            f"QuadraticQ accepts action bounds of magnitude <= {MAX_ACTION_MAGNITUDE:g} "
+            f"(MAX_ACTION_MAGNITUDE), got low {low.min():g}, high {high.max():g}: rescale the env's actions"
+        )
+    if np.any(high <= low):
+        raise ValueError(
+            f"QuadraticQ needs high > low in every action dimension, got {action_space} "
+            "(a zero-width dimension cannot be rescaled to [-1, 1])"
         )
 
 
@@ -125,6 +153,14 @@ class QuadraticQ(OffPolicyAlgorithm):
     **Target network**: ``Q_target`` tracks the online network by Polyak averaging with ``tau`` every
     ``target_update_interval`` gradient steps; ``tau=1`` with ``target_update_interval=N`` is a periodic
     hard copy (DQN style, but counted in gradient steps so that it does not depend on ``n_envs``).
+
+    **Non-finite data** raise :class:`NonFiniteError` (a ``ValueError``) at the step they occur, before
+    anything is stored or updated, rather than being skipped: a NaN or infinite observation (at reset
+    or after a step, terminal observations included) or reward, naming the env index and the env step;
+    a non-finite TD loss or gradient norm, naming the gradient step (the parameters are left as they
+    were before that step). ``predict`` on a non-finite observation raises ``ValueError``. Action
+    boxes with a bound beyond :data:`MAX_ACTION_MAGNITUDE` (1e6), or a zero-width dimension, are
+    refused at construction. The checks read the data only: for finite data the run is unchanged.
 
     Defaults follow section IV.B where the paper gives a value (learning rate 5e-4, replay buffer 5,000,
     batch 64, epsilon 1 -> 0.1 over 300,000 steps, C initialised at -60); the others (gamma, tau,
@@ -299,7 +335,39 @@ class QuadraticQ(OffPolicyAlgorithm):
         )
         # ``num_timesteps`` may just have been reset: epsilon follows it.
         self.exploration_rate = self.exploration_schedule(self.num_timesteps)
+        if self._last_obs is not None and not _is_finite(self._last_obs):
+            raise NonFiniteError(f"the env's reset observation is not finite: {self._last_obs!r}")
         return result
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: np.ndarray | dict[str, np.ndarray],
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Refuse a non-finite observation or reward, then store the transition as SB3 does.
+
+        :raises NonFiniteError: naming the quantity, the env index and the env step.
+        """
+        for i in range(len(infos)):
+            terminal = infos[i].get("terminal_observation")
+            for what, value in (
+                ("reward", reward[i]),
+                (
+                    "observation",
+                    new_obs[i] if not isinstance(new_obs, dict) else {k: v[i] for k, v in new_obs.items()},
+                ),
+                ("terminal observation", terminal),
+            ):
+                if value is not None and not _is_finite(value):
+                    raise NonFiniteError(
+                        f"env {i} returned a non-finite {what} at env step {self.num_timesteps}: {value!r}; "
+                        "QuadraticQ refuses it (one NaN would spread to every parameter)"
+                    )
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
     def _on_step(self) -> None:
         """Update epsilon after each vectorised env step (called by ``collect_rollouts``)."""
@@ -338,9 +406,20 @@ class QuadraticQ(OffPolicyAlgorithm):
             else:
                 loss = F.mse_loss(current_q, target_q)
 
+            loss_value = loss.item()
+            if not math.isfinite(loss_value):
+                raise NonFiniteError(
+                    f"the TD loss is {loss_value} at gradient step {self._n_updates + 1} (env step "
+                    f"{self.num_timesteps}); the parameters were not updated"
+                )
             self.policy.optimizer.zero_grad()
             loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.q_net.parameters(), self.max_grad_norm)
+            grad_norm = th.nn.utils.clip_grad_norm_(self.policy.q_net.parameters(), self.max_grad_norm)
+            if not math.isfinite(float(grad_norm)):
+                raise NonFiniteError(
+                    f"the gradient norm is {float(grad_norm)} at gradient step {self._n_updates + 1} "
+                    f"(env step {self.num_timesteps}); the parameters were not updated"
+                )
             self.policy.optimizer.step()
 
             self._n_updates += 1
@@ -348,7 +427,7 @@ class QuadraticQ(OffPolicyAlgorithm):
                 polyak_update(self.q_net.parameters(), self.q_net_target.parameters(), self.tau)
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
-            losses.append(loss.item())
+            losses.append(loss_value)
             a_means.append(a.mean().item())
             b_means.append(b.mean().item())
             c_means.append(c.mean().item())
@@ -403,7 +482,10 @@ class QuadraticQ(OffPolicyAlgorithm):
         :param deterministic: if False, each action is replaced by a uniformly random one with probability
             ``exploration_rate``
         :return: the action(s) in [low, high] and ``state``
+        :raises ValueError: for a NaN or infinite observation
         """
+        if not _is_finite(observation):
+            raise ValueError(f"QuadraticQ.predict needs a finite observation, got {observation!r}")
         actions, state = self.policy.predict(observation, state, episode_start, deterministic=True)
         if not deterministic:
             batch = actions if self.policy.is_vectorized_observation(observation) else actions[np.newaxis]
