@@ -10,6 +10,7 @@ from highway_env.envs.highway_env import HighwayEnv
 from highway_env.road.lane import CircularLane, LineType, StraightLane
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
 from highway_lc_hrl.envs import CarFollowingEnv, LaneChangeEnv
@@ -265,3 +266,90 @@ def test_deepcopy_of_fast_road_env_keeps_working() -> None:
         o1 = env.step(a)[0]
         o2 = clone.step(a)[0]
     np.testing.assert_array_equal(o1, o2)
+
+
+def _stock_twin(fast: FastRoad) -> Road:
+    """highway-env's Road over the same network, vehicles and objects (the same lists)."""
+    return Road(network=fast.network, vehicles=fast.vehicles, road_objects=fast.objects)
+
+
+def _assert_same_neighbours(fast: FastRoad, vehicles: list) -> None:  # type: ignore[type-arg]
+    stock = _stock_twin(fast)
+    for vehicle in vehicles:
+        for lane_index in [None, *[("0", "1", i) for i in range(3)]]:
+            got = fast.neighbour_vehicles(vehicle, lane_index)
+            want = stock.neighbour_vehicles(vehicle, lane_index)
+            assert got[0] is want[0] and got[1] is want[1], (vehicle, lane_index, got, want)
+
+
+def test_neighbours_of_a_vehicle_on_an_empty_road_are_none() -> None:
+    """Stock Road returns (None, None) when no vehicle is on the road; FastRoad raised KeyError."""
+    road = FastRoad(network=straight_road_network(3, 3.75, 600.0))
+    outsider = LaneKeepingIDMVehicle(road, [100.0, 3.75], 0.0, 25.0)
+    assert road.neighbour_vehicles(outsider) == (None, None)
+    _assert_same_neighbours(road, [outsider])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_neighbours_of_vehicles_not_on_the_road_match_stock(seed: int) -> None:
+    road = _random_road(FastRoad, seed, count=15)
+    rng = np.random.default_rng(seed)
+    outsiders = [
+        cls(road, [float(rng.uniform(-20.0, 620.0)), float(rng.uniform(-2.0, 9.5))], 0.0, 20.0)
+        for cls in (LaneKeepingIDMVehicle, IDMVehicle, Vehicle)
+        for _ in range(10)
+    ]
+    outsiders.append(Vehicle(road, road.vehicles[3].position.copy(), 0.0, 20.0))  # on top of one
+    _assert_same_neighbours(road, outsiders)
+
+
+def test_replaced_vehicle_list_is_reindexed() -> None:
+    """highway-env's interval predictors swap a vehicle for a copy in a new list of the same length."""
+    road = _random_road(FastRoad, 3, count=12)
+    _assert_same_neighbours(road, road.vehicles)  # builds the index
+    original = road.vehicles[4]
+    copy_ = LaneKeepingIDMVehicle(road, original.position + np.array([40.0, 0.0]), 0.0, 20.0)
+    road.vehicles = [v if v is not original else copy_ for v in road.vehicles]
+    _assert_same_neighbours(road, [*road.vehicles, original])
+
+
+def test_vehicle_put_in_place_into_the_list_is_reindexed() -> None:
+    road = _random_road(FastRoad, 4, count=12)
+    _assert_same_neighbours(road, road.vehicles)
+    newcomer = IDMVehicle(road, road.vehicles[2].position + np.array([25.0, 0.0]), 0.0, 22.0)
+    road.vehicles[2] = newcomer
+    stock = _stock_twin(road)
+    assert road.neighbour_vehicles(newcomer) == stock.neighbour_vehicles(newcomer)
+
+
+class _SlowLaneKeeper(LaneKeepingIDMVehicle):
+    """Our class with its own ``act``: FastRoad must not batch it."""
+
+    def act(self, action: dict | str | None = None) -> None:  # type: ignore[type-arg]
+        super().act(action)
+        self.action["acceleration"] = min(self.action["acceleration"], 0.5)
+
+
+@pytest.mark.parametrize("count", [12, 2 * BATCH_MIN_VEHICLES + 5])
+def test_other_vehicle_classes_on_a_fast_road_step_as_on_a_stock_road(count: int) -> None:
+    """A mix of our traffic, highway-env's IDM (lane changes on), plain Vehicles, an overriding subclass."""
+    classes = [LaneKeepingIDMVehicle, IDMVehicle, Vehicle, _SlowLaneKeeper]
+    roads = []
+    for road_class in (FastRoad, Road):
+        rng = np.random.default_rng(7)
+        road = road_class(network=straight_road_network(3, 3.75, 2000.0), np_random=np.random.RandomState(7))
+        for k in range(count):
+            x, lane = 12.0 * k + float(rng.uniform(0, 3)), int(rng.integers(3))
+            cls = classes[k % len(classes)]
+            road.vehicles.append(cls(road, [x, 3.75 * lane], 0.0, float(rng.uniform(18.0, 30.0))))
+        road.objects.append(Obstacle(road, [400.0, 3.75]))
+        roads.append(road)
+    trajectories = []
+    for road in roads:
+        states = []
+        for _ in range(60):
+            road.act()
+            road.step(0.1)
+            states.append(_states(road))
+        trajectories.append(np.array(states))
+    np.testing.assert_allclose(trajectories[0], trajectories[1], rtol=0, atol=1e-9)

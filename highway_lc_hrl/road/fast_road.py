@@ -17,9 +17,16 @@ keeps the parent's semantics and answers the same questions faster:
   for straight lanes, used by :class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle`.
 
 Fallbacks: a lane that is not a ``StraightLane``, or ``neighbour_vehicles_connected_lanes=True``, is
-answered by the parent's code. The index is rebuilt after every :meth:`step`, whenever the number of
-vehicles or objects changes, and on :meth:`invalidate` (call it after moving vehicles by hand
-between steps).
+answered by the parent's code; so are the ``act``/``step`` of vehicle classes other than
+:class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle` (each vehicle's own methods run). The index is
+rebuilt after every :meth:`step`, whenever the number of vehicles or objects changes or
+``road.vehicles`` / ``road.objects`` is replaced by another list (highway-env's interval predictors
+do this), when the queried vehicle is in ``road.vehicles`` but not in the index (it was put there by
+hand), and on :meth:`invalidate` (call it after moving vehicles by hand between steps).
+
+Queries about a vehicle that is not on the road (not in ``road.vehicles``) are answered like the
+parent's: its position is projected on the lane and the road's vehicles around it are returned,
+``(None, None)`` when there are none (an empty road, for instance).
 """
 
 from __future__ import annotations
@@ -175,6 +182,7 @@ class FastRoad(Road):
         self._index: dict[LaneIndex, _LaneIndexEntry] | None = None
         self._index_entities: list[Any] = []
         self._index_key: tuple[int, int] = (-1, -1)
+        self._index_lists: tuple[Any, Any] = (None, None)
         self._entity_position: dict[int, int] = {}
 
     # ------------------------------------------------------------------ bookkeeping
@@ -198,7 +206,13 @@ class FastRoad(Road):
     def _neighbour_index(self) -> dict[LaneIndex, _LaneIndexEntry]:
         table = self._lane_table()
         key = (len(self.vehicles), len(self.objects))
-        if self._index is not None and key == self._index_key:
+        lists = self._index_lists
+        if (
+            self._index is not None
+            and key == self._index_key
+            and lists[0] is self.vehicles
+            and lists[1] is self.objects
+        ):
             return self._index
         entities = [v for v in self.vehicles + self.objects if not isinstance(v, Landmark)]
         index: dict[LaneIndex, _LaneIndexEntry] = {}
@@ -225,6 +239,7 @@ class FastRoad(Road):
         self._index = index
         self._index_entities = entities
         self._index_key = key
+        self._index_lists = (self.vehicles, self.objects)
         self._entity_position = {id(e): k for k, e in enumerate(entities)}
         return index
 
@@ -278,7 +293,14 @@ class FastRoad(Road):
         k = table.straight_position.get(lane_index)
         if k is None:
             return super().neighbour_vehicles(vehicle, lane_index)
-        entry = self._neighbour_index()[lane_index]
+        index = self._neighbour_index()
+        if id(vehicle) not in self._entity_position and any(v is vehicle for v in self.vehicles):
+            # On the road but not in the index: the list was edited in place; rebuild.
+            self.invalidate()
+            index = self._neighbour_index()
+        entry = index.get(lane_index)
+        if entry is None:  # no entity on the road at all
+            return None, None
         entities = self._index_entities
         sx, sy, d0, d1 = table.params[k][:4]
         x, y = vehicle.position.tolist()
