@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import gc
 import os
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,6 +107,31 @@ def _highway_env(env: gym.Env) -> AbstractEnv:
     return unwrapped
 
 
+def prepare_output_dir(out_dir: str | os.PathLike[str]) -> Path:
+    """Create ``out_dir`` if needed and check that files can be written in it, before any episode runs.
+
+    :param out_dir: the output directory.
+    :return: it, as a ``Path``.
+    :raises ValueError: for an empty path, a path naming an existing file, or a directory that cannot
+        be created or written to; the message names the path and the reason.
+    """
+    if isinstance(out_dir, bool) or not isinstance(out_dir, str | os.PathLike):
+        raise ValueError(f"out_dir must be a path (str or os.PathLike), got {out_dir!r}")
+    text = os.fspath(out_dir)
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError(f"out_dir must be a non-empty directory path, got {out_dir!r}")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"out_dir {text!r} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ValueError(f"out_dir {text!r} cannot be written to: {exc.strerror or exc}") from exc
+    return path
+
+
 def frames_per_control_step(env: gym.Env) -> int:
     """Video frames per control step: ``simulation_frequency // policy_frequency``.
 
@@ -155,13 +181,15 @@ class RealTimeRecordVideo(RecordVideo):
     appended to :attr:`videos` as ``(path, frames)``.
 
     :param env: a highway-env env created with ``render_mode="rgb_array"``, possibly wrapped.
-    :param video_folder: directory of the mp4 files (created if missing).
+    :param video_folder: directory of the mp4 files (created if missing; checked writable at once,
+        see :func:`prepare_output_dir`).
     :param episode_trigger: ``episode index -> bool``, whether to record that episode; default every
         episode.
     :param name_prefix: file names are ``{name_prefix}-episode-{index}.mp4``.
     :param disable_logger: silence moviepy's progress bar.
     :raises ValueError: if ``env`` is not a highway-env env, its ``render_mode`` is not
-        ``"rgb_array"``, or it is already attached to a video recorder.
+        ``"rgb_array"``, it is already attached to a video recorder, or ``video_folder`` is empty or
+        cannot be written to.
     """
 
     def __init__(
@@ -175,13 +203,16 @@ class RealTimeRecordVideo(RecordVideo):
         unwrapped = _highway_env(env)
         if env.render_mode != "rgb_array":
             raise ValueError(
-                f"recording needs an env created with render_mode='rgb_array', got {env.render_mode!r}"
+                f"recording needs an env created with render_mode='rgb_array' (the only mode that "
+                f"records; the env's render modes are {list(unwrapped.metadata.get('render_modes', []))}), "
+                f"got {env.render_mode!r}"
             )
         if getattr(unwrapped, "_record_video_wrapper", None) is not None:
             raise ValueError("this env is already attached to a video recorder; detach or close it first")
+        folder = prepare_output_dir(video_folder)
         super().__init__(
             env,
-            video_folder=os.fspath(video_folder),
+            video_folder=os.fspath(folder),
             episode_trigger=episode_trigger if episode_trigger is not None else _always,
             name_prefix=name_prefix,
             disable_logger=disable_logger,
@@ -378,7 +409,8 @@ def record_episodes_detailed(
         is left open and unhooked afterwards; the caller closes it.
     :param policy: ``observation -> action``, or an object with SB3's
         ``predict(obs, deterministic=True) -> (action, state)``.
-    :param out_dir: directory of the videos (created if missing); files are
+    :param out_dir: directory of the videos (created if missing, and checked writable before the first
+        episode; ``""`` is refused rather than meaning the working directory); files are
         ``{name_prefix}-episode-{i}.mp4`` for ``i = 0 .. episodes - 1`` (existing ones are replaced).
     :param episodes: number of episodes, >= 1.
     :param seed: episode ``i`` is reset with ``seed + i``; ``None`` for unseeded resets.
@@ -386,8 +418,9 @@ def record_episodes_detailed(
     :param max_steps: stop an episode after this many ``env.step`` calls (>= 1); ``None`` to run it
         to termination or truncation.
     :return: one :class:`EpisodeVideo` per episode, in order.
-    :raises ValueError: for a non-highway-env env, a ``render_mode`` other than ``"rgb_array"``, a
-        policy that is neither callable nor has ``predict``, ``episodes < 1`` or ``max_steps < 1``.
+    :raises ValueError: for a non-highway-env env, a ``render_mode`` other than ``"rgb_array"``, an
+        empty or unwritable ``out_dir`` (named), a policy that is neither callable nor has
+        ``predict``, ``episodes < 1`` or ``max_steps < 1``.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")

@@ -221,3 +221,33 @@ def test_wrapper_close_writes_the_running_recording(tmp_path: Path) -> None:
     recorder.close()
     assert recorder.videos == [(tmp_path / "v" / "manual-episode-0.mp4", 4)]
     assert _read(tmp_path / "v" / "manual-episode-0.mp4")[:2] == (4, 10.0)
+
+
+def test_render_mode_error_names_the_allowed_modes(tmp_path: Path) -> None:
+    env = _make("lane-change-v0", render_mode=None)
+    with pytest.raises(ValueError, match=r"render modes are \['human', 'rgb_array'\]\), got None"):
+        record_episodes(env, _change_now, tmp_path)
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("out_dir", "match"),
+    [
+        ("", "out_dir must be a non-empty directory path, got ''"),
+        ("   ", "non-empty directory path"),
+        ("file", "out_dir '.*file' exists and is not a directory"),
+        ("file/videos", "out_dir '.*file/videos' cannot be written to"),
+        ("/proc/highway_lc_hrl_videos", "out_dir '/proc/highway_lc_hrl_videos' cannot be written to"),
+    ],
+)
+def test_bad_output_directory_is_refused_before_any_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, out_dir: str, match: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "file").write_text("not a directory")
+    env = _make("lane-change-v0")
+    with pytest.raises(ValueError, match=match):
+        record_episodes(env, _change_now, out_dir if not out_dir.startswith("file") else tmp_path / out_dir)
+    assert env.unwrapped.steps == 0  # no episode ran
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing written, not in the cwd
+    env.close()
