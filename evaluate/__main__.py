@@ -9,6 +9,11 @@ first K episodes, real time); prints the summary row (the report's columns) and 
 table of every metric with its 95 % interval. Episode i is reset with seed ``--seed + i``;
 keep seeds >= 1000000 (training uses ``1000 s + i``). Agents and scenarios: see
 ``docs/paper-mapping.md`` (section "Evaluation").
+
+Run it from the repository root (``evaluate`` is a script package of the checkout, not part of the
+installed ``highway_lc_hrl``). Every argument, the model (bundle) and the output directory (created
+and checked writable) are validated before the first episode runs; a bad one exits with status 2
+and a one-line message on stderr, without a traceback.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from evaluate.agents import AGENTS, ModelNotFoundError, build_agent
 from evaluate.core import EVAL_SEED, evaluate, stderr_progress
@@ -26,11 +32,24 @@ from evaluate.report import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 from highway_lc_hrl.hierarchy.agent import BundleError
 from highway_lc_hrl.metrics import format_markdown_table
+from highway_lc_hrl.recording import prepare_output_dir
+
+
+class _OneLineErrorParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line on stderr (no usage block), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``prog: error: message`` on one line and exit with status 2.
+
+        :param message: the error (newlines are folded into spaces).
+        """
+        line = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {line} (see --help)\n")
 
 
 def parser() -> argparse.ArgumentParser:
     """The command-line parser."""
-    p = argparse.ArgumentParser(
+    p = _OneLineErrorParser(
         prog="python -m evaluate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--agent", required=True, choices=AGENTS, help="the agent to evaluate")
@@ -63,6 +82,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        p.error(f"--seed must be >= 0 (episode i is reset with seed + i), got {args.seed}")
     if args.record < 0:
         p.error(f"--record must be >= 0, got {args.record}")
     if args.record > args.episodes:
@@ -89,9 +110,14 @@ def main(argv: Sequence[str] | None = None) -> dict:
     try:
         agent = build_agent(args.agent, args.bundle)
         agent.env_config(args.scenario, args.noise_std, overrides)  # validates the overrides early
-    except (ModelNotFoundError, BundleError, ValueError) as exc:
+    except (ModelNotFoundError, BundleError, ValueError, TypeError, OSError) as exc:
         p.error(str(exc))
-    out = Path(args.out) if args.out is not None else Path("runs/eval") / f"{args.agent}-{args.scenario}"
+    default_out = str(Path("runs/eval") / f"{args.agent}-{args.scenario}")
+    try:
+        # Before any episode: an unwritable --out must not throw a run away ("" is not the cwd).
+        out = prepare_output_dir(args.out if args.out is not None else default_out)
+    except ValueError as exc:
+        p.error(f"--out: {exc}")
     command = "python -m evaluate " + " ".join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
     )

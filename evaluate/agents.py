@@ -302,10 +302,31 @@ class _IDMMobilEvalAgent(EvalAgent):
 class _FlatDQNEvalAgent(EvalAgent):
     def __init__(self, model: Path) -> None:
         from stable_baselines3 import DQN
+        from stable_baselines3.dqn.policies import DQNPolicy
 
-        self.model = DQN.load(model, device="cpu")
+        from highway_lc_hrl.hierarchy.agent import BundleError
+
+        try:
+            self.model = DQN.load(model, device="cpu")
+        except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
+            raise BundleError(
+                f"agent 'flat-dqn': model {str(model)!r} cannot be loaded as DQN: {type(exc).__name__}: {exc}"
+            ) from exc
+        if not isinstance(self.model.policy, DQNPolicy):
+            raise BundleError(
+                f"agent 'flat-dqn': model {str(model)!r} holds a {type(self.model.policy).__name__}, "
+                "not a DQN policy"
+            )
         sidecar = model.with_suffix(".json")
-        record: dict[str, Any] = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
+        try:
+            record: dict[str, Any] = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise BundleError(f"agent 'flat-dqn': {str(sidecar)!r} is not valid JSON ({exc})") from exc
+        if not isinstance(record, dict) or not isinstance(record.get("training_env_config", {}), dict):
+            raise BundleError(
+                f"agent 'flat-dqn': {str(sidecar)!r} must be a JSON object whose training_env_config is an "
+                "object"
+            )
         training = record.get("training_env_config")
         config = merged_config(FlatLaneChangeEnv.default_config(), agent_part(training))
         info = {"model": str(model), "sha256": sha256(model), "training": record.get("metadata", {})}
@@ -323,6 +344,7 @@ def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
         shipped one. Rule-based agents take none.
     :raises ValueError: for an unknown agent, or a model given to a rule-based agent.
     :raises ModelNotFoundError: when the model is missing (the message says how to make it).
+    :raises BundleError: when the model is there but cannot be loaded (the message names the part).
     """
     if name not in AGENTS:
         raise ValueError(f"unknown agent {name!r}; choose from {list(AGENTS)}")

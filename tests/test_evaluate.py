@@ -481,3 +481,76 @@ def test_train_missing_runs_a_shared_command_once(monkeypatch: pytest.MonkeyPatc
     assert sum("TD3" in argv for argv in calls) == 1
     with pytest.raises(report.ModelNotFoundError, match="hrl-now"):
         report._ensure_models(["hrl", "hrl-now"], {}, train_missing=False)
+
+
+def _broken_copy(source: Path, target: Path) -> Path:
+    """A copy of a bundle whose decision zip is garbage with a matching SHA-256 in the manifest."""
+    import hashlib
+    import shutil
+
+    shutil.copytree(source, target)
+    (target / "decision.zip").write_bytes(b"not a zip")
+    manifest = json.loads((target / "manifest.json").read_text())
+    manifest["parts"]["decision"]["sha256"] = hashlib.sha256(b"not a zip").hexdigest()
+    (target / "manifest.json").write_text(json.dumps(manifest))
+    return target
+
+
+@pytest.mark.parametrize(
+    ("case", "message"),
+    [
+        ("negative-seed", "--seed must be >= 0 (episode i is reset with seed + i), got -5"),
+        ("out-is-a-file", "--out: out_dir '{tmp}/file' exists and is not a directory"),
+        ("out-unwritable", "--out: out_dir '/proc/highway_lc_hrl_eval' cannot be written to"),
+        ("out-empty", "--out: out_dir must be a non-empty directory path"),
+        ("broken-bundle", "part 'decision' (decision.zip) cannot be loaded as DQN"),
+        ("broken-flat-zip", "agent 'flat-dqn': model '{tmp}/flat.zip' cannot be loaded as DQN"),
+        ("flat-zip-is-qq", "holds a QuadraticQPolicy, not a DQN policy"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line_before_any_episode(
+    case: str,
+    message: str,
+    models: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from evaluate import core
+    from evaluate.__main__ import main
+
+    episodes: list[int] = []
+    monkeypatch.setattr(core, "run_episodes", lambda *a, **k: episodes.append(1))  # must not be reached
+    (tmp_path / "file").write_text("x")
+    args = ["--agent", "hrl", "--bundle", str(models["hrl"]), "--episodes", "1", "--out", str(tmp_path / "o")]
+    if case == "negative-seed":
+        args += ["--seed", "-5"]
+    elif case.startswith("out-"):
+        out = {"out-is-a-file": str(tmp_path / "file"), "out-unwritable": "/proc/highway_lc_hrl_eval"}
+        args += ["--out", out.get(case, "")]
+    elif case == "broken-bundle":
+        args[3] = str(_broken_copy(models["hrl"], tmp_path / "broken"))
+    else:
+        (tmp_path / "flat.zip").write_bytes(b"garbage")
+        source = models["hrl"] / "car_following.zip" if case == "flat-zip-is-qq" else tmp_path / "flat.zip"
+        args = ["--agent", "flat-dqn", "--bundle", str(source), "--out", str(tmp_path / "o")]
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert message.format(tmp=tmp_path) in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert episodes == []
+
+
+def test_cli_bad_bundle_as_a_module_prints_no_traceback(models: dict[str, Path], tmp_path: Path) -> None:
+    broken = _broken_copy(models["hrl"], tmp_path / "broken")
+    command = [sys.executable, "-m", "evaluate", "--agent", "hrl", "--bundle", str(broken), "--quiet"]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert lines[0].startswith(
+        f"python -m evaluate: error: bundle {str(broken)!r}: part 'decision' (decision.zip) cannot be loaded "
+        "as DQN: "
+    )
