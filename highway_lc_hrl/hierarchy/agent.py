@@ -472,8 +472,10 @@ class HierarchicalAgent:
                 env_config=manifest["env_config"],
                 metadata=manifest.get("metadata"),
             )
-        except (ValueError, TypeError) as exc:
-            raise BundleError(f"bundle {str(path)!r}: env_config or models inconsistent: {exc}") from exc
+        except Exception as exc:  # config validation and env construction: ValueError, TypeError, ...
+            raise BundleError(
+                f"bundle {str(path)!r}: env_config or models inconsistent: {type(exc).__name__}: {exc}"
+            ) from exc
 
     @classmethod
     def pretrained_path(cls, name: str = PRETRAINED_NAME) -> Path:
