@@ -6,17 +6,24 @@ import csv
 import json
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch as th
+import yaml
+from stable_baselines3 import DQN
 
+import train.presets as presets
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from train.common import TrainArgs, load_preset, stage_settings
+from train.common import TrainArgs
 from train.decision import train_decision
+from train.flat_dqn import train_flat_dqn
 from train.longitudinal import train_module
+from train.presets import PRESETS, STAGES, dqn_exploration_fraction, dqn_kwargs, load_preset, stage_settings
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = 1200  # > the fast preset's learning_starts (1000), so that the losses are logged
@@ -30,12 +37,8 @@ def _args(tmp: Path, name: str, **kw: object) -> TrainArgs:
 def modules(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     tmp = tmp_path_factory.mktemp("modules")
     return {
-        "car_following": train_module(
-            "car_following", "car-following-v0", _args(tmp, "cf", eval_freq=150, eval_episodes=1)
-        ),
-        "gap_adjustment": train_module(
-            "gap_adjustment", "gap-adjustment-v0", _args(tmp, "ga", checkpoint_freq=150)
-        ),
+        "car_following": train_module("car_following", _args(tmp, "cf", eval_freq=150, eval_episodes=1)),
+        "gap_adjustment": train_module("gap_adjustment", _args(tmp, "ga", checkpoint_freq=150)),
     }
 
 
@@ -67,14 +70,88 @@ def test_decision_script_and_bundle(modules: dict[str, Path], tmp_path: Path) ->
 
 
 def test_same_seed_same_weights(tmp_path: Path) -> None:
-    a = train_module("car_following", "car-following-v0", _args(tmp_path, "a"))
-    b = train_module("car_following", "car-following-v0", _args(tmp_path, "b"))
-    c = train_module(
-        "car_following", "car-following-v0", replace(_args(tmp_path, "c"), seed=1, total_timesteps=100)
-    )
+    a = train_module("car_following", _args(tmp_path, "a"))
+    b = train_module("car_following", _args(tmp_path, "b"))
+    c = train_module("car_following", replace(_args(tmp_path, "c"), seed=1, total_timesteps=100))
     pa, pb, pc = (QuadraticQ.load(p).policy.state_dict() for p in (a, b, c))
     assert all(th.equal(pa[k], pb[k]) for k in pa)
     assert not all(th.equal(pa[k], pc[k]) for k in pa)
+
+
+def test_same_seed_same_weights_dqn_stage(tmp_path: Path) -> None:
+    # The DQN path (dqn_kwargs, the baseline env factory, run_stage) through the flat baseline.
+    a, b = (train_flat_dqn(replace(_args(tmp_path, name), total_timesteps=1100)) for name in ("a", "b"))
+    untrained = train_flat_dqn(
+        replace(_args(tmp_path, "c"), total_timesteps=1000)
+    )  # = learning_starts: no update
+    pa, pb, pc = (DQN.load(p).policy.state_dict() for p in (a, b, untrained))
+    assert all(th.equal(pa[k], pb[k]) for k in pa)
+    assert not all(th.equal(pa[k], pc[k]) for k in pa)  # the equal weights carry 100 updates
+
+
+def test_dqn_epsilon_runs_over_absolute_steps() -> None:
+    assert dqn_exploration_fraction(20_000, 120_000) == pytest.approx(1 / 6)
+    assert dqn_exploration_fraction(300_000, 1200) == 250.0  # not clamped to 1
+    algo = {"exploration_initial_eps": 1.0, "exploration_final_eps": 0.1, "exploration_steps": 300_000}
+    model = DQN("MlpPolicy", "CartPole-v1", **dqn_kwargs(algo, 1200))
+    # After the 1200 steps of the run, epsilon has decayed by 1200 / 300,000 of the way only.
+    assert model.exploration_schedule(0.0) == pytest.approx(1.0 - 0.9 * 1200 / 300_000)
+    assert model.exploration_schedule(0.5) == pytest.approx(1.0 - 0.9 * 600 / 300_000)
+    long = DQN("MlpPolicy", "CartPole-v1", **dqn_kwargs(algo, 600_000))
+    assert long.exploration_schedule(0.5) == pytest.approx(0.1)  # reached at step 300,000, then held
+
+
+@pytest.mark.parametrize(
+    ("algo", "match"),
+    [
+        ({}, "exploration_steps"),
+        ({"exploration_steps": 0}, "'exploration_steps' must be an int >= 1"),
+        ({"exploration_steps": 1.5}, "'exploration_steps' must be an int >= 1"),
+        ({"exploration_steps": True}, "'exploration_steps' must be an int >= 1"),
+        ({"exploration_steps": 10, "exploration_fraction": 0.5}, "exploration_fraction"),
+    ],
+)
+def test_dqn_kwargs_reject_bad_exploration(algo: dict[str, object], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        dqn_kwargs(algo, 1000)
+    with pytest.raises(ValueError, match="'total_timesteps' must be an int >= 1"):
+        dqn_exploration_fraction(10, 0)
+
+
+def test_every_preset_has_every_stage_in_one_schema() -> None:
+    for preset in PRESETS:
+        data = load_preset(preset)
+        assert set(data) == {"env", *STAGES}
+        for stage in STAGES:
+            settings = stage_settings(preset, stage)
+            assert settings.total_timesteps >= 1 and settings.reward_scale > 0
+            if stage in ("decision", "flat_dqn"):
+                assert settings.algo["exploration_steps"] >= 1
+    # The flat baseline's env sums its macro step undiscounted: its config keeps the env's gamma.
+    assert "gamma" not in stage_settings("fast", "flat_dqn").env_config
+    assert stage_settings("fast", "decision").env_config["gamma"] == 0.99
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda d: d.pop("flat_dqn"), "section 'flat_dqn' missing"),
+        (lambda d: d.update(turbo={}), r"unknown sections \['turbo'\]"),
+        (lambda d: d["decision"].update(epsilon=0.1), r"stage 'decision': unknown keys \['epsilon'\]"),
+        (lambda d: d["decision"].update(total_timesteps=0), "'total_timesteps' must be an int >= 1"),
+        (lambda d: d["decision"].pop("algo"), "'algo' must be a mapping"),
+        (lambda d: d["decision"].update(reward_scale=-1.0), "'reward_scale' must be a finite number > 0"),
+    ],
+)
+def test_presets_reject_bad_sections(
+    edit: Callable[[dict[str, Any]], object], match: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    data = load_preset("fast")
+    edit(data)
+    (tmp_path / "fast.yml").write_text(yaml.safe_dump(data))
+    monkeypatch.setattr(presets, "HYPERPARAMS", tmp_path)
+    with pytest.raises(ValueError, match=match):
+        load_preset("fast")
 
 
 def test_presets_hold_the_paper_values() -> None:
@@ -86,7 +163,7 @@ def test_presets_hold_the_paper_values() -> None:
         assert algo["exploration_steps"] == 300_000
     qq = paper["car_following"]["algo"]["policy_kwargs"]
     assert qq["net_arch"] == {"a": [150], "b": [200, 200], "c": [150]} and qq["initial_c"] == -60.0
-    env_config, _, _ = stage_settings("paper", "decision")
+    env_config = stage_settings("paper", "decision").env_config
     assert env_config["gamma"] == paper["decision"]["algo"]["gamma"]  # the SMDP sums with the learner's gamma
     with pytest.raises(ValueError, match="unknown preset"):
         load_preset("turbo")

@@ -6,4 +6,4 @@ python -m train.car_following --seed 0 --preset fast --out runs/car_following
 from train.longitudinal import main
 
 if __name__ == "__main__":
-    main("car_following", "car-following-v0", __doc__ or "")
+    main("car_following", __doc__ or "")

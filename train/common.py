@@ -1,27 +1,27 @@
-"""Shared plumbing of the training scripts: arguments, presets, vectorised envs, callbacks, logs.
+"""Shared plumbing of the training scripts: arguments, vectorised envs, callbacks, logs, run_stage.
 
 Each stage script reads top to bottom: parse :class:`TrainArgs`, load the stage's section of the
-preset (``train/hyperparams/<preset>.yml``), build the vectorised env, the learner, the callbacks,
-learn, save. Seeds: training env ``i`` of a run with ``--seed s`` is seeded ``1000 s + i``, its
-evaluation env ``1000 s + 999``; ``python -m evaluate`` uses seeds from 10^6 on, disjoint from both.
+preset (``train/hyperparams/<preset>.yml``, one schema for every stage: :mod:`train.presets`), build
+the vectorised env (:class:`EnvFactory`, :func:`make_vec_env`), the learner, then
+:func:`run_stage` learns, saves ``model.zip`` and writes ``run.json``. Seeds: training env ``i`` of
+a run with ``--seed s`` is seeded ``1000 s + i``, its evaluation env ``1000 s + 999``;
+``python -m evaluate`` uses seeds from 10^6 on, disjoint from both.
 """
 
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import torch as th
-import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import configure
@@ -29,9 +29,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
-PRESETS = ("fast", "paper")
-STAGES = ("car_following", "gap_adjustment", "decision")
+from train.presets import PRESETS
+
 EVAL_SEED_OFFSET = 999
 
 
@@ -101,38 +100,40 @@ def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:
     return args
 
 
-def load_preset(preset: str) -> dict[str, Any]:
-    """The parsed preset file (sections ``env``, ``car_following``, ``gap_adjustment``, ``decision``)."""
-    path = HYPERPARAMS / f"{preset}.yml"
-    if not path.is_file():
-        raise ValueError(f"unknown preset {preset!r}: {path} does not exist (choose from {PRESETS})")
-    data = yaml.safe_load(path.read_text())
-    for section in ("env", *STAGES):
-        if section not in data:
-            raise ValueError(f"preset {path} has no section {section!r}")
-    return data
+class EnvFactory:
+    """Picklable ``index -> env`` (for ``SubprocVecEnv``): one registered env with a fixed config.
 
-
-def stage_settings(
-    preset: str, stage: str, algorithm: str = "QuadraticQ"
-) -> tuple[dict[str, Any], dict[str, Any], int]:
-    """(env config, learner kwargs, total timesteps) of one stage of a preset.
-
-    :param algorithm: the learner: a stage's ``algo`` section is for its default learner (QuadraticQ
-        for the modules, DQN for the decision), a ``td3`` section holds TD3's kwargs for the
-        baseline that swaps TD3 in for QuadraticQ.
+    :param env_id: gym id with its module, e.g. ``highway_lc_hrl:car-following-v0`` (:attr:`Stage.gym_id`).
+    :param config: the env config (``config=`` of ``gym.make``).
+    :param modules: for ``lane-change-decision-v0``: the frozen longitudinal modules, paths of the
+        ``car_following`` and ``gap_adjustment`` models (loaded in the process that builds the env).
+    :param module_algorithm: the modules' class, a key of ``highway_lc_hrl.hierarchy.agent.ALGORITHMS``.
     """
-    data = load_preset(preset)
-    section = copy.deepcopy(data[stage])
-    env_config = {**copy.deepcopy(data["env"]), **section.get("env", {})}
-    key = "td3" if algorithm == "TD3" else "algo"
-    if key not in section:
-        raise ValueError(f"preset {preset!r}, stage {stage!r} has no {key!r} section for {algorithm}")
-    algo = section[key]
-    # The learner's discount is the env's: the decision env sums macro-step rewards with it.
-    if "gamma" in algo:
-        env_config["gamma"] = algo["gamma"]
-    return env_config, algo, int(section["total_timesteps"])
+
+    def __init__(
+        self,
+        env_id: str,
+        config: Mapping[str, Any],
+        modules: Mapping[str, str] | None = None,
+        module_algorithm: str = "QuadraticQ",
+    ) -> None:
+        if modules is not None and set(modules) != {"car_following", "gap_adjustment"}:
+            raise ValueError(f"modules must name 'car_following' and 'gap_adjustment', got {sorted(modules)}")
+        self.env_id = env_id
+        self.config = dict(config)
+        self.modules = dict(modules) if modules is not None else None
+        self.module_algorithm = module_algorithm
+
+    def __call__(self, index: int = 0) -> gym.Env:
+        kwargs: dict[str, Any] = {}
+        if self.modules is not None:
+            from highway_lc_hrl.hierarchy import LongitudinalModule
+            from highway_lc_hrl.hierarchy.agent import ALGORITHMS
+
+            cls = ALGORITHMS[self.module_algorithm]
+            for name, path in self.modules.items():
+                kwargs[f"{name}_policy"] = LongitudinalModule(cls.load(path, device="cpu"))
+        return gym.make(self.env_id, config=self.config, **kwargs)
 
 
 def setup_torch(seed: int) -> None:
@@ -266,6 +267,56 @@ def configure_logger(model: BaseAlgorithm, args: TrainArgs, out: Path, name: str
     else:
         logger = configure(str(folder), formats)
     model.set_logger(logger)
+
+
+def run_stage(
+    model: BaseAlgorithm,
+    args: TrainArgs,
+    stage: str,
+    total_timesteps: int,
+    eval_env_fn: Callable[[], gym.Env] | None,
+    record: Mapping[str, Any],
+) -> Path:
+    """Learn, save ``<out>/model.zip`` and write ``<out>/run.json``: the tail every stage shares.
+
+    Logs to ``<out>/logs`` (``progress.csv``, ``episodes.csv``, ``losses.csv``; tensorboard under
+    ``<tensorboard_log>/<stage>``), keeps the best model and checkpoints when ``args`` asks, closes
+    the model's training env once learning is over.
+
+    :param model: the learner, built on its training env.
+    :param args: the run's arguments (``out`` is the stage's directory).
+    :param stage: the stage's name (logger and tensorboard run name, ``run.json``'s ``stage``).
+    :param total_timesteps: learner steps.
+    :param eval_env_fn: builds the evaluation env (``--eval-freq``), or ``None``.
+    :param record: what else ``run.json`` holds (env id and config, algorithm, hyperparameters, ...).
+    :returns: the saved model's path.
+    """
+    out = Path(args.out)
+    configure_logger(model, args, out, stage)
+    with Timer() as timer:
+        model.learn(
+            total_timesteps=total_timesteps,
+            callback=callbacks(args, out, eval_env_fn),
+            progress_bar=args.progress_bar,
+            tb_log_name=stage,
+        )
+    env = model.get_env()
+    if env is not None:
+        env.close()
+    path = out / "model.zip"
+    model.save(path)
+    write_run_record(
+        out,
+        args,
+        {
+            "stage": stage,
+            **record,
+            "total_timesteps": total_timesteps,
+            "seconds": timer.seconds,
+            "model": str(path),
+        },
+    )
+    return path
 
 
 def write_run_record(out: Path, args: TrainArgs, record: dict[str, Any]) -> None:

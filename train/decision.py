@@ -15,118 +15,80 @@ logs keep the unscaled rewards.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
 from stable_baselines3 import DQN
 
-from highway_lc_hrl.hierarchy import LaneChangeDecisionEnv, LongitudinalModule, SMDPReplayBuffer
+from highway_lc_hrl.hierarchy import SMDPReplayBuffer
 from train.common import (
-    Timer,
+    EnvFactory,
     TrainArgs,
     args_from,
     argument_parser,
-    callbacks,
-    configure_logger,
-    load_preset,
     make_vec_env,
+    run_stage,
     setup_torch,
-    stage_settings,
-    write_run_record,
 )
-
-
-class DecisionEnvFactory:
-    """Picklable ``index -> lane-change-decision-v0`` with the frozen modules loaded from disk."""
-
-    def __init__(
-        self, config: dict[str, Any], car_following: str, gap_adjustment: str, algorithm: str = "QuadraticQ"
-    ) -> None:
-        self.config = config
-        self.car_following = car_following
-        self.gap_adjustment = gap_adjustment
-        self.algorithm = algorithm
-
-    def __call__(self, index: int = 0) -> gym.Env:
-        from highway_lc_hrl.hierarchy.agent import ALGORITHMS
-
-        cls = ALGORITHMS[self.algorithm]
-        return LaneChangeDecisionEnv(
-            config=self.config,
-            car_following_policy=LongitudinalModule(cls.load(self.car_following, device="cpu")),
-            gap_adjustment_policy=LongitudinalModule(cls.load(self.gap_adjustment, device="cpu")),
-        )
+from train.presets import STAGES, dqn_kwargs, stage_settings
 
 
 def train_decision(
     args: TrainArgs, car_following: str, gap_adjustment: str, module_algorithm: str = "QuadraticQ"
 ) -> Path:
-    """Train the DQN decision layer; returns the saved model's path (``<out>/model.zip``)."""
+    """Train the DQN decision layer; returns the saved model's path (``<out>/model.zip``).
+
+    :param args: the run's arguments.
+    :param car_following: path of the frozen car-following module (``.zip``).
+    :param gap_adjustment: path of the frozen gap-adjustment module (``.zip``).
+    :param module_algorithm: the modules' class (``QuadraticQ`` or ``TD3``).
+    :raises FileNotFoundError: when a module file does not exist, naming its option.
+    """
     # 1. Settings.
     setup_torch(args.seed)
-    env_config, algo_kwargs, preset_steps = stage_settings(args.preset, "decision")
-    total_timesteps = args.total_timesteps or preset_steps
-    out = Path(args.out)
-    for name, path in (("--car-following", car_following), ("--gap-adjustment", gap_adjustment)):
+    settings = stage_settings(args.preset, "decision")
+    total_timesteps = args.total_timesteps or settings.total_timesteps
+    modules = {"car_following": car_following, "gap_adjustment": gap_adjustment}
+    for name, path in modules.items():
         if not Path(path).is_file():
-            raise FileNotFoundError(f"{name} {path!r}: no such model file")
+            raise FileNotFoundError(f"--{name.replace('_', '-')} {path!r}: no such model file")
 
-    # 2. Envs: the SMDP over the frozen modules.
-    factory = DecisionEnvFactory(env_config, car_following, gap_adjustment, module_algorithm)
-    reward_scale = float(load_preset(args.preset)["decision"].get("reward_scale", 1.0))
-    env = make_vec_env(factory, args.n_envs, args.seed, out / "monitor", reward_scale=reward_scale)
+    # 2. Envs: the SMDP over the frozen modules; the learner sees reward_scale times the rewards.
+    factory = EnvFactory(STAGES["decision"].gym_id, settings.env_config, modules, module_algorithm)
+    env = make_vec_env(
+        factory, args.n_envs, args.seed, Path(args.out) / "monitor", reward_scale=settings.reward_scale
+    )
 
     # 3. The learner: SB3 DQN, two hidden layers, SMDP discounts, absolute epsilon schedule.
-    algo = dict(algo_kwargs)
-    exploration_steps = int(algo.pop("exploration_steps", 300_000))
-    algo["exploration_fraction"] = (
-        exploration_steps / total_timesteps
-    )  # > 1: epsilon still decaying at the end
-    gamma = float(algo.get("gamma", 0.99))
+    algo = dqn_kwargs(settings.algo, total_timesteps)
     model = DQN(
         "MlpPolicy",
         env,
         replay_buffer_class=SMDPReplayBuffer,
-        replay_buffer_kwargs={"gamma": gamma},
+        replay_buffer_kwargs={"gamma": float(algo.get("gamma", 0.99))},
         seed=args.seed,
         device=args.device,
         verbose=args.verbose,
         **algo,
     )
-    configure_logger(model, args, out, "decision")
 
-    # 4. Learn.
-    with Timer() as timer:
-        model.learn(
-            total_timesteps=total_timesteps,
-            callback=callbacks(args, out, factory),
-            progress_bar=args.progress_bar,
-            tb_log_name="decision",
-        )
-    env.close()
-
-    # 5. Save.
-    path = out / "model.zip"
-    model.save(path)
-    write_run_record(
-        out,
+    # 4. Learn, save the model and run.json.
+    return run_stage(
+        model,
         args,
+        "decision",
+        total_timesteps,
+        factory,
         {
-            "stage": "decision",
-            "env_id": "lane-change-decision-v0",
-            "env_config": env_config,
+            "env_id": STAGES["decision"].env_id,
+            "env_config": settings.env_config,
             "algorithm": "DQN",
-            "hyperparameters": {**algo_kwargs, "reward_scale": reward_scale},
-            "total_timesteps": total_timesteps,
-            "modules": {"car_following": car_following, "gap_adjustment": gap_adjustment},
-            "seconds": timer.seconds,
-            "model": str(path),
+            "hyperparameters": {**settings.algo, "reward_scale": settings.reward_scale},
+            "modules": modules,
         },
     )
-    return path
 
 
 def main() -> None:
+    """Command line: ``python -m train.decision --car-following A.zip --gap-adjustment B.zip``."""
     parser = argument_parser(__doc__ or "")
     parser.add_argument("--car-following", required=True, help="car-following module (.zip)")
     parser.add_argument("--gap-adjustment", required=True, help="gap-adjustment module (.zip)")

@@ -6,4 +6,4 @@ python -m train.gap_adjustment --seed 0 --preset fast --out runs/gap_adjustment
 from train.longitudinal import main
 
 if __name__ == "__main__":
-    main("gap_adjustment", "gap-adjustment-v0", __doc__ or "")
+    main("gap_adjustment", __doc__ or "")

@@ -22,20 +22,23 @@ from pathlib import Path
 
 from stable_baselines3 import DQN
 
+from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.agent import ALGORITHMS
-from train.common import Timer, TrainArgs, args_from, argument_parser, stage_settings
+from train.common import Timer, TrainArgs, args_from, argument_parser
 from train.decision import train_decision
-from train.longitudinal import train_module
+from train.longitudinal import MODULE_STAGES, train_module
+from train.presets import stage_settings
 
 
-def _timed_module(stage: str, env_id: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
+def _timed_module(stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
     with Timer() as timer:
-        path = train_module(stage, env_id, args, algorithm)
+        path = train_module(stage, args, algorithm)
     return path, round(timer.seconds, 1)
 
 
 def main() -> None:
+    """Command line: ``python -m train.pipeline --seed 0 --preset fast [--parallel] [--install]``."""
     parser = argument_parser(__doc__ or "")
     parser.add_argument(
         "--install", action="store_true", help="copy the bundle into highway_lc_hrl/pretrained"
@@ -60,10 +63,7 @@ def main() -> None:
 
     # 1-2. The adjustment modules, independent of each other: in two processes with --parallel.
     paths: dict[str, Path] = {}
-    jobs = [
-        (stage, env_id, replace(args, out=str(out / stage)), ns.module_algorithm)
-        for stage, env_id in (("car_following", "car-following-v0"), ("gap_adjustment", "gap-adjustment-v0"))
-    ]
+    jobs = [(stage, replace(args, out=str(out / stage)), ns.module_algorithm) for stage in MODULE_STAGES]
     if ns.parallel:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
@@ -73,8 +73,8 @@ def main() -> None:
     else:
         for job in jobs:
             paths[job[0]], seconds[job[0]] = _timed_module(*job)
-    for stage, _, _, _ in jobs:
-        steps[stage] = args.total_timesteps or stage_settings(args.preset, stage)[2]
+    for stage in MODULE_STAGES:
+        steps[stage] = args.total_timesteps or stage_settings(args.preset, stage).total_timesteps
 
     # 3. The decision layer over the frozen modules.
     with Timer() as timer:
@@ -85,16 +85,16 @@ def main() -> None:
             ns.module_algorithm,
         )
     seconds["decision"] = round(timer.seconds, 1)
-    steps["decision"] = args.total_timesteps or stage_settings(args.preset, "decision")[2]
+    decision = stage_settings(args.preset, "decision")
+    steps["decision"] = args.total_timesteps or decision.total_timesteps
 
     # 4. The bundle.
-    env_config, _, _ = stage_settings(args.preset, "decision")
     module_class = ALGORITHMS[ns.module_algorithm]
     agent = HierarchicalAgent(
         DQN.load(decision_path, device="cpu"),
         module_class.load(paths["car_following"], device="cpu"),
         module_class.load(paths["gap_adjustment"], device="cpu"),
-        env_config=env_config,
+        env_config=decision.env_config,
         metadata={
             "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
             + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
@@ -110,7 +110,7 @@ def main() -> None:
     )
     bundle = agent.save(out / "bundle")
     # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
-    for stage in ("car_following", "gap_adjustment", "decision"):
+    for stage in (*MODULE_STAGES, "decision"):
         for name in ("episodes.csv", "losses.csv", "progress.csv"):
             source = out / stage / "logs" / name
             if source.is_file():
@@ -119,7 +119,7 @@ def main() -> None:
     print(f"bundle written to {bundle}; stage times [s]: {seconds}")
     if ns.install:
         default_name = "hrl-v0" if ns.module_algorithm == "QuadraticQ" else "td3-v0"
-        target = HierarchicalAgent.pretrained_path(ns.install_name or default_name)
+        target = pretrained_path(ns.install_name or default_name)
         if target.exists():
             shutil.rmtree(target)
         shutil.copytree(bundle, target)

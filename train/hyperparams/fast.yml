@@ -75,3 +75,26 @@ decision:
     policy_kwargs:
       net_arch: [64, 64]
       optimizer_kwargs: {fused: true}
+
+# The flat DQN baseline (train/flat_dqn.py): SB3 DQN end to end on flat-lane-change-v0, highway-env's
+# meta-actions (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER) held for decision_period = 10 control
+# steps (1 s, the decision layer's period), the hierarchical agent's observation (eq. (1) + a_ego).
+# Reward: +10 on completing the lane change into the target lane, -100 on a collision (the project's
+# collision_reward), -0.2 per second (FLAT_KEYS in highway_lc_hrl/baselines.py). The shipped model
+# (highway_lc_hrl/pretrained/flat-dqn-v0.zip); about 5-10 min on 2 cores.
+flat_dqn:
+  total_timesteps: 30000
+  algo:
+    learning_rate: 5.0e-4
+    buffer_size: 20000
+    batch_size: 64
+    gamma: 0.95
+    learning_starts: 1000
+    train_freq: 1
+    gradient_steps: 1
+    target_update_interval: 500
+    exploration_initial_eps: 1.0
+    exploration_final_eps: 0.05
+    exploration_steps: 15000
+    policy_kwargs:
+      net_arch: [64, 64]

@@ -76,3 +76,23 @@ decision:
     policy_kwargs:
       net_arch: [64, 64]
       optimizer_kwargs: {fused: true}
+
+# The flat DQN baseline (train/flat_dqn.py, see fast.yml) with the paper's DQN settings (section
+# IV.B: learning rate 5e-4, buffer 5,000, batch 64, epsilon 1 -> 0.1 over 300,000 steps) on a longer
+# budget. Not run for the shipped model.
+flat_dqn:
+  total_timesteps: 400000
+  algo:
+    learning_rate: 5.0e-4
+    buffer_size: 5000
+    batch_size: 64
+    gamma: 0.95
+    learning_starts: 1000
+    train_freq: 1
+    gradient_steps: 1
+    target_update_interval: 1000
+    exploration_initial_eps: 1.0
+    exploration_final_eps: 0.1
+    exploration_steps: 300000
+    policy_kwargs:
+      net_arch: [64, 64]

@@ -1,0 +1,179 @@
+"""The hyperparameter presets: one schema for every stage, and the settings a stage reads from it.
+
+A preset is a file ``train/hyperparams/<preset>.yml`` (:data:`PRESETS`) with an ``env`` section (env
+config keys every stage shares) and one section per stage of :data:`STAGES` (the paper's three,
+then the flat baseline), each with the keys of :data:`STAGE_KEYS`. DQN stages give their epsilon
+schedule in absolute learner steps (``exploration_steps``); :func:`dqn_kwargs` converts it.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import yaml
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
+PRESETS = ("fast", "paper")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One training stage: a section of every preset file and the env it learns on.
+
+    :param env_id: the registered env id (``run.json``'s ``env_id``).
+    :param module: the module that registers it (``gym.make("<module>:<env_id>")`` imports it).
+    :param env_gamma: set the env config's ``gamma`` to the learner's (the decision env sums a
+        macro step's rewards with it; the module stages keep it for the record; the flat baseline's
+        env sums its macro step undiscounted, so its config is left as it is).
+    """
+
+    env_id: str
+    module: str = "highway_lc_hrl"
+    env_gamma: bool = True
+
+    @property
+    def gym_id(self) -> str:
+        """``<module>:<env_id>``, for ``gym.make``."""
+        return f"{self.module}:{self.env_id}"
+
+
+#: The stages, in the paper's order, then the flat baseline.
+STAGES: dict[str, Stage] = {
+    "car_following": Stage("car-following-v0"),
+    "gap_adjustment": Stage("gap-adjustment-v0"),
+    "decision": Stage("lane-change-decision-v0"),
+    "flat_dqn": Stage("flat-lane-change-v0", module="highway_lc_hrl.baselines", env_gamma=False),
+}
+#: The keys a stage section may hold; ``total_timesteps`` and ``algo`` are required.
+STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "reward_scale")
+
+
+class StageSettings(NamedTuple):
+    """What a preset says about one stage.
+
+    :param env_config: env config keys of the stage: the preset's ``env`` section, then the stage's.
+    :param algo: the learner's keyword arguments (the ``algo`` section, or ``td3`` for TD3).
+    :param total_timesteps: learner steps [env steps; decisions for the DQN stages].
+    :param reward_scale: factor on the rewards the learner sees (the logs keep the true ones).
+    """
+
+    env_config: dict[str, Any]
+    algo: dict[str, Any]
+    total_timesteps: int
+    reward_scale: float
+
+
+def load_preset(preset: str) -> dict[str, Any]:
+    """The parsed and checked preset file: an ``env`` section and one section per stage of :data:`STAGES`.
+
+    Every stage section holds ``total_timesteps`` (an int >= 1) and ``algo`` (a mapping), and may
+    hold ``td3`` (a mapping), ``env`` (a mapping) and ``reward_scale`` (a number > 0).
+
+    :param preset: one of :data:`PRESETS`, a file ``train/hyperparams/<preset>.yml``.
+    :raises ValueError: for an unknown preset, a missing section or key, an unknown key or a value
+        out of range, naming it.
+    """
+    path = HYPERPARAMS / f"{preset}.yml"
+    if preset not in PRESETS or not path.is_file():
+        raise ValueError(
+            f"unknown preset {preset!r}: choose from {PRESETS} (files {HYPERPARAMS}/<preset>.yml)"
+        )
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict):
+        raise ValueError(f"preset {path}: expected a mapping of sections, got {type(data).__name__}")
+    unknown = sorted(set(data) - {"env", *STAGES})
+    if unknown:
+        raise ValueError(f"preset {path}: unknown sections {unknown}; allowed: env, {', '.join(STAGES)}")
+    for name in ("env", *STAGES):
+        if not isinstance(data.get(name), dict):
+            raise ValueError(f"preset {path}: section {name!r} missing or not a mapping")
+    for stage in STAGES:
+        _check_stage_section(f"preset {path}, stage {stage!r}", data[stage])
+    return data
+
+
+def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
+    unknown = sorted(set(section) - set(STAGE_KEYS))
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown}; allowed: {', '.join(STAGE_KEYS)}")
+    steps = section.get("total_timesteps")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"{where}: 'total_timesteps' must be an int >= 1, got {steps!r}")
+    for key in ("algo", "td3", "env"):
+        if (key == "algo" or key in section) and not isinstance(section.get(key), dict):
+            raise ValueError(f"{where}: {key!r} must be a mapping, got {section.get(key)!r}")
+    scale = section.get("reward_scale", 1.0)
+    if (
+        isinstance(scale, bool)
+        or not isinstance(scale, int | float)
+        or not (math.isfinite(scale) and scale > 0)
+    ):
+        raise ValueError(f"{where}: 'reward_scale' must be a finite number > 0, got {scale!r}")
+
+
+def stage_settings(preset: str, stage: str, algorithm: str = "QuadraticQ") -> StageSettings:
+    """The settings of one stage of a preset.
+
+    :param preset: one of :data:`PRESETS`.
+    :param stage: one of :data:`STAGES`.
+    :param algorithm: the learner: a stage's ``algo`` section is for its default learner (QuadraticQ
+        for the modules, DQN for the decision and the flat baseline), a ``td3`` section holds TD3's
+        kwargs for the baseline that swaps TD3 in for QuadraticQ.
+    :raises ValueError: for an unknown stage, or a stage without a section for ``algorithm``.
+    """
+    if stage not in STAGES:
+        raise ValueError(f"unknown stage {stage!r}; choose from {tuple(STAGES)}")
+    data = load_preset(preset)
+    section = copy.deepcopy(data[stage])
+    env_config = {**copy.deepcopy(data["env"]), **section.get("env", {})}
+    key = "td3" if algorithm == "TD3" else "algo"
+    if key not in section:
+        raise ValueError(f"preset {preset!r}, stage {stage!r} has no {key!r} section for {algorithm}")
+    algo = section[key]
+    if STAGES[stage].env_gamma and "gamma" in algo:
+        env_config["gamma"] = algo["gamma"]
+    return StageSettings(
+        env_config, algo, section["total_timesteps"], float(section.get("reward_scale", 1.0))
+    )
+
+
+def dqn_exploration_fraction(exploration_steps: int, total_timesteps: int) -> float:
+    """DQN's ``exploration_fraction`` for an epsilon decaying over an absolute number of steps.
+
+    SB3's DQN decays epsilon linearly over ``exploration_fraction * total_timesteps`` learner steps.
+    The fraction is not clamped to 1: for a run shorter than ``exploration_steps`` epsilon keeps the
+    preset's slope and is still decaying when the run ends (clamping would squeeze the whole decay
+    into the shorter run, a different schedule).
+
+    :param exploration_steps: learner steps [env steps; decisions] over which epsilon goes from
+        ``exploration_initial_eps`` to ``exploration_final_eps``; an int >= 1.
+    :param total_timesteps: learner steps of the run; an int >= 1.
+    :raises ValueError: when either is not an int >= 1.
+    """
+    for name, value in (("exploration_steps", exploration_steps), ("total_timesteps", total_timesteps)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name!r} must be an int >= 1, got {value!r}")
+    return exploration_steps / total_timesteps
+
+
+def dqn_kwargs(algo: Mapping[str, Any], total_timesteps: int) -> dict[str, Any]:
+    """SB3 DQN keyword arguments from a stage's ``algo`` section: ``exploration_steps`` made a fraction.
+
+    :param algo: the section; must hold ``exploration_steps`` (see :func:`dqn_exploration_fraction`).
+    :param total_timesteps: learner steps of the run.
+    :raises ValueError: when ``exploration_steps`` is missing or out of range, or when the section
+        also sets ``exploration_fraction`` (it would be overwritten).
+    """
+    kwargs = dict(algo)
+    if "exploration_fraction" in kwargs:
+        raise ValueError("'exploration_fraction' is derived from 'exploration_steps': set that one only")
+    if "exploration_steps" not in kwargs:
+        raise ValueError("DQN stage: 'algo' must set 'exploration_steps' (an int >= 1, learner steps)")
+    steps = kwargs.pop("exploration_steps")
+    kwargs["exploration_fraction"] = dqn_exploration_fraction(steps, total_timesteps)
+    return kwargs
