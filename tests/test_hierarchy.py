@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import set_random_seed
 
 import highway_lc_hrl  # noqa: F401
 from highway_lc_hrl import QuadraticQ
@@ -25,15 +28,9 @@ from highway_lc_hrl.hierarchy.smdp_buffer import SMDPReplayBuffer
 CONFIG = {"decision_period": 4, "gamma": 0.9, "duration": 6.0}
 
 
-@pytest.fixture(scope="module")
-def models() -> tuple[DQN, QuadraticQ, QuadraticQ]:
-    th.set_num_threads(1)
-    cf = QuadraticQ("MlpPolicy", gym.make("highway_lc_hrl:car-following-v0"), learning_starts=50, seed=1)
-    cf.learn(80)
-    ga = QuadraticQ("MlpPolicy", gym.make("highway_lc_hrl:gap-adjustment-v0"), learning_starts=50, seed=2)
-    ga.learn(80)
-    env = LaneChangeDecisionEnv(config=CONFIG)
-    dqn = DQN(
+def _smdp_dqn(env: LaneChangeDecisionEnv) -> DQN:
+    """A small DQN on the SMDP buffer (gamma 0.9, as CONFIG), learning after 20 decisions."""
+    return DQN(
         "MlpPolicy",
         env,
         gamma=0.9,
@@ -44,6 +41,16 @@ def models() -> tuple[DQN, QuadraticQ, QuadraticQ]:
         seed=3,
         policy_kwargs={"net_arch": [16, 16]},
     )
+
+
+@pytest.fixture(scope="module")
+def models() -> tuple[DQN, QuadraticQ, QuadraticQ]:
+    th.set_num_threads(1)
+    cf = QuadraticQ("MlpPolicy", gym.make("highway_lc_hrl:car-following-v0"), learning_starts=50, seed=1)
+    cf.learn(80)
+    ga = QuadraticQ("MlpPolicy", gym.make("highway_lc_hrl:gap-adjustment-v0"), learning_starts=50, seed=2)
+    ga.learn(80)
+    dqn = _smdp_dqn(LaneChangeDecisionEnv(config=CONFIG))
     dqn.learn(40)
     return dqn, cf, ga
 
@@ -69,12 +76,47 @@ def test_buffer_stores_gamma_to_the_k(models: tuple) -> None:
     assert sample.discounts is not None and sample.discounts.shape == (16, 1)
 
 
-def test_dqn_trains_on_the_smdp_buffer(models: tuple) -> None:
-    dqn = models[0]
-    buffer: SMDPReplayBuffer = dqn.replay_buffer
-    assert buffer.pos == 40
-    stored = buffer.discounts[: buffer.pos, 0]
-    assert np.all(np.isclose(stored, 0.9**4, rtol=1e-6) | (stored > 0.9**4))
+class _MacroSteps(BaseCallback):
+    """Records ``info["macro_steps"]`` (k) of every transition the learner collects."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.k: list[int] = []
+
+    def _on_step(self) -> bool:
+        self.k += [int(info["macro_steps"]) for info in self.locals["infos"]]
+        return True
+
+
+def test_dqn_trains_on_the_smdp_buffer() -> None:
+    th.set_num_threads(1)
+    # 58 control steps per episode: macro steps of 4 and a last one of 2 (or shorter on a crash).
+    dqn = _smdp_dqn(LaneChangeDecisionEnv(config={**CONFIG, "duration": 5.8}))
+    recorder = _MacroSteps()
+    dqn.learn(40, callback=recorder)
+    buffer: SMDPReplayBuffer = dqn.replay_buffer  # type: ignore[assignment]
+    k = np.array(recorder.k)
+    assert buffer.pos == len(k) == 40 and (k == 4).any() and (k < 4).any(), k
+    # Every transition DQN collected is stored with gamma^k of its own macro step.
+    np.testing.assert_allclose(buffer.discounts[:40, 0], 0.9**k, rtol=1e-6)
+
+    # And DQN's TD target reads them: one gradient step on the same batch moves the weights
+    # differently when the stored discounts are replaced by the one-step gamma.
+    params = copy.deepcopy(dqn.policy.state_dict())
+    optimizer = copy.deepcopy(dqn.policy.optimizer.state_dict())
+
+    def one_step(discounts: np.ndarray) -> dict[str, th.Tensor]:
+        buffer.discounts[:40, 0] = discounts
+        set_random_seed(0)  # the same batch
+        dqn.train(gradient_steps=1, batch_size=32)
+        after = {name: value.clone() for name, value in dqn.policy.state_dict().items()}
+        dqn.policy.load_state_dict(params)
+        dqn.policy.optimizer.load_state_dict(copy.deepcopy(optimizer))  # (it keeps the tensors it gets)
+        return after
+
+    smdp, one_step_gamma, smdp_again = one_step(0.9**k), one_step(np.full(40, 0.9)), one_step(0.9**k)
+    assert all(th.equal(smdp[name], smdp_again[name]) for name in smdp)  # each step starts afresh
+    assert not all(th.equal(smdp[name], one_step_gamma[name]) for name in smdp)
 
 
 def test_buffer_rejects_a_mismatched_gamma() -> None:

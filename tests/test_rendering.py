@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import os
 import subprocess
 import sys
@@ -91,9 +92,41 @@ def _count_near(frame: np.ndarray, kind: str, centre: tuple[int, int], half: tup
 CAR = (12, 6)
 
 
-def test_headless_is_not_the_dummy_driver() -> None:
-    # SDL_VIDEODRIVER=dummy disables highway-env's viewer: every frame would be black.
-    assert os.environ.get("SDL_VIDEODRIVER") != "dummy"
+_HEADLESS_FRAME = (
+    "import json, os\n"
+    "import gymnasium as gym\n"
+    "env = gym.make('highway_lc_hrl:lane-change-v0', render_mode='rgb_array',\n"
+    "               config={'screen_width': 200, 'screen_height': 80})\n"
+    "env.reset(seed=0)\n"
+    "frame = env.render()\n"
+    "print(json.dumps({'mean': float(frame.mean()), 'shape': list(frame.shape),\n"
+    "                  'driver': os.environ.get('SDL_VIDEODRIVER')}))\n"
+)
+
+
+@pytest.mark.parametrize("driver", [None, "dummy"])
+def test_headless_frames_are_drawn_without_a_display(driver: str | None) -> None:
+    # A fresh process without a display: the package must render offscreen by itself, and must not
+    # select SDL's dummy driver (with it highway-env's viewer draws nothing: the control case).
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}
+    if driver is not None:
+        env["SDL_VIDEODRIVER"] = driver
+    result = subprocess.run(
+        [sys.executable, "-c", _HEADLESS_FRAME],
+        cwd=Path(__file__).resolve().parents[1],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    frame = json.loads(result.stdout.strip().splitlines()[-1])
+    assert frame["shape"] == [80, 200, 3]
+    if driver is None:
+        assert frame["driver"] is None  # the package left SDL's driver alone
+        assert frame["mean"] > 50  # the road and vehicles are drawn
+    else:
+        assert frame["mean"] == 0.0  # the hazard the package avoids: an all-black frame
 
 
 def test_lane_change_frame_shows_fig5_colours_at_the_right_vehicles() -> None:

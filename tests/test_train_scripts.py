@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
@@ -19,7 +21,7 @@ from stable_baselines3 import DQN
 import train.presets as presets
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from train.common import TrainArgs
+from train.common import LossLogCallback, TrainArgs
 from train.decision import train_decision
 from train.flat_dqn import train_flat_dqn
 from train.longitudinal import train_module
@@ -50,7 +52,11 @@ def test_module_scripts_write_model_logs_and_record(modules: dict[str, Path]) ->
     episodes = list(csv.DictReader((cf / "logs" / "episodes.csv").open()))
     losses = list(csv.DictReader((cf / "logs" / "losses.csv").open()))
     assert episodes and set(episodes[0]) == {"timesteps", "episode_return", "episode_length"}
-    assert losses and float(losses[-1]["loss"]) >= 0
+    # Losses exist only once learning has started (learning_starts = 1000), every 100 steps.
+    learning_starts = load_preset("fast")["car_following"]["algo"]["learning_starts"]
+    assert losses and set(losses[0]) == {"timesteps", "loss"}
+    assert all(int(r["timesteps"]) > learning_starts and int(r["timesteps"]) % 100 == 0 for r in losses)
+    assert all(math.isfinite(float(r["loss"])) and float(r["loss"]) > 0 for r in losses)
     assert (cf / "best" / "best_model.zip").is_file()  # --eval-freq keeps the best model
     assert list((modules["gap_adjustment"].parent / "checkpoints").glob("*.zip"))  # --checkpoint-freq
 
@@ -67,6 +73,22 @@ def test_decision_script_and_bundle(modules: dict[str, Path], tmp_path: Path) ->
         train_decision(
             TrainArgs(out=str(tmp_path / "x"), verbose=0), str(modules["car_following"]), "nope.zip"
         )
+
+
+def test_loss_log_writes_the_learners_last_loss_at_its_steps(tmp_path: Path) -> None:
+    path = tmp_path / "losses.csv"
+    callback = LossLogCallback(path, every=2)
+    model = SimpleNamespace(num_timesteps=0, logger=SimpleNamespace(name_to_value={}))
+    callback.init_callback(model)  # type: ignore[arg-type]
+    callback.on_training_start({}, {})
+    for step, loss in enumerate([None, None, 0.5, 0.25, 0.125, 2.0], start=1):
+        model.num_timesteps = 10 * step
+        model.logger.name_to_value = {} if loss is None else {"train/loss": loss, "train/n_updates": 7.0}
+        callback.on_step()
+    callback.on_training_end()
+    rows = list(csv.DictReader(path.open()))
+    # Every 2nd call, and only once a loss exists: steps 40 (0.25) and 60 (2.0).
+    assert [(int(r["timesteps"]), float(r["loss"])) for r in rows] == [(40, 0.25), (60, 2.0)]
 
 
 def test_same_seed_same_weights(tmp_path: Path) -> None:
