@@ -143,6 +143,11 @@ def setup_torch(seed: int) -> None:
     set_random_seed(seed)
 
 
+def learner_kwargs(args: TrainArgs) -> dict[str, Any]:
+    """The learner arguments every stage takes from the command line: seed, device, verbosity."""
+    return {"seed": args.seed, "device": args.device, "verbose": args.verbose}
+
+
 def make_vec_env(
     env_fn: Callable[[int], gym.Env],
     n_envs: int,
@@ -181,17 +186,35 @@ def make_vec_env(
     return vec
 
 
-class EpisodeLogCallback(BaseCallback):
-    """Writes ``episodes.csv``: learner step, episode return and length, for Fig. 6."""
+class CsvLogCallback(BaseCallback):
+    """Base of the Fig. 6 logs: a CSV file opened at the start of training, closed at its end.
 
-    def __init__(self, path: Path) -> None:
+    :param path: the CSV file (its directory is made).
+    :param header: the CSV header line, without newline.
+    """
+
+    def __init__(self, path: Path, header: str) -> None:
         super().__init__()
         self.path = path
+        self.header = header
 
     def _on_training_start(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = self.path.open("w", buffering=1)
-        self._file.write("timesteps,episode_return,episode_length\n")
+        self._file.write(self.header + "\n")
+
+    def _on_training_end(self) -> None:
+        self._file.close()
+
+
+class EpisodeLogCallback(CsvLogCallback):
+    """Writes ``episodes.csv``: learner step, episode return and length, for Fig. 6.
+
+    :param path: the CSV file.
+    """
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path, "timesteps,episode_return,episode_length")
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", []):
@@ -200,22 +223,17 @@ class EpisodeLogCallback(BaseCallback):
                 self._file.write(f"{self.num_timesteps},{episode['r']:.6g},{episode['l']}\n")
         return True
 
-    def _on_training_end(self) -> None:
-        self._file.close()
 
+class LossLogCallback(CsvLogCallback):
+    """Writes ``losses.csv``: learner step and the last ``train/loss``, for Fig. 6.
 
-class LossLogCallback(BaseCallback):
-    """Writes ``losses.csv``: learner step and the last ``train/loss``, for Fig. 6."""
+    :param path: the CSV file.
+    :param every: write a row every this many callback calls (vectorised steps), when a loss exists.
+    """
 
     def __init__(self, path: Path, every: int = 100) -> None:
-        super().__init__()
-        self.path = path
+        super().__init__(path, "timesteps,loss")
         self.every = every
-
-    def _on_training_start(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("w", buffering=1)
-        self._file.write("timesteps,loss\n")
 
     def _on_step(self) -> bool:
         if self.n_calls % self.every == 0:
@@ -223,9 +241,6 @@ class LossLogCallback(BaseCallback):
             if loss is not None:
                 self._file.write(f"{self.num_timesteps},{loss:.6g}\n")
         return True
-
-    def _on_training_end(self) -> None:
-        self._file.close()
 
 
 def callbacks(args: TrainArgs, out: Path, eval_env_fn: Callable[[], gym.Env] | None) -> CallbackList:

@@ -24,6 +24,7 @@ from train.common import (
     TrainArgs,
     args_from,
     argument_parser,
+    learner_kwargs,
     make_vec_env,
     run_stage,
     setup_torch,
@@ -64,9 +65,7 @@ def train_decision(
         env,
         replay_buffer_class=SMDPReplayBuffer,
         replay_buffer_kwargs={"gamma": float(algo.get("gamma", 0.99))},
-        seed=args.seed,
-        device=args.device,
-        verbose=args.verbose,
+        **learner_kwargs(args),
         **algo,
     )
 

@@ -33,6 +33,7 @@ from train.common import (
     TrainArgs,
     args_from,
     argument_parser,
+    learner_kwargs,
     make_vec_env,
     run_stage,
     setup_torch,
@@ -62,7 +63,7 @@ def train_flat_dqn(args: TrainArgs, scenario: str = "nominal") -> Path:
 
     # 3. The learner: SB3 DQN, absolute epsilon schedule.
     algo = dqn_kwargs(settings.algo, total_timesteps)
-    model = DQN("MlpPolicy", env, seed=args.seed, device=args.device, verbose=args.verbose, **algo)
+    model = DQN("MlpPolicy", env, **learner_kwargs(args), **algo)
 
     # 4. Learn, save the model and run.json.
     return run_stage(

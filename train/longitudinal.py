@@ -19,6 +19,7 @@ from train.common import (
     TrainArgs,
     args_from,
     argument_parser,
+    learner_kwargs,
     make_vec_env,
     run_stage,
     setup_torch,
@@ -55,9 +56,7 @@ def train_module(stage: str, args: TrainArgs, algorithm: str = "QuadraticQ") -> 
 
     # 3. The learner: QuadraticQ with the networks of Fig. 3 (or TD3 with Gaussian action noise).
     if algorithm == "QuadraticQ":
-        model: QuadraticQ | TD3 = QuadraticQ(
-            "MlpPolicy", env, seed=args.seed, device=args.device, verbose=args.verbose, **settings.algo
-        )
+        model: QuadraticQ | TD3 = QuadraticQ("MlpPolicy", env, **learner_kwargs(args), **settings.algo)
     else:
         kwargs = dict(settings.algo)
         assert isinstance(env.action_space, spaces.Box)  # [m/s^2], eq. (3)
@@ -66,9 +65,7 @@ def train_module(stage: str, args: TrainArgs, algorithm: str = "QuadraticQ") -> 
             "MlpPolicy",
             env,
             action_noise=NormalActionNoise(np.zeros(1), sigma * np.ones(1)),
-            seed=args.seed,
-            device=args.device,
-            verbose=args.verbose,
+            **learner_kwargs(args),
             **kwargs,
         )
 
