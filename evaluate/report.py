@@ -50,13 +50,31 @@ from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 from highway_lc_hrl.metrics import json_safe
 
-SCENARIO_ORDER = ("nominal", "dense", "leader-hard-brake", "gap-closing", "cut-in", "sensor-noise")
+SCENARIO_ORDER = (
+    "nominal",
+    "dense",
+    "leader-hard-brake",
+    "gap-closing",
+    "cut-in",
+    "cut-in-front",
+    "aggressive-follower",
+    "leader-brake-during-lane-change",
+    "stalled-vehicle",
+    "mixed",
+    "sensor-noise",
+)
 SCENARIO_NOTES = {
     "nominal": "the paper's scenario (section IV.A)",
     "dense": "more traffic, shorter headways, smaller gaps",
     "leader-hard-brake": "the leader brakes hard once, at a random time",
     "gap-closing": "the target follower accelerates while the ego executes its lane change",
-    "cut-in": "three lanes; a vehicle from the far lane cuts into the target gap at a random time",
+    "cut-in": "three lanes, the ego on either side of the target lane; a vehicle from the far lane cuts "
+    "into the target gap at a random time",
+    "cut-in-front": "a target-lane vehicle cuts into the ego's lane 10-30 m ahead of it",
+    "aggressive-follower": "the target follower accelerates to deny the gap once the ego adjusts",
+    "leader-brake-during-lane-change": "the leader brakes at 6 m/s^2 0-2 s after the ego starts executing",
+    "stalled-vehicle": "the leader is a stopped car 150-400 m ahead",
+    "mixed": "the layout of cut-in; each episode draws one or two of the five events above",
     "sensor-noise": "Gaussian noise on every observed feature (the env's rules see the true state)",
 }
 README_START = "<!-- results-headline:start -->"
@@ -156,6 +174,7 @@ def _mean(entry: Mapping[str, Any], with_ci: bool = True) -> str:
 COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("success %", "lane_change_success_rate", "rate"),
     ("collision %", "collision_rate", "rate"),
+    ("at-fault %", "at_fault_collision_rate", "rate_only"),
     ("LC duration [s]", "lane_change_duration", "mean"),
     ("time to LC [s]", "time_to_complete", "mean_only"),
     ("peak a_lat [m/s^2]", "peak_lateral_acceleration", "mean_max"),
@@ -170,7 +189,8 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
 #: What each column is (printed under the headline table).
 LEGEND = (
     "success %: lane change completed without collision, with its 95 % Wilson interval; "
-    "collision %: ego crashed (Wilson interval); LC duration: execution start to settle, mean over "
+    "collision %: ego crashed (Wilson interval); at-fault %: collisions the fault rule "
+    "(`highway_lc_hrl.safety.fault`) puts on the ego; LC duration: execution start to settle, mean over "
     "completed lane changes [95 % t interval]; time to LC: episode start to completion, mean; "
     "peak a_lat: per-episode peak lateral acceleration (vehicle frame, per frame), mean over episodes "
     "(largest episode in brackets); peak jerk: per-episode peak of the 0.5 s moving-average lateral jerk "
@@ -360,6 +380,11 @@ def write_document(
     for title, metric, kind in (
         ("Lane-change success rate [%] (completed, no collision)", "lane_change_success_rate", "rate"),
         ("Collision rate [%], 95 % CI", "collision_rate", "rate"),
+        (
+            "At-fault collision rate [%], 95 % CI (fault rule of `docs/paper-mapping.md`)",
+            "at_fault_collision_rate",
+            "rate",
+        ),
         ("Lane-change duration [s], mean [95 % CI]", "lane_change_duration", "mean"),
         ("Peak lateral acceleration [m/s^2], mean (max)", "peak_lateral_acceleration", "mean_max"),
         ("Episodes with a minimum TTC below 1.5 s [%]", "ttc_below_threshold_rate", "rate_only"),

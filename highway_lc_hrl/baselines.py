@@ -61,6 +61,7 @@ from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 from highway_lc_hrl.envs.scenario import VehicleSpec
+from highway_lc_hrl.safety.executor import LaneChangeExecutor, Phase
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 
 __all__ = [
@@ -70,6 +71,7 @@ __all__ = [
     "IDMMobilLaneChangeEnv",
     "MetaActionEgo",
     "MobilEgo",
+    "ObservedManoeuvre",
     "critical_lag_gap",
     "critical_lead_gap",
     "register_baseline_envs",
@@ -417,6 +419,61 @@ class _MetaAction(_Base):
         self.controlled_vehicle.act(self.meta_action(action))
 
 
+class ObservedManoeuvre(LaneChangeExecutor):
+    """The executor of an ego that changes lane on its own (:class:`MobilEgo`, :class:`MetaActionEgo`).
+
+    Decisions and the guard do not apply (the ego, or its meta-actions, decide and drive); the
+    phase follows the ego's manoeuvre state at the end of every control step: ``following`` (idle,
+    or settled after an abort), ``executing`` (``active``), ``aborting``, ``completed`` (settled in
+    the target lane). A change that settles in another lane (two lanes over, with three lanes)
+    returns to ``following`` there and is not a completed lane change. The corridor, the lane
+    claims and the fault attribution are those of every other agent.
+    """
+
+    def apply_decision(self, decision: int) -> None:
+        """Unused: the ego (or the meta-actions) decide."""
+        self.decision = int(decision)
+
+    def command(self, acceleration: float) -> float:
+        """Unused by these egos (their action carries no acceleration): ``acceleration`` unchanged."""
+        self.guard_active = False
+        return acceleration
+
+    def update(self, control_step: int) -> None:
+        """Follow the ego's manoeuvre state (see the class docstring)."""
+        ego: Any = self.ego
+        self.completed_now = False
+        self.lane_change_aborts = int(ego.aborts)
+        while len(self.abort_reasons) < self.lane_change_aborts:
+            self.abort_reasons.append("controller")
+        if ego.crashed:
+            return
+        if ego.lane_change_start_time is not None and not self.lane_change_started:
+            self.lane_change_started = True
+            # The ego starts at a frame; at policy_frequency == simulation_frequency (the default)
+            # that is a control-step boundary and start_step / policy_frequency is its time exactly.
+            self.lane_change_start_step = round(
+                float(ego.lane_change_start_time) * self.settings.policy_frequency
+            )
+        state = ego.lane_change_state
+        if state == "active":
+            self.phase = Phase.EXECUTING
+        elif state == "aborting":
+            self.phase = Phase.ABORTING
+        elif state == "completed" and self.phase != Phase.COMPLETED:
+            if _lane_tuple(ego.kept_lane_index) == _lane_tuple(self.target):
+                self.phase = Phase.COMPLETED
+                self.lane_change_completed = True
+                self.completed_now = True
+                self.lane_change_end_step = control_step
+                self.leader_lane = self.target
+            else:
+                self.phase = Phase.FOLLOWING
+                self.leader_lane = _lane_tuple(ego.kept_lane_index)
+        elif state in ("idle", "aborted"):
+            self.phase = Phase.FOLLOWING
+
+
 class _ExternalEgoEnv(LaneChangeBaseEnv):
     """A lane-change env whose ego is a highway-env controlled vehicle (see the module docstring).
 
@@ -427,6 +484,7 @@ class _ExternalEgoEnv(LaneChangeBaseEnv):
     """
 
     ENDS_ON_LANE_CHANGE: ClassVar[bool] = True
+    EXECUTOR_CLASS: ClassVar[type[LaneChangeExecutor]] = ObservedManoeuvre
 
     def _ego_kwargs(self, spec: VehicleSpec) -> dict[str, Any]:
         raise NotImplementedError
@@ -448,41 +506,6 @@ class _ExternalEgoEnv(LaneChangeBaseEnv):
             telemetry=bool(self.config["record_trajectory"]),
             **self._ego_kwargs(spec),
         )
-
-    def _apply_decision(self, decision: int) -> None:
-        """Unused: the ego (or the meta-actions) decide."""
-
-    def _update_phase(self) -> None:
-        ego: Any = self.vehicle
-        self.lane_change_aborts = int(ego.aborts)
-        while len(self.abort_reasons) < self.lane_change_aborts:
-            self.abort_reasons.append("controller")
-        if ego.crashed:
-            return
-        if ego.lane_change_start_time is not None and not self.lane_change_started:
-            self.lane_change_started = True
-            # The ego starts at a frame; at policy_frequency == simulation_frequency (the default)
-            # that is a control-step boundary and start_step / policy_frequency is its time exactly.
-            self.lane_change_start_step = round(
-                float(ego.lane_change_start_time) * float(self.config["policy_frequency"])
-            )
-        state = ego.lane_change_state
-        if state == "active":
-            self.phase = "executing"
-        elif state == "aborting":
-            self.phase = "aborting"
-        elif state == "completed" and self.phase != "completed":
-            if _lane_tuple(ego.kept_lane_index) == _lane_tuple(self.target_lane_index):
-                self.phase = "completed"
-                self.lane_change_completed = True
-                self._completed_now = True
-                self.lane_change_end_step = self.control_steps
-                self.leader_lane_index = self.target_lane_index
-            else:
-                self.phase = "following"
-                self.leader_lane_index = ego.kept_lane_index
-        elif state in ("idle", "aborted"):
-            self.phase = "following"
 
 
 class IDMMobilLaneChangeEnv(_ExternalEgoEnv):
@@ -569,7 +592,7 @@ class FlatLaneChangeEnv(_ExternalEgoEnv):
         reward = terms["collision"] - float(self.config["time_penalty"]) / float(
             self.config["policy_frequency"]
         )
-        if self._completed_now:
+        if self._executor().completed_now:
             reward += float(self.config["target_lane_reward"])
         return reward
 

@@ -498,6 +498,10 @@ class EpisodeMetrics:
     :param comfort_source: where the comfort peaks come from: ``telemetry`` (per frame, vehicle
         frame), ``frames`` or ``steps`` (recorder samples of the centre, road frame).
     :param safety_interval: median interval between the safety samples [s] (their resolution).
+    :param at_fault_collision: the ego crashed and the fault rule
+        (:mod:`highway_lc_hrl.safety.fault`) puts it at fault.
+    :param collision_role: role of the vehicle the ego collided with ("" without a collision).
+    :param collision_kind: ``front``, ``rear``, ``lateral`` or ``stopped_ego`` ("" without one).
     """
 
     seed: int | None
@@ -527,6 +531,9 @@ class EpisodeMetrics:
     mean_speed: float
     comfort_source: str
     safety_interval: float
+    at_fault_collision: bool = False
+    collision_role: str = ""
+    collision_kind: str = ""
 
     def as_row(self) -> dict[str, Any]:
         """Flat dict in field order, for a CSV row (NaN and inf kept as floats)."""
@@ -862,6 +869,7 @@ class EpisodeRecorder:
         else:
             duration = total = to_complete = _NAN
         peak_lat, peak_jerk, peak_dec, mean_speed, source = self._comfort(collision)
+        record = getattr(base, "collision", None) if collision else None
         ttc = np.asarray(self.ttcs, dtype=np.float64)
         interval = float(np.median(np.diff(self.times))) if len(self.times) >= 2 else _NAN
         return EpisodeMetrics(
@@ -892,6 +900,9 @@ class EpisodeRecorder:
             mean_speed=mean_speed,
             comfort_source=source,
             safety_interval=interval,
+            at_fault_collision=bool(collision and record is not None and record.at_fault),
+            collision_role="" if record is None else record.role,
+            collision_kind="" if record is None else record.kind,
         )
 
 
@@ -998,6 +1009,11 @@ def _exceeds(value: float, limit: float) -> bool | None:
 def _rate_specs(ttc_threshold: float) -> tuple[_RateSpec, ...]:
     return (
         _RateSpec("collision_rate", lambda m: m.collision, "all episodes"),
+        _RateSpec(
+            "at_fault_collision_rate",
+            lambda m: m.at_fault_collision,
+            "all episodes (collisions the fault rule puts on the ego)",
+        ),
         _RateSpec("lane_change_completion_rate", lambda m: m.lane_change_completed, "all episodes"),
         _RateSpec(
             "lane_change_success_rate",

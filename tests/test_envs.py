@@ -154,7 +154,8 @@ def test_bad_actions_raise(env_id: str, action: object, match: str) -> None:
 
 def test_action_bounds_from_config() -> None:
     env = gym.make(
-        "highway_lc_hrl:car-following-v0", config={"acceleration_range": [-3.0, 2.0], "safety_guard": None}
+        "highway_lc_hrl:car-following-v0",
+        config={"acceleration_range": [-3.0, 2.0], "safety_guard": None, "rss": None},
     )
     assert env.action_space.low[0] == -3.0 and env.action_space.high[0] == 2.0
     env.reset(seed=0)

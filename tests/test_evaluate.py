@@ -133,7 +133,7 @@ def test_same_seed_gives_the_same_initial_scene_in_every_env() -> None:
         env = gym.make(env_id, config=scenario_config("cut-in"))
         obs, _ = env.reset(seed=1_000_003)
         scenes.append(
-            (obs, [(*v.position, v.speed) for v in env.unwrapped.road.vehicles], env.unwrapped.events)
+            (obs, [(*v.position, v.speed) for v in env.unwrapped.road.vehicles], env.unwrapped.events.state)
         )
         env.close()
     for obs, vehicles, events in scenes[1:]:
@@ -177,7 +177,7 @@ def test_idm_mobil_lane_change_is_tracked_like_our_ego() -> None:
 
 
 def test_mobil_ego_saturates_its_acceleration() -> None:
-    config = {**CLEAR, "acceleration_range": [-1.0, 1.0]}
+    config = {**CLEAR, "acceleration_range": [-1.0, 1.0], "rss": {"min_braking": 1.0}}
     config["initial_condition"] = {**CLEAR["initial_condition"], "ego_speed": 21.0, "leader_distance": 300.0}
     env = IDMMobilLaneChangeEnv(config=config)
     env.reset(seed=0)

@@ -420,7 +420,10 @@ def _env_config(update):  # type: ignore[no-untyped-def]
             "observes.*env_config 'observation'",
         ),
         (_env_config({"observation": {"normalize": False}}), "observes.*'normalize': False"),
-        (_env_config({"acceleration_range": [-3.0, 3.0]}), "acts in \\[-5.0, 5.0\\].*acceleration_range"),
+        (
+            _env_config({"acceleration_range": [-3.0, 3.0], "rss": {"min_braking": 3.0}}),
+            "acts in \\[-5.0, 5.0\\].*acceleration_range",
+        ),
         (lambda d: _edit_manifest(d, lambda m: m.pop("env_config")), "env_config must be a JSON object"),
         (lambda d: _edit_manifest(d, lambda m: m.update(env_config=None)), "env_config.*got None"),
         (lambda d: _edit_manifest(d, lambda m: m.update(packages=["torch"])), "packages must map"),

@@ -43,7 +43,7 @@ def test_leader_hard_brake_decelerates_at_six() -> None:
     # braking from t = 1 s to t = 3 s at exactly -6 m/s^2 (one control step of latency), IDM afterwards
     assert np.allclose(accelerations[10:29], -6.0)
     assert accelerations[5] > -6.0 and accelerations[35] > -6.0
-    assert env.events["leader_brake"]["state"] == "done"
+    assert env.events.state["leader_brake"]["state"] == "done"
 
 
 def test_gap_closing_follower_accelerates_during_execution() -> None:
@@ -136,7 +136,7 @@ def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
     env.reset(seed=0)
     for _ in range(60):
         _, _, terminated, _, info = env.step(
-            _act(1 if env.phase != "executing" or not env._crossed_into_target_lane() else 0)
+            _act(1 if env.phase != "executing" or not env.executor.crossed_into_target_lane() else 0)
         )
         if terminated:
             break
@@ -163,3 +163,100 @@ def test_no_lane_change_planned_at_standstill() -> None:
         *_, info = env.step(np.array([-5.0], dtype=np.float32))
         assert env.vehicle.speed >= -0.5
     assert not info["lane_change_started"]
+
+
+SAFE_GAP = {
+    "vehicles_count": 3,
+    "initial_condition": {
+        "gap_length": 120.0,
+        "gap_offset": 0.0,
+        "ego_speed": 25.0,
+        "target_leader_speed": 25.0,
+        "target_follower_speed": 25.0,
+        "leader_distance": 80.0,
+        "leader_speed": 25.0,
+    },
+}
+
+
+def test_cut_in_comes_from_either_side_with_mirrored_lanes() -> None:
+    env = LaneChangeEnv(config=scenario_config("cut-in"))
+    sides = set()
+    for seed in range(20):
+        env.reset(seed=seed)
+        ego_lane = env.ego_lane_index[2]
+        intruder = env.roles[CUT_IN]
+        assert env.target_lane_index[2] == 1 and ego_lane in (0, 2)
+        assert intruder.lane_index[2] == 2 - ego_lane  # the lane beyond the target lane
+        sides.add(ego_lane)
+    assert sides == {0, 2}
+    with pytest.raises(ValueError, match="mirror_lanes"):
+        LaneChangeEnv(config={"mirror_lanes": True})  # two lanes: no other side
+
+
+def test_stalled_vehicle_is_a_stopped_car_ahead_that_the_ego_sees_as_its_leader() -> None:
+    env = LaneChangeEnv(config={"stalled_vehicle": {"distance_range": [200.0, 200.0]}, "vehicles_count": 3})
+    env.reset(seed=0)
+    stalled = env.roles["stalled"]
+    assert stalled in env.road.objects and stalled.speed == 0.0
+    assert env.measurements.dx_leader == pytest.approx(200.0) and env.measurements.v_leader == 0.0
+    for _ in range(20):
+        env.step(_act(0, 0.0))
+    assert stalled.speed == 0.0 and stalled.position[0] == pytest.approx(200.0)
+
+
+def test_execution_brake_starts_after_the_lane_change_starts() -> None:
+    config = {
+        **SAFE_GAP,
+        "execution_brake": {"deceleration": 6.0, "duration": 2.0, "delay_range": [0.5, 0.5]},
+    }
+    env = GapAdjustmentEnv(config=config)
+    env.reset(seed=0)
+    leader = env.leader
+    env.step(ZERO)
+    assert env.phase == "executing" and env.lane_change_start_step == 1
+    assert env.events.state["execution_brake"]["time"] == pytest.approx(0.6)
+    states = []
+    for _ in range(8):
+        env.step(ZERO)
+        states.append((round(env.time, 1), leader.acceleration_override))
+    assert states[3] == (0.5, None) and states[4] == (0.6, -6.0)
+
+
+def test_aggressive_follower_closes_in_once_the_ego_adjusts() -> None:
+    config = {**SAFE_GAP, "aggressive_follower": {"acceleration": 2.0, "time_headway": 0.5}}
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    follower = env.target_follower
+    env.step(_act(0))
+    assert follower.acceleration_override is None  # not adjusting yet
+    env.step(_act(1))
+    assert follower.acceleration_override == 2.0 and follower.TIME_WANTED == 0.5
+    assert type(follower).TIME_WANTED == 1.5  # the class is untouched
+
+
+def test_cut_in_front_moves_a_target_lane_car_into_the_ego_lane_ahead() -> None:
+    config = {**SAFE_GAP, "cut_in_front": {"time_range": [0.0, 0.0], "distance_range": [10.0, 80.0]}}
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    leader = env.target_leader  # 60 m ahead in the target lane
+    assert env.roles.get("cut_in_front") is leader
+    assert leader.target_lane_index == env.ego_lane_index
+    for _ in range(40):
+        env.step(_act(0))
+    assert leader.lane_index == env.ego_lane_index
+    assert env.measurements.dx_leader == pytest.approx(leader.position[0] - env.vehicle.position[0])
+
+
+def test_mixed_draws_one_or_two_events_per_episode() -> None:
+    env = LaneChangeEnv(config=scenario_config("mixed"))
+    drawn = []
+    for seed in range(30):
+        env.reset(seed=seed)
+        drawn.append(tuple(sorted(env.events.state)))
+    assert {len(d) for d in drawn} == {1, 2}
+    assert len(set(drawn)) >= 6  # many different combinations
+    env.reset(seed=3)
+    first = tuple(sorted(env.events.state))
+    env.reset(seed=3)
+    assert tuple(sorted(env.events.state)) == first  # seeded

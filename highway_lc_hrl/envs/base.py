@@ -8,23 +8,26 @@ env (``lane-change-decision-v0``) is :class:`highway_lc_hrl.hierarchy.MacroStepW
 One control step (``1 / policy_frequency`` s):
 
 1. the action is validated and split into a decision a_I and an acceleration a_E;
-2. the decision moves the lane-change phase (see :meth:`LaneChangeBaseEnv._apply_decision`);
-3. the ego gets ``act({"acceleration": a_E})``; then for each of the
+2. the decision moves the lane-change phase (:meth:`LaneChangeExecutor.apply_decision
+   <highway_lc_hrl.safety.executor.LaneChangeExecutor.apply_decision>`);
+3. the ego gets ``act({"acceleration": a})``, ``a`` being a_E under the executor's guard; then for
+   each of the
    ``simulation_frequency / policy_frequency`` frames, ``road.act()`` (the ego recomputes its Pure
    Pursuit steering, traffic its IDM) and ``road.step(dt)``;
-4. the measurements of eq. (1) are refreshed; in ``adjusting`` the execution starts when the gap is
-   safe, in ``executing`` the manoeuvre completes or is aborted;
+4. the executor tracks every vehicle again (:mod:`highway_lc_hrl.safety.corridor`), the
+   measurements of eq. (1) are refreshed from it; in ``adjusting`` the execution starts when the gap
+   is safe, in ``executing`` the manoeuvre completes or is aborted (:mod:`highway_lc_hrl.safety.executor`);
+   a collision of this step is classified (:mod:`highway_lc_hrl.safety.fault`);
 5. rewards, termination (crash, end of segment, completed lane change), truncation (step count).
 
-Lane-change phases: ``following`` (car following in the ego lane), ``adjusting`` (decision 1: the
-ego adjusts to the target gap and waits for it to be safe), ``executing`` (the quintic lane change
-runs), ``aborting`` (returning to the lane of origin), ``completed``.
+The phases, rules and guard live in :class:`~highway_lc_hrl.safety.executor.LaneChangeExecutor`
+(``env.executor``, one per episode); the env's ``phase``, ``gap_is_safe()``, ``guard_bound()``, ...
+read it.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -37,22 +40,26 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, ParsedAction, _Base
 from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
+from highway_lc_hrl.envs.events import SCRIPTED_EVENTS, STRESS_EVENTS, StressEvents, active_events
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements
 from highway_lc_hrl.envs.scenario import (
     CUT_IN,
     EGO,
     LEADER,
+    STALLED,
     Scenario,
     VehicleSpec,
     sample_scenario,
 )
 from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.road.network import SEGMENT_NODES
+from highway_lc_hrl.safety.executor import PHASES, ExecutorSettings, LaneChangeExecutor, Phase
+from highway_lc_hrl.safety.fault import Collision, classify_collision
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
-from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle, StalledCar
 
-PHASES: tuple[str, ...] = ("following", "adjusting", "executing", "aborting", "completed")
+__all__ = ["PHASES", "LaneChangeBaseEnv"]
 
 
 class LaneChangeBaseEnv(AbstractEnv):
@@ -69,6 +76,8 @@ class LaneChangeBaseEnv(AbstractEnv):
     INITIAL_PHASE: ClassVar[str] = "following"
     #: Whether the task ends when the lane change completes (with ``terminate_on_lane_change``).
     ENDS_ON_LANE_CHANGE: ClassVar[bool] = True
+    #: The executor built at every reset (a subclass for egos that execute on their own).
+    EXECUTOR_CLASS: ClassVar[type[LaneChangeExecutor]] = LaneChangeExecutor
 
     config: dict[str, Any]
     viewer: Any
@@ -78,12 +87,17 @@ class LaneChangeBaseEnv(AbstractEnv):
     action_type: _Base
     road: Road
     measurements: Measurements
+    executor: LaneChangeExecutor | None = None
 
     def __init__(self, config: dict | None = None, render_mode: str | None = None) -> None:
         # highway-env's update_metadata writes into ``self.metadata``: give each env its own dict.
         self.metadata = dict(type(self).metadata)
+        modes = self.metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.control_steps = 0
-        self.phase = self.INITIAL_PHASE
+        self.executor = None
+        self.collision: Collision | None = None
         super().__init__(config, render_mode)
 
     # ------------------------------------------------------------------ configuration
@@ -122,26 +136,29 @@ class LaneChangeBaseEnv(AbstractEnv):
     def _reset(self) -> None:
         self.control_steps = 0
         self.time = 0.0
-        self.scenario: Scenario = sample_scenario(self.config, self.np_random, PurePursuitEgo.LENGTH)
+        #: This episode's config (see :meth:`_episode_config`).
+        self.episode_config = self._episode_config()
+        self.scenario: Scenario = sample_scenario(self.episode_config, self.np_random, PurePursuitEgo.LENGTH)
         self._create_road(self.scenario)
         self._create_vehicles(self.scenario)
-        self.phase = self.INITIAL_PHASE
-        self.decision = 1 if self.INITIAL_PHASE == "adjusting" else 0
-        self.lane_change_started = False
-        self.lane_change_completed = False
-        self.lane_change_aborts = 0
-        self.abort_reasons: list[str] = []
-        self.guard_active = False
-        self.guard_interventions = 0
-        self.lane_change_start_step: int | None = None
-        self.lane_change_end_step: int | None = None
-        self._completed_now = False
+        self.executor = self.EXECUTOR_CLASS(
+            self.road,
+            self.vehicle,
+            self.ego_lane_index,
+            self.target_lane_index,
+            ExecutorSettings.from_config(self.config),
+            initial_phase=self.INITIAL_PHASE,
+        )
+        self.events = StressEvents(
+            self, {n: self.episode_config[n] for n in STRESS_EVENTS if self.episode_config[n] is not None}
+        )
+        self.collision = None
         self._crashed_before = False
+        self._crashed_others: set[int] = set()
         self._previous_acceleration = 0.0
-        self._nominal_duration = float(self.vehicle.planned_lane_change_duration(self.target_lane_index))
         self._measure()
         if self.events:
-            self._process_events()
+            self.events.process()
 
     def _create_road(self, scenario: Scenario) -> None:
         perception = float(self.config["observation"]["perception_distance"])
@@ -176,13 +193,14 @@ class LaneChangeBaseEnv(AbstractEnv):
                 "config 'other_vehicles_type' must name an IDMVehicle subclass (the paper's traffic is IDM), "
                 f"got {self.config['other_vehicles_type']!r}"
             )
-        events = [e for e in ("leader_brake", "gap_closing") if self.config[e] is not None]
+        events = [e for e in SCRIPTED_EVENTS if self.config[e] is not None]
         if events and not issubclass(traffic_class, LaneKeepingIDMVehicle):
             raise ValueError(
                 f"config {events[0]!r} scripts the traffic and needs 'other_vehicles_type' to be a "
                 f"LaneKeepingIDMVehicle subclass, got {self.config['other_vehicles_type']!r}"
             )
         self.road.vehicles = []
+        self.road.objects = []
         #: The scenario's vehicles by role (the leader and the initially selected gap).
         self.roles: dict[str, Any] = {}
         for spec in scenario.vehicles:
@@ -192,78 +210,114 @@ class LaneChangeBaseEnv(AbstractEnv):
             elif spec.role == CUT_IN:
                 # highway-env's IDM with MOBIL off: it changes lane only when told to (the cut-in event).
                 vehicle = self._make_traffic(IDMVehicle, spec)
+            elif spec.role == STALLED:
+                lane = self.road.network.get_lane(self.lane_index(spec.lane))
+                s_spec = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
+                vehicle = StalledCar(
+                    self.road, lane.position(s_spec, 0.0), heading=float(lane.heading_at(s_spec))
+                )
+                self.road.objects.append(vehicle)
+                self.roles.setdefault(spec.role, vehicle)
+                continue
             else:
                 vehicle = self._make_traffic(traffic_class, spec)
             self.road.vehicles.append(vehicle)
             if spec.role != EGO:
                 self.roles.setdefault(spec.role, vehicle)
         self.leader: Any = self.roles.get(LEADER)
-        self.ego_lane_index = self.lane_index(self.config["ego_lane"])
-        self.target_lane_index = self.lane_index(self.config["target_lane"])
-        #: Lane whose front vehicle is "the leader": the ego lane, the target lane once changed.
-        self.leader_lane_index = self.ego_lane_index
+        self.ego_lane_index = self.lane_index(self.episode_config["ego_lane"])
+        self.target_lane_index = self.lane_index(self.episode_config["target_lane"])
         self.gap_front: Any = None
         self.gap_rear: Any = None
-        self._schedule_events()
 
     @property
     def target_leader(self) -> Any:
-        """The front vehicle of the target gap: the nearest target-lane vehicle ahead of the ego."""
+        """The front vehicle of the target gap: the nearest vehicle ahead of the ego claiming the
+        target lane (in it, or moving into it)."""
         return self.gap_front
 
     @property
     def target_follower(self) -> Any:
-        """The rear vehicle of the target gap: the nearest target-lane vehicle behind the ego."""
+        """The rear vehicle of the target gap: the nearest vehicle behind the ego claiming the
+        target lane."""
         return self.gap_rear
 
-    # ------------------------------------------------------------------ stress events
-    def _schedule_events(self) -> None:
-        """Draw the times of the configured stress events (from the env's generator)."""
-        self.events: dict[str, dict[str, Any]] = {}
-        brake = self.config["leader_brake"]
-        if brake is not None:
-            self.events["leader_brake"] = {
-                "time": float(self.np_random.uniform(*brake["time_range"])),
-                "state": "pending",
-            }
-        cut_in = self.config["cut_in"]
-        if cut_in is not None:
-            self.events["cut_in"] = {
-                "time": float(self.np_random.uniform(*cut_in["time_range"])),
-                "state": "pending",
-            }
-        if self.config["gap_closing"] is not None:
-            self.events["gap_closing"] = {"state": "pending", "vehicle": None}
+    # ------------------------------------------------------------------ the executor's state
+    def _executor(self) -> LaneChangeExecutor:
+        if self.executor is None:
+            raise RuntimeError("call reset() first: the executor is built at every reset")
+        return self.executor
 
-    def _process_events(self) -> None:
-        """Start or stop the scripted behaviours due now (after reset and after each control step,
-        so they act from the next control step on)."""
-        t = self.time
-        brake = self.events.get("leader_brake")
-        if brake is not None and self.leader is not None:
-            cfg = self.config["leader_brake"]
-            if brake["state"] == "pending" and t >= brake["time"]:
-                self.leader.acceleration_override = -float(cfg["deceleration"])
-                brake["state"] = "braking"
-            elif brake["state"] == "braking" and (
-                t >= brake["time"] + float(cfg["duration"]) or float(self.leader.speed) < 1.0
-            ):
-                self.leader.acceleration_override = None
-                brake["state"] = "done"
-        cut_in = self.events.get("cut_in")
-        if cut_in is not None and cut_in["state"] == "pending" and t >= cut_in["time"]:
-            self.roles[CUT_IN].target_lane_index = self.target_lane_index
-            cut_in["state"] = "done"
-        closing = self.events.get("gap_closing")
-        if closing is not None:
-            if closing["state"] == "pending" and self.phase == "executing" and self.gap_rear is not None:
-                vehicle = self.gap_rear
-                if isinstance(vehicle, LaneKeepingIDMVehicle):
-                    vehicle.acceleration_override = float(self.config["gap_closing"]["acceleration"])
-                    closing.update(state="closing", vehicle=vehicle)
-            elif closing["state"] == "closing" and self.phase not in ("executing", "aborting"):
-                closing["vehicle"].acceleration_override = None
-                closing["state"] = "done"
+    @property
+    def phase(self) -> str:
+        """The lane-change phase (one of :data:`PHASES`); the initial one before the first reset."""
+        return self.INITIAL_PHASE if self.executor is None else self.executor.phase.value
+
+    @property
+    def decision(self) -> int:
+        """The last decision a_I (the initial phase's before the first decision)."""
+        if self.executor is None:
+            return 1 if self.INITIAL_PHASE == Phase.ADJUSTING else 0
+        return self.executor.decision
+
+    @property
+    def leader_lane_index(self) -> LaneIndex:
+        """Lane whose front vehicle is "the leader": the ego lane, the target lane once changed."""
+        return self._executor().leader_lane
+
+    @property
+    def lane_change_started(self) -> bool:
+        """Whether a lane change has started in this episode."""
+        return self._executor().lane_change_started
+
+    @property
+    def lane_change_completed(self) -> bool:
+        """Whether the lane change completed in this episode."""
+        return self._executor().lane_change_completed
+
+    @property
+    def lane_change_aborts(self) -> int:
+        """Number of aborted lane changes in this episode."""
+        return self._executor().lane_change_aborts
+
+    @property
+    def abort_reasons(self) -> list[str]:
+        """Why each abort happened (``withdrawn``, ``unsafe gap``, ``cut-in``, ...)."""
+        return self._executor().abort_reasons
+
+    @property
+    def guard_active(self) -> bool:
+        """Whether the guard lowered the last acceleration command."""
+        return self._executor().guard_active
+
+    @property
+    def guard_interventions(self) -> int:
+        """Control steps of this episode on which the guard lowered the command."""
+        return self._executor().guard_interventions
+
+    @property
+    def lane_change_start_step(self) -> int | None:
+        """Control step at which the first execution started."""
+        return self._executor().lane_change_start_step
+
+    @property
+    def lane_change_end_step(self) -> int | None:
+        """Control step at which the lane change completed."""
+        return self._executor().lane_change_end_step
+
+    # ------------------------------------------------------------------ stress events
+    def _episode_config(self) -> dict[str, Any]:
+        """This episode's config: ``self.config`` with the lanes mirrored (``mirror_lanes``, with
+        probability 1/2) and only the events of this episode on (``stress_mix``). Draws from the
+        env's generator only when those keys are set."""
+        config = dict(self.config)
+        if config["mirror_lanes"] and self.np_random.random() < 0.5:
+            config["ego_lane"] = 2 * int(config["target_lane"]) - int(config["ego_lane"])
+        events = active_events(config, self.np_random)
+        for name in STRESS_EVENTS:
+            if name not in events:
+                config[name] = None
+        return config
 
     def _make_ego(self, spec: VehicleSpec) -> PurePursuitEgo:
         lane_index = self.lane_index(spec.lane)
@@ -317,32 +371,28 @@ class LaneChangeBaseEnv(AbstractEnv):
         return float(lane.local_coordinates(vehicle.position)[0])
 
     def _measure(self) -> None:
+        """The relative state of eq. (1) from the executor's tracked vehicles (true state)."""
+        executor = self._executor()
         ego = self.vehicle
         perception = float(self.config["observation"]["perception_distance"])
         v_ego = float(ego.speed)
         a_ego = float(getattr(ego, "acceleration_command", ego.action.get("acceleration", 0.0)))
+        s_ego = executor.ego_state.s
 
-        front, _ = self.road.neighbour_vehicles(ego, self.leader_lane_index)
+        front, _ = executor.neighbours(self.leader_lane_index)
         dx_leader, v_leader, leader_present = perception, v_ego, False
-        if front is not None:
-            dx = self._longitudinal(self.leader_lane_index, front) - self._longitudinal(
-                self.leader_lane_index, ego
-            )
-            if abs(dx) <= perception:
-                dx_leader, v_leader, leader_present = dx, float(front.speed), True
+        if front is not None and abs(front.s - s_ego) <= perception:
+            dx_leader, v_leader, leader_present = front.s - s_ego, float(front.vehicle.speed), True
 
-        s_ego = self._longitudinal(self.target_lane_index, ego)
-        self.gap_front, self.gap_rear = self.road.neighbour_vehicles(ego, self.target_lane_index)
+        gap_front, gap_rear = executor.neighbours(self.target_lane_index)
+        self.gap_front = None if gap_front is None else gap_front.vehicle
+        self.gap_rear = None if gap_rear is None else gap_rear.vehicle
         dx_target, v_target, target_present = perception, v_ego, False
-        if self.gap_front is not None:
-            dx = self._longitudinal(self.target_lane_index, self.gap_front) - s_ego
-            if abs(dx) <= perception:
-                dx_target, v_target, target_present = dx, float(self.gap_front.speed), True
+        if gap_front is not None and abs(gap_front.s - s_ego) <= perception:
+            dx_target, v_target, target_present = gap_front.s - s_ego, float(gap_front.vehicle.speed), True
         dx_follow, v_follow, follower_present = perception, v_ego, False
-        if self.gap_rear is not None:
-            dx = s_ego - self._longitudinal(self.target_lane_index, self.gap_rear)
-            if abs(dx) <= perception:
-                dx_follow, v_follow, follower_present = dx, float(self.gap_rear.speed), True
+        if gap_rear is not None and abs(s_ego - gap_rear.s) <= perception:
+            dx_follow, v_follow, follower_present = s_ego - gap_rear.s, float(gap_rear.vehicle.speed), True
         self.measurements = Measurements(
             dx_leader=dx_leader,
             dx_target=dx_target,
@@ -379,21 +429,13 @@ class LaneChangeBaseEnv(AbstractEnv):
 
     def _control_step(self, parsed: ParsedAction) -> None:
         """Advance one control step with a validated action."""
+        executor = self._executor()
         self._crashed_before = bool(self.vehicle.crashed)
         self._previous_acceleration = float(self.vehicle.acceleration_command)
-        self._completed_now = False
         if parsed.decision is not None:
-            self._apply_decision(parsed.decision)
-        self.guard_active = False
+            executor.apply_decision(parsed.decision)
         if parsed.acceleration is not None:
-            acceleration = parsed.acceleration
-            if self.config["safety_guard"] is not None:
-                bound = self.guard_bound()
-                if acceleration > bound:
-                    acceleration = bound
-                    self.guard_active = True
-                    self.guard_interventions += 1
-            self.vehicle.act({"acceleration": acceleration})
+            self.vehicle.act({"acceleration": executor.command(parsed.acceleration)})
         frames = int(self.config["simulation_frequency"]) // int(self.config["policy_frequency"])
         dt = 1.0 / float(self.config["simulation_frequency"])
         for frame in range(frames):
@@ -405,176 +447,54 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.enable_auto_render = False
         self.control_steps += 1
         self.time = self.control_steps / float(self.config["policy_frequency"])
+        executor.refresh(self.time)
+        if self.vehicle.crashed and not self._crashed_before:
+            self.collision = self._classify_collision()
+        executor.update(self.control_steps)
         self._measure()
-        self._update_phase()
-        if self._completed_now:
-            self._measure()
         if self.events:
-            self._process_events()
+            self.events.process()
 
-    def _apply_decision(self, decision: int) -> None:
-        """Move the phase with the decision layer's output.
-
-        ``following`` -> ``adjusting`` on 1; ``adjusting`` -> ``following`` on 0; ``executing`` ->
-        ``aborting`` on 0 while the ego's centre is still in its lane of origin (the decision layer
-        withdraws the lane change; once across the lane line the manoeuvre is committed). An abort
-        that settles returns to ``adjusting`` if the decision is 1 then, else to ``following``.
-        """
-        self.decision = decision
-        if decision == 1 and self.phase == "following":
-            self.phase = "adjusting"
-        elif decision == 0 and self.phase == "adjusting":
-            self.phase = "following"
-        elif (
-            decision == 0
-            and self.phase == "executing"
-            and self._can_plan()
-            and not self._crossed_into_target_lane()
-        ):
-            self._abort("withdrawn")
-
-    def _can_plan(self) -> bool:
-        """Whether the ego drives fast enough for its executor to plan a lane change or an abort."""
-        ego = self.vehicle
-        return float(ego.speed) * math.cos(float(ego.heading)) >= float(ego.min_lane_change_speed)
-
-    def _crossed_into_target_lane(self) -> bool:
-        lane = self.road.network.get_lane(self.target_lane_index)
-        _, lateral = lane.local_coordinates(self.vehicle.position)
-        return abs(lateral) <= float(self.config["lane_width"]) / 2
-
-    def _abort(self, reason: str) -> None:
-        self.vehicle.abort_lane_change()
-        self.phase = "aborting"
-        self.lane_change_aborts += 1
-        self.abort_reasons.append(reason)
-
-    # ------------------------------------------------------------------ the longitudinal guard
-    def guard_bound(self) -> float:
-        """Upper bound [m/s^2] the safety guard puts on the ego's acceleration command.
-
-        Beyond the paper (config ``safety_guard``, on by default; ``None`` turns it off): an
-        adaptive-cruise-style layer under the learned modules, as every automated vehicle has. The
-        bound is the Intelligent Driver Model's acceleration with an unbounded desired speed,
-        ``a_max (1 - (s*/s)^2)``, ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the
-        bumper-to-bumper gap, ``dv`` the closing speed, ``a_max`` the action box's upper bound),
-        towards the front vehicle of the ego's lane and, while a lane change or an abort runs, of
-        both lanes involved. Far from any vehicle it is ``a_max`` (no constraint); it never goes
-        below the action box's lower bound. Interventions are counted in
-        ``info["guard_interventions"]``.
-        """
-        guard = self.config["safety_guard"]
-        low, high = (float(v) for v in self.config["acceleration_range"])
-        ego = self.vehicle
-        lanes = {self.leader_lane_index}
-        if self.phase in ("executing", "aborting"):
-            lanes |= {self.ego_lane_index, self.target_lane_index}
-        v = float(ego.speed)
-        t_headway = float(guard["time_headway"])
-        s0 = float(guard["minimum_gap"])
-        b = float(guard["comfort_deceleration"])
-        bound = high
-        for lane_index in lanes:
-            front, _ = self.road.neighbour_vehicles(ego, lane_index)
-            if front is None:
-                continue
-            gap = self._longitudinal(lane_index, front) - self._longitudinal(lane_index, ego)
-            gap -= (float(ego.LENGTH) + float(front.LENGTH)) / 2
-            closing = v - float(front.speed)
-            s_star = s0 + max(0.0, v * t_headway + v * closing / (2.0 * math.sqrt(high * b)))
-            a = low if gap <= 0 else high * (1.0 - (s_star / gap) ** 2)
-            bound = min(bound, max(a, low))
-        return bound
-
-    # ------------------------------------------------------------------ execution rules
-    @property
-    def manoeuvre_duration(self) -> float:
-        """t of eq. (5) [s]: the running manoeuvre's duration, else the nominal one.
-
-        The nominal duration is what the ego plans for a lane change from rest at its lane centre
-        (``lane_change_duration`` if set, else the ego's comfort policy), computed once per episode.
-        """
-        reference = getattr(self.vehicle, "reference", None)
-        if reference is not None:
-            return float(reference.duration)
-        return self._nominal_duration
-
+    # ------------------------------------------------------------------ the executor's rules
     def gap_is_safe(self) -> bool:
-        """Whether the target gap admits the lane change now (the start rule, from eq. (5)-(6)).
-
-        For each pair of vehicles that shares a lane during the manoeuvre (ego behind the target
-        leader, target follower behind the ego), the clearance c (bumper to bumper) and its
-        constant-speed prediction over the manoeuvre duration t (eq. (5)'s t) must both be at least
-        ``d_0 + tau_g * v_rear``: eq. (5)'s minimum distance d_0 plus a time gap ``tau_g``
-        (``lane_change_time_gap``, 0.5 s). For the leader in the lane being left only ``d_0`` is
-        required, over the first half of t. Absent (or unperceived) vehicles impose nothing.
-
-        ``tau_g`` is not eq. (5)'s reaction time tau (1 s): the IDM traffic keeps 1.5 s headways, so
-        with 1 s required on both sides almost no gap between two IDM vehicles could take the ego
-        (``docs/paper-mapping.md`` has the measured trade-off).
-        """
-        m = self.measurements
-        length = float(self.vehicle.LENGTH)
-        tau = float(self.config["lane_change_time_gap"])
-        d0 = float(self.config["minimum_distance"])
-        t = self.manoeuvre_duration
-
-        def clear(c: float, v_rear: float, v_front: float, horizon: float, required: float) -> bool:
-            return min(c, c + (v_front - v_rear) * horizon) >= required
-
-        if m.target_present and not clear(m.dx_target - length, m.v_ego, m.v_target, t, d0 + tau * m.v_ego):
-            return False
-        if m.follower_present and not clear(
-            m.dx_follow - length, m.v_follow, m.v_ego, t, d0 + tau * m.v_follow
-        ):
-            return False
-        if m.leader_present and not clear(m.dx_leader - length, m.v_ego, m.v_leader, t / 2, d0):
-            return False
-        return m.dx_follow > 0 and m.dx_target > 0
+        """The executor's start rule now (:meth:`LaneChangeExecutor.gap_is_safe`)."""
+        return self._executor().gap_is_safe()
 
     def gap_became_unsafe(self) -> bool:
-        """The abort rule: during the first half of the lateral motion (the ego's centre has not
-        crossed into the target lane), abort if the predicted clearance to the target leader or
-        the target follower over the remaining manoeuvre time drops below ``d_0``."""
-        ego = self.vehicle
-        if self._crossed_into_target_lane():
-            return False  # committed: already in the target lane
-        reference = ego.reference
-        remaining = max(0.0, float(reference.t_t) - float(ego.time)) if reference is not None else 0.0
-        m = self.measurements
-        length = float(ego.LENGTH)
-        d0 = float(self.config["minimum_distance"])
-        if m.follower_present:
-            c = m.dx_follow - length
-            if min(c, c + (m.v_ego - m.v_follow) * remaining) < d0:
-                return True
-        if m.target_present:
-            c = m.dx_target - length
-            if min(c, c + (m.v_target - m.v_ego) * remaining) < d0:
-                return True
-        return False
+        """The executor's paper-side abort rule now (:meth:`LaneChangeExecutor.gap_became_unsafe`)."""
+        return self._executor().gap_became_unsafe()
 
-    def _update_phase(self) -> None:
-        ego = self.vehicle
-        if ego.crashed:
-            return
-        if self.phase == "adjusting" and self._can_plan() and self.gap_is_safe():
-            ego.start_lane_change(self.target_lane_index)
-            self.phase = "executing"
-            if not self.lane_change_started:
-                self.lane_change_start_step = self.control_steps
-            self.lane_change_started = True
-        elif self.phase == "executing":
-            if ego.lane_change_state == "completed":
-                self.phase = "completed"
-                self.lane_change_completed = True
-                self._completed_now = True
-                self.lane_change_end_step = self.control_steps
-                self.leader_lane_index = self.target_lane_index
-            elif self.config["abort_unsafe_lane_change"] and self._can_plan() and self.gap_became_unsafe():
-                self._abort("unsafe gap")
-        elif self.phase == "aborting" and ego.lane_change_state == "aborted":
-            self.phase = "adjusting" if self.decision == 1 else "following"
+    def guard_bound(self) -> float:
+        """The executor's guard bound now [m/s^2] (:meth:`LaneChangeExecutor.guard_bound`)."""
+        return self._executor().guard_bound()
+
+    @property
+    def manoeuvre_duration(self) -> float:
+        """t of eq. (5) [s] (:attr:`LaneChangeExecutor.manoeuvre_duration`)."""
+        return self._executor().manoeuvre_duration
+
+    def _classify_collision(self) -> Collision:
+        """Classify the ego's collision of this step (:func:`~highway_lc_hrl.safety.classify_collision`)."""
+        executor = self._executor()
+        ego = executor.ego_state
+        crashed = [t for t in executor.tracked if getattr(t.vehicle, "crashed", False)]
+        fresh = [t for t in crashed if id(t.vehicle) not in self._crashed_others] or crashed
+        other = min(fresh, key=lambda t: (t.s - ego.s) ** 2 + (t.y - ego.y) ** 2) if fresh else None
+        self._crashed_others.update(id(t.vehicle) for t in crashed)
+        if other is None:  # crashed into something the road does not list: the ego's doing
+            return Collision(
+                "other", "front", True, "no other vehicle found", self.time, executor.origin_number
+            )
+        roles = {id(v): role for role, v in self.roles.items()}
+        return classify_collision(
+            ego,
+            other,
+            executor.claim_times(self.vehicle),
+            executor.claim_times(other.vehicle),
+            executor.corridor,
+            self.time,
+            role=roles.get(id(other.vehicle), "other"),
+        )
 
     # ------------------------------------------------------------------ rewards
     def _rewards(self, action: Any) -> dict[str, float]:
@@ -627,7 +547,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             "decision_now": rewards.decision_reward(1, **common),  # eq. (4), a_I = 1
             "comfort": comfort,  # not in the paper, see rewards.comfort_reward
             "collision": float(c["collision_reward"]) if crashed_now else 0.0,
-            "lane_change": float(c["lane_change_reward"]) if self._completed_now else 0.0,
+            "lane_change": float(c["lane_change_reward"]) if self._executor().completed_now else 0.0,
         }
 
     def _reward(self, action: Any) -> float:
@@ -670,6 +590,10 @@ class LaneChangeBaseEnv(AbstractEnv):
             "lane_change_abort_reasons": list(self.abort_reasons),
             "guard_active": self.guard_active,
             "guard_interventions": self.guard_interventions,
+            "proper_responses": self._executor().proper_responses,
+            "collision": None if self.collision is None else self.collision.as_dict(),
+            "at_fault_collision": self.collision is not None and self.collision.at_fault,
+            "events": self.events.summary(),
             "decision": self.decision,
             "reached_end": self.reached_end,
             "control_step": self.control_steps,

@@ -65,6 +65,12 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "leader_brake": None,  # {"deceleration" [m/s^2], "time_range" [s], "duration" [s]}
     "gap_closing": None,  # {"acceleration" [m/s^2]}: the target follower closes in during execution
     "cut_in": None,  # {"time_range" [s], "offset_range" [m]}: a far-lane vehicle cuts into the gap
+    "cut_in_front": None,  # {"time_range" [s], "distance_range" [m]}: a target-lane car cuts in ahead
+    "aggressive_follower": None,  # {"acceleration" [m/s^2], "time_headway" [s]}: the follower denies the gap
+    "execution_brake": None,  # {"deceleration" [m/s^2], "duration" [s], "delay_range" [s]}: leader brakes
+    "stalled_vehicle": None,  # {"distance_range" [m]}: the leader is a stopped car
+    "stress_mix": None,  # {"count_range": [min, max]}: per episode, that many configured events are on
+    "mirror_lanes": False,  # per episode, probability 1/2: the ego starts on the target lane's other side
     # --- episode
     "duration": 40.0,  # [s] time limit, counted in control steps (truncation)
     "terminate_on_lane_change": True,  # end the episode when the lane change completes
@@ -75,6 +81,18 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "safety_guard": {"time_headway": 1.0, "minimum_gap": 2.0, "comfort_deceleration": 3.0},  # cap on a_E
+    # --- safety layer (highway_lc_hrl.safety): RSS parameters (None: the paper's rules only)
+    "rss": {
+        "response_time": 0.5,  # [s] rho
+        "max_acceleration": 2.0,  # [m/s^2] longitudinal acceleration during rho
+        "min_braking": 5.0,  # [m/s^2] the rear car's braking after rho; the ego's proper response
+        "max_braking": 5.0,  # [m/s^2] the front car's hardest braking
+        "lateral_fluctuation_margin": 0.2,  # [m] mu
+        "lateral_max_acceleration": 0.5,  # [m/s^2] lateral acceleration during rho
+        "lateral_min_braking": 1.0,  # [m/s^2] lateral braking after rho
+    },
+    "prediction_horizon": 2.0,  # [s] H: lateral prediction of the corridor (who can enter it)
+    "far_lane_caution": True,  # with rss: start only with the lane beyond the target lane at RSS distance
     # --- desired distances, eq. (5)-(6)
     "reaction_time": 1.0,  # [s] tau
     "braking_deceleration": 5.0,  # [m/s^2] a in eq. (6): the stopping-distance term v^2 / (2a)
@@ -109,12 +127,43 @@ EVENT_KEYS: dict[str, dict[str, str]] = {
         "time_range": "[min, max] time [s] at which the far-lane vehicle starts its lane change",
         "offset_range": "[min, max] position of that vehicle relative to the gap centre [m]",
     },
+    "cut_in_front": {
+        "time_range": "[min, max] earliest time [s] of the cut-in, drawn uniformly",
+        "distance_range": "[min, max] centre distance [m] ahead of the ego of the car that cuts in",
+    },
+    "aggressive_follower": {
+        "acceleration": "acceleration of the target follower once the ego adjusts [m/s^2], > 0",
+        "time_headway": "IDM time headway of that follower [s], > 0",
+    },
+    "execution_brake": {
+        "deceleration": "braking deceleration of the leader [m/s^2], > 0",
+        "duration": "longest braking time [s] (braking also stops below 1 m/s)",
+        "delay_range": "[min, max] delay [s] after the ego starts executing, drawn uniformly",
+    },
+    "stalled_vehicle": {
+        "distance_range": "[min, max] distance [m] of the stopped car ahead of the ego, drawn uniformly",
+    },
+    "stress_mix": {
+        "count_range": "[min, max] number of configured stress events active per episode (integers >= 1)",
+    },
+    "rss": {
+        "response_time": "RSS response time rho [s], > 0",
+        "max_acceleration": "RSS longitudinal acceleration during rho [m/s^2], > 0",
+        "min_braking": "RSS braking of the rear car after rho, and the ego's proper response [m/s^2], > 0",
+        "max_braking": "RSS hardest braking of the front car [m/s^2], > 0",
+        "lateral_fluctuation_margin": "RSS lateral margin mu [m], >= 0",
+        "lateral_max_acceleration": "RSS lateral acceleration during rho [m/s^2], > 0",
+        "lateral_min_braking": "RSS lateral braking after rho [m/s^2], > 0",
+    },
     "safety_guard": {
         "time_headway": "desired time headway T of the guard's IDM bound [s], > 0",
         "minimum_gap": "jam distance s_0 of the guard's IDM bound, bumper to bumper [m], > 0",
         "comfort_deceleration": "comfortable deceleration b of the guard's IDM bound [m/s^2], > 0",
     },
 }
+
+#: Nested keys that may be 0.
+ZERO_ALLOWED = frozenset({"lateral_fluctuation_margin"})
 
 #: Keys an ``initial_condition`` dict may fix.
 INITIAL_CONDITION_KEYS = frozenset(
@@ -169,7 +218,11 @@ def merge_config(config: dict[str, Any], update: Mapping[str, Any] | None) -> No
                         f"unknown config key 'observation.{sub}'; known keys: {sorted(OBSERVATION_KEYS)}"
                     )
             config["observation"] = {**config["observation"], **copy.deepcopy(dict(value))}
-        elif key == "safety_guard" and isinstance(value, Mapping) and isinstance(config.get(key), Mapping):
+        elif (
+            key in ("safety_guard", "rss")
+            and isinstance(value, Mapping)
+            and isinstance(config.get(key), Mapping)
+        ):
             # merged key by key, like ``observation`` (unknown keys are caught by validate_config)
             config[key] = {**config[key], **copy.deepcopy(dict(value))}
         elif key == "action":
@@ -271,8 +324,19 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _range(config, "traffic_headway_range", positive=True)
     _positive(config, "feasibility_deceleration")
     _validate_initial_condition(config["initial_condition"])
+    if _boolean(config, "mirror_lanes"):
+        mirrored = 2 * target_lane - ego_lane
+        if not 0 <= mirrored < lanes:
+            raise ValueError(
+                f"config 'mirror_lanes' needs the lane on the other side of target_lane={target_lane} "
+                f"(lane {mirrored}) within lanes_count={lanes}; e.g. lanes_count 3, ego_lane 2, target_lane 1"
+            )
     for event in EVENT_KEYS:
-        _validate_event(config, event)  # the three stress events and the safety guard
+        _validate_event(config, event)  # the stress events, the safety guard and the RSS parameters
+    _boolean(config, "far_lane_caution")
+    horizon = _positive(config, "prediction_horizon", allow_zero=True)
+    if horizon > 10.0:
+        raise ValueError(f"config 'prediction_horizon' must be in [0, 10] s, got {horizon!r}")
     _positive(config, "duration")
     _boolean(config, "terminate_on_lane_change")
     sim = _integer(config, "simulation_frequency", 1)
@@ -291,6 +355,11 @@ def validate_config(config: Mapping[str, Any]) -> None:
     if not acc_low < 0 < acc_high:
         raise ValueError(
             f"config 'acceleration_range' must contain 0 strictly inside, got {[acc_low, acc_high]}"
+        )
+    if config["rss"] is not None and float(config["rss"]["min_braking"]) > -acc_low:
+        raise ValueError(
+            f"config 'rss.min_braking' {config['rss']['min_braking']!r} m/s^2 exceeds the ego's braking "
+            f"-acceleration_range[0] = {-acc_low!r} m/s^2: the proper response would be unachievable"
         )
     _integer(config, "decision_period", 1)
     if config["lane_change_duration"] is not None:
@@ -377,7 +446,15 @@ def _validate_event(config: Mapping[str, Any], event: str) -> None:
         if key.endswith("_range"):
             _range(sub, f"{event}.{key}")
         else:
-            _positive(sub, f"{event}.{key}")
+            _positive(sub, f"{event}.{key}", allow_zero=key in ZERO_ALLOWED)
+    if event == "stress_mix":
+        low, high = value["count_range"]
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in (low, high)) or low < 1:
+            raise ValueError(
+                f"config 'stress_mix.count_range' must be integers >= 1, got {value['count_range']!r}"
+            )
+    if event in ("cut_in_front", "stalled_vehicle") and value["distance_range"][0] <= 0:
+        raise ValueError(f"config '{event}.distance_range' must be positive, got {value['distance_range']!r}")
     if event == "cut_in":
         far = 2 * int(config["target_lane"]) - int(config["ego_lane"])
         if not 0 <= far < int(config["lanes_count"]):

@@ -43,6 +43,8 @@ TARGET_FOLLOWER = "target_follower"
 OTHER = "other"
 #: The stress scenario's vehicle that cuts into the gap from the lane beyond the target lane.
 CUT_IN = "cut_in"
+#: The stopped car of the ``stalled_vehicle`` event (in place of the leader).
+STALLED = "stalled"
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,7 @@ class VehicleSpec:
     """Initial state of one vehicle.
 
     :param role: one of ``ego``, ``leader``, ``target_leader``, ``target_follower``, ``cut_in``,
-        ``other``.
+        ``stalled``, ``other``.
     :param lane: lane index on the segment (0 is the leftmost).
     :param x: longitudinal position of the centre [m].
     :param speed: initial (and IDM desired) speed [m/s].
@@ -124,7 +126,7 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
     # Leader: the ego enters t_e after the leader (section IV.A). When no t_e in range is feasible the
     # free speeds are redrawn (rejection sampling, as for the gap below).
     te_low, te_high = config["entry_delay_range"]
-    for _ in range(1000):
+    for _ in range(0 if config.get("stalled_vehicle") is not None else 1000):
         min_leader_distance = feasible_distance(v_ego, v_leader, vehicle_length, d0, b)
         t_min = min_leader_distance / v_leader
         if t_min <= te_high or "leader_distance" in fixed or "entry_delay" in fixed:
@@ -135,7 +137,13 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
             v_ego = _uniform(rng, v_low, v_high)
         if "leader_speed" not in fixed:
             v_leader = _uniform(rng, v_low, v_high)
-    if "leader_distance" in fixed:
+    stalled = config.get("stalled_vehicle")
+    if stalled is not None:
+        # the leader is a stopped car at a distance drawn in distance_range
+        v_leader = 0.0
+        leader_distance = _uniform(rng, *stalled["distance_range"])
+        entry_delay = math.nan
+    elif "leader_distance" in fixed:
         leader_distance = float(fixed["leader_distance"])
         entry_delay = math.nan
     else:
@@ -179,7 +187,7 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
 
     vehicles = [
         VehicleSpec(EGO, ego_lane, 0.0, v_ego),
-        VehicleSpec(LEADER, ego_lane, leader_distance, v_leader),
+        VehicleSpec(LEADER if stalled is None else STALLED, ego_lane, leader_distance, v_leader),
         VehicleSpec(TARGET_LEADER, target_lane, gap_offset + gap_length / 2, v_target_leader),
         VehicleSpec(TARGET_FOLLOWER, target_lane, gap_offset - gap_length / 2, v_target_follower),
     ]

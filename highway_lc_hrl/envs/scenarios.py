@@ -7,10 +7,21 @@ and unforeseen behaviours" of the paper's introduction:
 - ``leader-hard-brake``: the leader brakes at 6 m/s^2 for up to 4 s at a random time in [2, 20] s.
 - ``gap-closing``: the target follower accelerates at 2.5 m/s^2 (capped by its IDM) while the ego
   executes its lane change.
-- ``cut-in``: three lanes; a vehicle in the lane beyond the target lane, beside the gap, moves into
-  the gap at a random time in [1, 8] s.
+- ``cut-in``: three lanes, the target lane in the middle and the ego on either side of it (at
+  random, ``mirror_lanes``); a vehicle in the lane beyond the target lane, beside the gap, moves
+  into the gap at a random time in [1, 8] s.
+- ``cut-in-front``: from a random time in [1, 15] s, the first target-lane vehicle 10-30 m ahead
+  of the ego (centre to centre) while the ego keeps its lane moves into the ego's lane.
+- ``aggressive-follower``: once the ego adjusts to the gap, the target follower accelerates at
+  2 m/s^2 (capped by its IDM) with a 0.5 s time headway: it denies the gap.
+- ``leader-brake-during-lane-change``: the leader brakes at 6 m/s^2 for up to 4 s, 0-2 s after the
+  ego starts executing.
+- ``stalled-vehicle``: the ego's leader is a stopped car 150-400 m ahead.
+- ``mixed``: the layout of ``cut-in``; each episode draws one or two of the five events above.
 - ``sensor-noise``: Gaussian noise of 2 % of each feature's scale on the observation (6 m on the
   distances, 0.8 m/s on the speeds); the env's safety rules still see the true state.
+
+The events are described in :mod:`highway_lc_hrl.envs.events`.
 
 >>> import gymnasium as gym
 >>> env = gym.make("highway_lc_hrl:lane-change-v0", config=scenario_config("gap-closing"))
@@ -21,6 +32,13 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+_THREE_LANES: dict[str, Any] = {"lanes_count": 3, "ego_lane": 2, "target_lane": 1, "mirror_lanes": True}
+_CUT_IN: dict[str, Any] = {"time_range": [1.0, 8.0], "offset_range": [-5.0, 5.0]}
+_CUT_IN_FRONT: dict[str, Any] = {"time_range": [1.0, 15.0], "distance_range": [10.0, 30.0]}
+_AGGRESSIVE_FOLLOWER: dict[str, Any] = {"acceleration": 2.0, "time_headway": 0.5}
+_EXECUTION_BRAKE: dict[str, Any] = {"deceleration": 6.0, "duration": 4.0, "delay_range": [0.0, 2.0]}
+_STALLED: dict[str, Any] = {"distance_range": [150.0, 400.0]}
+
 SCENARIOS: dict[str, dict[str, Any]] = {
     "nominal": {},
     "dense": {
@@ -30,11 +48,19 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     },
     "leader-hard-brake": {"leader_brake": {"deceleration": 6.0, "time_range": [2.0, 20.0], "duration": 4.0}},
     "gap-closing": {"gap_closing": {"acceleration": 2.5}},
-    "cut-in": {
-        "lanes_count": 3,
-        "ego_lane": 2,
-        "target_lane": 1,
-        "cut_in": {"time_range": [1.0, 8.0], "offset_range": [-5.0, 5.0]},
+    "cut-in": {**_THREE_LANES, "cut_in": _CUT_IN},
+    "cut-in-front": {"cut_in_front": _CUT_IN_FRONT},
+    "aggressive-follower": {"aggressive_follower": _AGGRESSIVE_FOLLOWER},
+    "leader-brake-during-lane-change": {"execution_brake": _EXECUTION_BRAKE},
+    "stalled-vehicle": {"stalled_vehicle": _STALLED},
+    "mixed": {
+        **_THREE_LANES,
+        "cut_in": _CUT_IN,
+        "cut_in_front": _CUT_IN_FRONT,
+        "aggressive_follower": _AGGRESSIVE_FOLLOWER,
+        "execution_brake": _EXECUTION_BRAKE,
+        "stalled_vehicle": _STALLED,
+        "stress_mix": {"count_range": [1, 2]},
     },
     "sensor-noise": {"observation": {"noise_std": 0.02}},
 }

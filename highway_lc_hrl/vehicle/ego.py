@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -35,8 +36,19 @@ from highway_lc_hrl.control.pure_pursuit import lookahead_distance, lookahead_po
 from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 
+
+class LaneChangeState(StrEnum):
+    """Values of :attr:`PurePursuitEgo.lane_change_state` (equal to their strings)."""
+
+    IDLE = "idle"
+    ACTIVE = "active"
+    COMPLETED = "completed"
+    ABORTING = "aborting"
+    ABORTED = "aborted"
+
+
 #: Values of :attr:`PurePursuitEgo.lane_change_state`.
-LANE_CHANGE_STATES: tuple[str, ...] = ("idle", "active", "completed", "aborting", "aborted")
+LANE_CHANGE_STATES: tuple[str, ...] = tuple(s.value for s in LaneChangeState)
 
 _ACTION_KEYS = frozenset({"acceleration"})
 
@@ -72,6 +84,11 @@ class PurePursuitEgo(Vehicle):
         abandons).
     :param abort_lateral_jerk: planning bound for aborts [m/s^3].
     :param min_abort_duration: shortest abort duration [s].
+    :param emergency_lateral_acceleration: planning bound for emergency aborts [m/s^2] (the safety
+        layer's response to a vehicle entering the target lane: the ISO 11270 comfort limit of 3
+        does not bind an evasive manoeuvre).
+    :param emergency_lateral_jerk: planning bound for emergency aborts [m/s^3].
+    :param min_emergency_duration: shortest emergency abort duration [s].
     :param lookahead_gain: look-ahead time ``k`` of ``l_d = clip(k v, lookahead_min, lookahead_max)`` [s].
     :param lookahead_min: smallest look-ahead [m], > ``LENGTH / 2``.
     :param lookahead_max: largest look-ahead [m].
@@ -120,6 +137,9 @@ class PurePursuitEgo(Vehicle):
         abort_lateral_acceleration: float = 2.5,
         abort_lateral_jerk: float = 5.0,
         min_abort_duration: float = 2.0,
+        emergency_lateral_acceleration: float = 4.0,
+        emergency_lateral_jerk: float = 10.0,
+        min_emergency_duration: float = 1.0,
         lookahead_gain: float = 0.5,
         lookahead_min: float = 6.0,
         lookahead_max: float = 40.0,
@@ -143,6 +163,11 @@ class PurePursuitEgo(Vehicle):
         self.abort_lateral_acceleration = _positive("abort_lateral_acceleration", abort_lateral_acceleration)
         self.abort_lateral_jerk = _positive("abort_lateral_jerk", abort_lateral_jerk)
         self.min_abort_duration = _positive("min_abort_duration", min_abort_duration)
+        self.emergency_lateral_acceleration = _positive(
+            "emergency_lateral_acceleration", emergency_lateral_acceleration
+        )
+        self.emergency_lateral_jerk = _positive("emergency_lateral_jerk", emergency_lateral_jerk)
+        self.min_emergency_duration = _positive("min_emergency_duration", min_emergency_duration)
         if self.max_lane_change_duration < max(self.min_lane_change_duration, self.min_abort_duration):
             raise ValueError(
                 "max_lane_change_duration must be >= min_lane_change_duration and min_abort_duration"
@@ -179,7 +204,7 @@ class PurePursuitEgo(Vehicle):
         self.origin_lane_index: LaneIndex | None = None
         #: Lane requested by the last :meth:`start_lane_change`.
         self.requested_lane_index: LaneIndex | None = None
-        self._state = "idle"
+        self._state = LaneChangeState.IDLE
         self._reference: QuinticTrajectory | None = None
         #: Simulated time of this vehicle [s], advanced by :meth:`step`.
         self.time = 0.0
@@ -364,22 +389,33 @@ class PurePursuitEgo(Vehicle):
         ay = acc * math.sin(hb) + v * math.cos(hb) * yaw_rate
         return float(self.position[0]), float(self.position[1]), v * math.cos(hb), v * math.sin(hb), ay
 
-    def _plan(self, target_y: float, *, abort: bool) -> QuinticTrajectory:
+    def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
         x, y, vx, vy, ay = self._current_lateral_state()
         if not vx >= self.min_lane_change_speed:
             raise ValueError(
                 f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
                 f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
             )
-        duration = self._duration((y, vy, ay), target_y, abort=abort)
+        duration = self._duration((y, vy, ay), target_y, abort=abort, emergency=emergency)
         t0 = self.time
         return QuinticTrajectory(
             t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), (y, vy, ay), (target_y, 0.0, 0.0)
         )
 
-    def _duration(self, start: tuple[float, float, float], target_y: float, *, abort: bool) -> float:
+    def _duration(
+        self, start: tuple[float, float, float], target_y: float, *, abort: bool, emergency: bool = False
+    ) -> float:
         if self.fixed_duration is not None:
             return self.fixed_duration
+        if emergency:
+            return comfortable_duration(
+                start,
+                target_y,
+                max_acceleration=self.emergency_lateral_acceleration,
+                max_jerk=self.emergency_lateral_jerk,
+                min_duration=self.min_emergency_duration,
+                max_duration=self.max_lane_change_duration,
+            )
         if abort:
             return comfortable_duration(
                 start,
@@ -436,24 +472,26 @@ class PurePursuitEgo(Vehicle):
         self.requested_lane_index = target_lane_index
         self.target_lane_index = target_lane_index
         self._reference = reference
-        self._state = "active"
+        self._state = LaneChangeState.ACTIVE
         self.lane_change_start_time = self.time
         self.lane_change_end_time = None
         return reference
 
-    def abort_lane_change(self) -> QuinticTrajectory:
+    def abort_lane_change(self, emergency: bool = False) -> QuinticTrajectory:
         """Replan from the current state (lateral velocity and acceleration included) back to the
         centre of the lane of origin, with the abort bounds; once settled the state is ``"aborted"``.
 
+        :param emergency: plan with the emergency bounds (``emergency_lateral_acceleration``, ...)
+            instead of the abort bounds.
         :return: the new reference.
         :raises RuntimeError: if no lane change is active.
         """
         if self._state != "active" or self.origin_lane_index is None:
             raise RuntimeError(f"no active lane change to abort (state {self._state!r})")
-        reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True)
+        reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True, emergency=emergency)
         self.target_lane_index = self.origin_lane_index
         self._reference = reference
-        self._state = "aborting"
+        self._state = LaneChangeState.ABORTING
         return reference
 
     def _update_lane_change_state(self) -> None:
@@ -467,7 +505,11 @@ class PurePursuitEgo(Vehicle):
         if abs(r) <= self.settle_lateral_error and (
             abs(wrap_angle(float(self.heading) - lane_heading)) <= self.settle_heading_error
         ):
-            self._state = "completed" if self._state == "active" else "aborted"
+            self._state = (
+                LaneChangeState.COMPLETED
+                if self._state == LaneChangeState.ACTIVE
+                else LaneChangeState.ABORTED
+            )
             self._reference = None
             self.lane_change_end_time = self.time
 

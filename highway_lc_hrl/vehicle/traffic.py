@@ -16,6 +16,7 @@ import numpy as np
 from highway_env.road.lane import StraightLane
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Obstacle
 
 _TWO_PI = 2.0 * math.pi
 _QUARTER_PI = math.pi / 4.0
@@ -240,3 +241,19 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         self.lane = road.network.get_lane(self.lane_index)
         if road.record_history:
             self.history.appendleft(self.create_from(self))
+
+
+class StalledCar(Obstacle):
+    """A stopped car: highway-env's static ``Obstacle`` with a car's footprint (the
+    ``stalled_vehicle`` stress event).
+
+    :param road: the road.
+    :param position: centre position [m].
+    :param heading: heading [rad].
+    """
+
+    LENGTH: float = 5.0
+    WIDTH: float = 2.0
+
+    def __init__(self, road: Any, position: Any, heading: float = 0.0) -> None:
+        super().__init__(road, position, heading=heading, speed=0.0)

@@ -1,0 +1,183 @@
+"""Stress events: scripted behaviours of the surrounding traffic, one config key each (None: off).
+
+Each event is drawn from the env's generator at reset and acts from the control step after it is
+due. The presets of :mod:`highway_lc_hrl.envs.scenarios` combine them.
+
+- ``leader_brake`` ``{deceleration, time_range, duration}``: the leader brakes at ``deceleration``
+  [m/s^2] from a time drawn in ``time_range`` [s] for up to ``duration`` [s] (or until below 1 m/s).
+- ``execution_brake`` ``{deceleration, duration, delay_range}``: the same, starting a delay drawn in
+  ``delay_range`` [s] after the ego starts executing its (first) lane change.
+- ``gap_closing`` ``{acceleration}``: the target follower accelerates at ``acceleration`` [m/s^2]
+  (capped by its IDM) while the ego executes.
+- ``aggressive_follower`` ``{acceleration, time_headway}``: from the first step the ego adjusts to
+  the gap, the target follower of that moment accelerates at ``acceleration`` [m/s^2] (capped by
+  its IDM) and keeps an IDM time headway of ``time_headway`` [s], for the rest of the episode: it
+  denies the gap, with no politeness.
+- ``cut_in`` ``{time_range, offset_range}``: the vehicle beside the gap in the lane beyond the
+  target lane (placed by the scenario sampler) moves into the target lane at a time drawn in
+  ``time_range`` [s].
+- ``cut_in_front`` ``{time_range, distance_range}``: from a time drawn in ``time_range`` [s], the
+  first time a target-lane vehicle is ahead of the ego by a centre distance within
+  ``distance_range`` [m] while the ego keeps its lane of origin, that vehicle moves into the ego's
+  lane just ahead of it.
+- ``stalled_vehicle`` ``{distance_range}``: the ego's leader is a stopped car (a highway-env
+  ``Obstacle`` of car size) at a distance drawn in ``distance_range`` [m] (placed by the sampler).
+
+``stress_mix`` ``{count_range}`` draws, at every reset, how many of the configured events are
+active (uniformly in ``count_range``) and which (uniformly without replacement); the others are off
+for that episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from highway_lc_hrl.envs.scenario import CUT_IN
+from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+
+if TYPE_CHECKING:
+    from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+
+#: The stress-event config keys.
+STRESS_EVENTS: tuple[str, ...] = (
+    "leader_brake",
+    "execution_brake",
+    "gap_closing",
+    "aggressive_follower",
+    "cut_in",
+    "cut_in_front",
+    "stalled_vehicle",
+)
+#: Events that script a ``LaneKeepingIDMVehicle`` (its ``acceleration_override``).
+SCRIPTED_EVENTS: tuple[str, ...] = ("leader_brake", "execution_brake", "gap_closing", "aggressive_follower")
+
+
+def active_events(config: Mapping[str, Any], rng: Any) -> dict[str, Any]:
+    """The events of this episode: name -> parameters (see ``stress_mix`` in the module docstring).
+
+    Draws from ``rng`` only when ``stress_mix`` is set.
+    """
+    configured = [name for name in STRESS_EVENTS if config[name] is not None]
+    mix = config["stress_mix"]
+    if mix is None or not configured:
+        return {name: config[name] for name in configured}
+    low, high = (int(v) for v in mix["count_range"])
+    count = int(rng.integers(low, min(high, len(configured)) + 1))
+    chosen = rng.choice(len(configured), size=count, replace=False)
+    return {configured[int(k)]: config[configured[int(k)]] for k in sorted(chosen)}
+
+
+class StressEvents:
+    """The active events of one episode and their state.
+
+    :param env: the env (its time, phase, vehicles and executor are read; traffic is scripted).
+    :param events: the episode's events (:func:`active_events`).
+    """
+
+    def __init__(self, env: LaneChangeBaseEnv, events: Mapping[str, Any]) -> None:
+        self.env = env
+        self.config = dict(events)
+        rng = env.np_random
+        #: name -> mutable state (``state`` one of ``pending``, ``active``, ``done``; times [s]).
+        self.state: dict[str, dict[str, Any]] = {}
+        for name in STRESS_EVENTS:  # a fixed order: the same draws for the same seed
+            cfg = self.config.get(name)
+            if cfg is None:
+                continue
+            entry: dict[str, Any] = {"state": "pending"}
+            if "time_range" in cfg:
+                entry["time"] = float(rng.uniform(*cfg["time_range"]))
+            if "delay_range" in cfg:
+                entry["delay"] = float(rng.uniform(*cfg["delay_range"]))
+            self.state[name] = entry
+        if "stalled_vehicle" in self.state:
+            self.state["stalled_vehicle"]["state"] = "active"
+
+    def __bool__(self) -> bool:
+        return bool(self.state)
+
+    def summary(self) -> dict[str, str]:
+        """name -> state, for ``info["events"]``."""
+        return {name: entry["state"] for name, entry in self.state.items()}
+
+    def process(self) -> None:
+        """Start or stop the behaviours due now (after reset and after each control step)."""
+        env = self.env
+        t = env.time
+        leader = env.leader
+        if "leader_brake" in self.state and isinstance(leader, LaneKeepingIDMVehicle):
+            entry, cfg = self.state["leader_brake"], self.config["leader_brake"]
+            self._brake(entry, cfg, leader, t, due=t >= entry["time"])
+        if "execution_brake" in self.state and isinstance(leader, LaneKeepingIDMVehicle):
+            entry, cfg = self.state["execution_brake"], self.config["execution_brake"]
+            start = env.lane_change_start_step
+            if start is not None and "time" not in entry:
+                entry["time"] = start / float(env.config["policy_frequency"]) + entry["delay"]
+            self._brake(entry, cfg, leader, t, due="time" in entry and t >= entry["time"])
+        if "cut_in" in self.state:
+            entry = self.state["cut_in"]
+            if entry["state"] == "pending" and t >= entry["time"]:
+                env.roles[CUT_IN].target_lane_index = env.target_lane_index
+                entry["state"] = "done"
+        if "cut_in_front" in self.state:
+            self._cut_in_front(t)
+        if "gap_closing" in self.state:
+            entry = self.state["gap_closing"]
+            if entry["state"] == "pending" and env.phase == "executing" and env.gap_rear is not None:
+                vehicle = env.gap_rear
+                if isinstance(vehicle, LaneKeepingIDMVehicle):
+                    vehicle.acceleration_override = float(self.config["gap_closing"]["acceleration"])
+                    entry.update(state="active", vehicle=vehicle)
+            elif entry["state"] == "active" and env.phase not in ("executing", "aborting"):
+                entry["vehicle"].acceleration_override = None
+                entry["state"] = "done"
+        if "aggressive_follower" in self.state:
+            entry = self.state["aggressive_follower"]
+            vehicle = env.gap_rear
+            if (
+                entry["state"] == "pending"
+                and env.phase in ("adjusting", "executing")  # decision 1 given (the start may be at once)
+                and isinstance(vehicle, LaneKeepingIDMVehicle)
+            ):
+                cfg = self.config["aggressive_follower"]
+                vehicle.acceleration_override = float(cfg["acceleration"])
+                vehicle.TIME_WANTED = float(cfg["time_headway"])  # this vehicle only
+                entry.update(state="active", vehicle=vehicle)
+
+    @staticmethod
+    def _brake(entry: dict[str, Any], cfg: Mapping[str, Any], leader: Any, t: float, due: bool) -> None:
+        if entry["state"] == "pending" and due:
+            leader.acceleration_override = -float(cfg["deceleration"])
+            entry["state"] = "active"
+        elif entry["state"] == "active" and (
+            t >= entry["time"] + float(cfg["duration"]) or float(leader.speed) < 1.0
+        ):
+            leader.acceleration_override = None
+            entry["state"] = "done"
+
+    def _cut_in_front(self, t: float) -> None:
+        env = self.env
+        entry = self.state["cut_in_front"]
+        if entry["state"] != "pending" or t < entry["time"]:
+            return
+        if env.phase not in ("following", "adjusting"):
+            return
+        executor = env.executor
+        assert executor is not None
+        low, high = (float(v) for v in self.config["cut_in_front"]["distance_range"])
+        ego_s = executor.ego_state.s
+        candidates = [
+            v
+            for v in executor.tracked
+            if not v.changing
+            and v.lanes == frozenset({executor.target_number})
+            and low <= v.s - ego_s <= high
+            and hasattr(v.vehicle, "target_lane_index")
+        ]
+        if not candidates:
+            return
+        vehicle = min(candidates, key=lambda v: v.s).vehicle
+        vehicle.target_lane_index = env.ego_lane_index
+        env.roles.setdefault("cut_in_front", vehicle)
+        entry.update(state="done", vehicle=vehicle)

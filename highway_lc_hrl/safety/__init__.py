@@ -1,0 +1,40 @@
+"""The safety layer: who can enter the ego's corridor, RSS safe distances, the lane-change
+executor that applies them, and fault attribution of collisions.
+
+- :mod:`~highway_lc_hrl.safety.rss`: RSS closed forms (pure functions).
+- :mod:`~highway_lc_hrl.safety.corridor`: lane claims of every vehicle over a short prediction.
+- :mod:`~highway_lc_hrl.safety.executor`: :class:`LaneChangeExecutor`, phases and rules.
+- :mod:`~highway_lc_hrl.safety.fault`: :func:`classify_collision`.
+"""
+
+from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
+from highway_lc_hrl.safety.executor import (
+    PHASES,
+    ExecutorSettings,
+    GuardParameters,
+    LaneChangeExecutor,
+    Phase,
+)
+from highway_lc_hrl.safety.fault import Collision, classify_collision, contact_kind
+from highway_lc_hrl.safety.rss import (
+    RSSParameters,
+    lateral_safe_distance,
+    longitudinal_safe_distance,
+)
+
+__all__ = [
+    "PHASES",
+    "Collision",
+    "Corridor",
+    "ExecutorSettings",
+    "GuardParameters",
+    "LaneChangeExecutor",
+    "Phase",
+    "RSSParameters",
+    "TrackedVehicle",
+    "classify_collision",
+    "contact_kind",
+    "lateral_safe_distance",
+    "longitudinal_safe_distance",
+    "nearest_in_lane",
+]

@@ -1,0 +1,521 @@
+"""The lane-change executor: phases, start and abort rules, the RSS response and the guard.
+
+One object per episode, on a road and an ego built by anyone (an env, a test with a hand-built
+road). It sees every vehicle that can enter the ego's corridor (:mod:`highway_lc_hrl.safety.corridor`)
+and applies the rules below each control step; the env only feeds it decisions and accelerations
+and reads its state.
+
+Phases (:class:`Phase`): ``following`` (car following in the ego lane), ``adjusting`` (decision
+1: the ego adjusts to the target gap and waits for it to be safe), ``executing`` (the quintic lane
+change runs), ``aborting`` (returning to the lane of origin), ``completed``.
+
+The rules, with O the lane of origin, T the target lane, and "the T-front / T-rear" the nearest
+vehicles ahead of / behind the ego among those *claiming* T (in T, or moving into it):
+
+- **start** (:meth:`LaneChangeExecutor.gap_is_safe`): the paper's eq. (5)-(6) clearance rule
+  towards the T-front, the T-rear and the leader, and, with ``rss`` set, the RSS longitudinal safe
+  distance towards the T-front and the T-rear (:func:`~highway_lc_hrl.safety.rss.longitudinal_safe_distance`);
+- **continue or abort** (:meth:`LaneChangeExecutor.continue_is_safe`,
+  :meth:`LaneChangeExecutor.return_is_safe`): while executing, continuing is unsafe when the
+  clearance to the T-front or T-rear is predicted below ``d_0`` over the remaining manoeuvre (the
+  paper-side abort rule, before the ego's centre crosses into T), or when a vehicle *entering* T
+  violates the RSS longitudinal distance (at any time). An unsafe continuation is aborted only if
+  returning is safe (RSS towards the O-front and O-rear); if neither is safe the ego keeps its
+  manoeuvre and brakes by the proper response;
+- **guard** (:meth:`LaneChangeExecutor.guard_bound`): an upper bound on the commanded
+  acceleration: the IDM law towards the front vehicle of each lane the ego occupies (both O and T
+  while a manoeuvre runs), claimers included, and the RSS proper response ``-b_min`` while the
+  situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
+  both below their safe values) or while neither continuing nor returning is safe.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+from highway_env.road.road import LaneIndex, Road
+
+from highway_lc_hrl.safety import rss
+from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
+from highway_lc_hrl.vehicle.ego import LaneChangeState
+
+
+class Phase(StrEnum):
+    """Lane-change phase of an episode (see the module docstring)."""
+
+    FOLLOWING = "following"
+    ADJUSTING = "adjusting"
+    EXECUTING = "executing"
+    ABORTING = "aborting"
+    COMPLETED = "completed"
+
+
+PHASES: tuple[str, ...] = tuple(p.value for p in Phase)
+
+
+@dataclass(frozen=True, slots=True)
+class GuardParameters:
+    """The IDM bound of the guard (config ``safety_guard``).
+
+    :param time_headway: desired time headway T [s].
+    :param minimum_gap: jam distance s_0, bumper to bumper [m].
+    :param comfort_deceleration: comfortable deceleration b [m/s^2].
+    """
+
+    time_headway: float = 1.0
+    minimum_gap: float = 2.0
+    comfort_deceleration: float = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class ExecutorSettings:
+    """What the executor reads of an env config.
+
+    :param minimum_distance: d_0 of eq. (5) [m].
+    :param lane_change_time_gap: tau_g of the start rule [s].
+    :param abort_unsafe_lane_change: whether unsafe manoeuvres are aborted.
+    :param acceleration_range: (min, max) commanded acceleration [m/s^2].
+    :param perception_distance: vehicles farther than this [m] impose nothing on the start rule.
+    :param guard: the IDM guard, or ``None`` for no longitudinal guard at all (neither the IDM
+        bound nor the RSS proper response; the RSS start and abort rules still apply).
+    :param rss: the RSS parameters, or ``None`` for the paper's rules only.
+    :param prediction_horizon: H of the corridor prediction [s].
+    :param policy_frequency: control steps per second [Hz].
+    :param far_lane_caution: with ``rss``, the start also needs every vehicle of the lane beyond
+        the target lane at the RSS longitudinal distance (it could merge into the target lane at the
+        same time as the ego).
+    """
+
+    minimum_distance: float = 5.0
+    lane_change_time_gap: float = 0.5
+    abort_unsafe_lane_change: bool = True
+    acceleration_range: tuple[float, float] = (-5.0, 5.0)
+    perception_distance: float = 300.0
+    guard: GuardParameters | None = field(default_factory=GuardParameters)
+    rss: rss.RSSParameters | None = field(default_factory=rss.RSSParameters)
+    prediction_horizon: float = 2.0
+    policy_frequency: float = 10.0
+    far_lane_caution: bool = True
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:
+        """The settings of a validated env config."""
+        guard = config["safety_guard"]
+        rss_config = config["rss"]
+        low, high = config["acceleration_range"]
+        return cls(
+            minimum_distance=float(config["minimum_distance"]),
+            lane_change_time_gap=float(config["lane_change_time_gap"]),
+            abort_unsafe_lane_change=bool(config["abort_unsafe_lane_change"]),
+            acceleration_range=(float(low), float(high)),
+            perception_distance=float(config["observation"]["perception_distance"]),
+            guard=None if guard is None else GuardParameters(**{k: float(v) for k, v in guard.items()}),
+            rss=None if rss_config is None else rss.RSSParameters.from_config(rss_config),
+            prediction_horizon=float(config["prediction_horizon"]),
+            policy_frequency=float(config["policy_frequency"]),
+            far_lane_caution=bool(config["far_lane_caution"]),
+        )
+
+
+class LaneChangeExecutor:
+    """Runs one ego's lane change from ``origin`` to ``target`` (see the module docstring).
+
+    Call :meth:`refresh` after every simulation advance (the env does it after each control step),
+    :meth:`apply_decision` with the decision layer's output, :meth:`command` with the acceleration
+    command (it returns the guarded one), then :meth:`update` to move the phase.
+
+    :param road: the road.
+    :param ego: a vehicle with :class:`~highway_lc_hrl.vehicle.ego.PurePursuitEgo`'s manoeuvre API
+        (``start_lane_change``, ``abort_lane_change``, ``lane_change_state``, ``reference``,
+        ``planned_lane_change_duration``, ``min_lane_change_speed``, ``time``).
+    :param origin: the ego's lane of origin.
+    :param target: the target lane.
+    :param settings: the rules' parameters.
+    :param initial_phase: ``following`` or ``adjusting``.
+    """
+
+    def __init__(
+        self,
+        road: Road,
+        ego: Any,
+        origin: LaneIndex,
+        target: LaneIndex,
+        settings: ExecutorSettings | None = None,
+        initial_phase: str = Phase.FOLLOWING,
+    ) -> None:
+        self.road = road
+        self.ego = ego
+        self.settings = settings or ExecutorSettings()
+        self.origin: LaneIndex = (str(origin[0]), str(origin[1]), int(origin[2]))
+        self.target: LaneIndex = (str(target[0]), str(target[1]), int(target[2]))
+        self.corridor = Corridor(road, self.origin, horizon=self.settings.prediction_horizon)
+        origin_number = self.corridor.lane_number(self.origin)
+        target_number = self.corridor.lane_number(self.target)
+        if origin_number is None or target_number is None or origin_number == target_number:
+            raise ValueError(f"origin {origin!r} and target {target!r} must be two side lanes of one road")
+        self.origin_number: int = origin_number
+        self.target_number: int = target_number
+        far = 2 * target_number - origin_number
+        #: The lane beyond the target lane (its cars may merge into the target lane too), if any.
+        self.far_number: int | None = far if 0 <= far < len(self.corridor.lanes) else None
+        phase = Phase(initial_phase)
+        if phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
+            raise ValueError(f"initial_phase must be 'following' or 'adjusting', got {initial_phase!r}")
+        self.phase: Phase = phase
+        self.decision = 1 if phase == Phase.ADJUSTING else 0
+        #: Lane whose front vehicle is "the leader": the lane of origin, the target lane once changed.
+        self.leader_lane: LaneIndex = self.origin
+        self.lane_change_started = False
+        self.lane_change_completed = False
+        #: Whether the lane change completed during the last :meth:`update`.
+        self.completed_now = False
+        self.lane_change_aborts = 0
+        self.abort_reasons: list[str] = []
+        self.guard_active = False
+        self.guard_interventions = 0
+        #: Whether the RSS proper response brakes the ego now, and on how many control steps it did.
+        self.proper_response = False
+        self.proper_responses = 0
+        self.lane_change_start_step: int | None = None
+        self.lane_change_end_step: int | None = None
+        self.time = 0.0
+        #: For each vehicle (by ``id``), the time [s] since which it claims each lane number.
+        self.claims: dict[int, dict[int, float]] = {}
+        self._nominal_duration = float(ego.planned_lane_change_duration(self.target))
+        self.tracked: list[TrackedVehicle] = []
+        self.ego_state: TrackedVehicle
+        self.refresh(0.0)
+
+    # ------------------------------------------------------------------ perception
+    def refresh(self, time: float) -> None:
+        """Track every vehicle again (after the simulation advanced) and update the lane claims.
+
+        :param time: the episode time [s].
+        """
+        self.time = float(time)
+        self.tracked = self.corridor.snapshot(exclude=self.ego)
+        ego = self.corridor.track(self.ego)
+        lanes = set(ego.lanes)
+        if self.phase in (Phase.EXECUTING, Phase.ABORTING):
+            lanes |= {self.origin_number, self.target_number}
+        self.ego_state = TrackedVehicle(
+            ego.vehicle,
+            ego.s,
+            ego.y,
+            ego.v_lon,
+            ego.v_lat,
+            ego.length,
+            ego.width,
+            frozenset(lanes),
+            ego.changing,
+        )
+        for t in (*self.tracked, self.ego_state):
+            previous = self.claims.get(id(t.vehicle), {})
+            self.claims[id(t.vehicle)] = {k: previous.get(k, self.time) for k in t.lanes}
+
+    def neighbours(self, lane: LaneIndex) -> tuple[TrackedVehicle | None, TrackedVehicle | None]:
+        """The nearest claimers of ``lane`` ahead of and behind the ego (front, rear)."""
+        number = self.corridor.lane_number(lane)
+        if number is None:
+            return None, None
+        return nearest_in_lane(self.tracked, number, self.ego_state.s)
+
+    def _perceived(self, t: TrackedVehicle | None) -> TrackedVehicle | None:
+        if t is None or abs(t.s - self.ego_state.s) > self.settings.perception_distance:
+            return None
+        return t
+
+    # ------------------------------------------------------------------ manoeuvre geometry
+    @property
+    def manoeuvre_duration(self) -> float:
+        """t of eq. (5) [s]: the running manoeuvre's duration, else the nominal one (planned from
+        rest at the lane centre at construction)."""
+        reference = getattr(self.ego, "reference", None)
+        if reference is not None:
+            return float(reference.duration)
+        return self._nominal_duration
+
+    def can_plan(self) -> bool:
+        """Whether the ego drives fast enough for its executor to plan a lane change or an abort."""
+        ego = self.ego
+        return float(ego.speed) * math.cos(float(ego.heading)) >= float(ego.min_lane_change_speed)
+
+    def crossed_into_target_lane(self) -> bool:
+        """Whether the ego's centre is within the target lane."""
+        k = self.target_number
+        return abs(self.ego_state.y - self.corridor.centres[k]) <= 0.5 * self.corridor.widths[k]
+
+    def _remaining(self) -> float:
+        reference = getattr(self.ego, "reference", None)
+        if reference is None:
+            return 0.0
+        return max(0.0, float(reference.t_t) - float(self.ego.time))
+
+    # ------------------------------------------------------------------ RSS
+    def _lon(self, rear: TrackedVehicle, front: TrackedVehicle) -> tuple[float, float]:
+        """(gap, RSS safe distance) [m] of a rear-front pair."""
+        gap = rss.longitudinal_gap(rear.s, rear.length, front.s, front.length)
+        assert self.settings.rss is not None
+        return gap, rss.longitudinal_safe_distance(rear.v_lon, front.v_lon, self.settings.rss)
+
+    def lon_safe(self, other: TrackedVehicle) -> bool:
+        """Whether the ego and ``other`` are at least the RSS longitudinal distance apart (True
+        without ``rss``)."""
+        if self.settings.rss is None:
+            return True
+        ego = self.ego_state
+        gap, d = self._lon(ego, other) if other.s >= ego.s else self._lon(other, ego)
+        return gap >= d
+
+    def dangerous(self, other: TrackedVehicle) -> bool:
+        """RSS Definition 8 between the ego and ``other`` (False without ``rss``)."""
+        p = self.settings.rss
+        if p is None:
+            return False
+        ego = self.ego_state
+        if other.s >= ego.s:
+            lon_gap, d_lon = self._lon(ego, other)
+        else:
+            lon_gap, d_lon = self._lon(other, ego)
+        lat_gap = rss.lateral_gap(ego.y, ego.width, other.y, other.width)
+        # car 1 is the one on the negative (left) side; speeds positive from car 1 towards car 2
+        if ego.y <= other.y:
+            d_lat = rss.lateral_safe_distance(ego.v_lat, other.v_lat, p)
+        else:
+            d_lat = rss.lateral_safe_distance(other.v_lat, ego.v_lat, p)
+        return rss.is_dangerous(lon_gap, d_lon, lat_gap, d_lat)
+
+    # ------------------------------------------------------------------ the rules
+    def gap_is_safe(self) -> bool:
+        """The start rule (eq. (5)-(6), plus RSS): whether the target gap admits the lane change now.
+
+        For each pair that shares a lane during the manoeuvre (ego behind the T-front, T-rear
+        behind the ego) the clearance c (bumper to bumper) and its constant-speed prediction over
+        the manoeuvre duration t must both be at least ``d_0 + tau_g v_rear``; towards the leader
+        in the lane being left only ``d_0``, over the first half of t. With ``rss``, the T-front and
+        the T-rear must also be at the RSS longitudinal safe distance. Absent (or unperceived)
+        vehicles impose nothing.
+        """
+        s = self.settings
+        ego = self.ego_state
+        t = self.manoeuvre_duration
+        front, rear = (self._perceived(v) for v in self.neighbours(self.target))
+        leader = self._perceived(self.neighbours(self.leader_lane)[0])
+
+        def clear(c: float, v_rear: float, v_front: float, horizon: float, required: float) -> bool:
+            return min(c, c + (v_front - v_rear) * horizon) >= required
+
+        half = 0.5 * ego.length
+        if front is not None:
+            c = front.s - ego.s - half - 0.5 * front.length
+            if front.s - ego.s <= 0 or not clear(
+                c, ego.v_lon, front.v_lon, t, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
+            ):
+                return False
+            if not self.lon_safe(front):
+                return False
+        if rear is not None:
+            c = ego.s - rear.s - half - 0.5 * rear.length
+            if ego.s - rear.s <= 0 or not clear(
+                c, rear.v_lon, ego.v_lon, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon
+            ):
+                return False
+            if not self.lon_safe(rear):
+                return False
+        if leader is not None:
+            c = leader.s - ego.s - half - 0.5 * leader.length
+            if not clear(c, ego.v_lon, leader.v_lon, t / 2, s.minimum_distance):
+                return False
+        if s.rss is not None and s.far_lane_caution and self.far_number is not None:
+            for other in self.tracked:
+                if self.far_number in other.lanes and not self.lon_safe(other):
+                    return False
+        return True
+
+    def gap_became_unsafe(self) -> bool:
+        """The paper-side abort rule: before the ego's centre crosses into the target lane, the
+        predicted clearance to the T-front or the T-rear over the remaining manoeuvre time drops
+        below ``d_0``."""
+        if self.crossed_into_target_lane():
+            return False  # committed: already in the target lane
+        remaining = self._remaining()
+        ego = self.ego_state
+        d0 = self.settings.minimum_distance
+        front, rear = (self._perceived(v) for v in self.neighbours(self.target))
+        if rear is not None:
+            c = ego.s - rear.s - 0.5 * (ego.length + rear.length)
+            if min(c, c + (ego.v_lon - rear.v_lon) * remaining) < d0:
+                return True
+        if front is not None:
+            c = front.s - ego.s - 0.5 * (ego.length + front.length)
+            if min(c, c + (front.v_lon - ego.v_lon) * remaining) < d0:
+                return True
+        return False
+
+    def intruders(self, lane_number: int) -> list[TrackedVehicle]:
+        """Vehicles moving into lane ``lane_number`` (claiming it while changing lane) that are not
+        at the RSS longitudinal distance from the ego."""
+        return [t for t in self.tracked if t.changing and lane_number in t.lanes and not self.lon_safe(t)]
+
+    def continue_is_safe(self) -> bool:
+        """Whether continuing the running lane change is safe (see the module docstring)."""
+        if self.gap_became_unsafe():
+            return False
+        return not self.intruders(self.target_number)
+
+    def return_is_safe(self) -> bool:
+        """Whether returning to the lane of origin is safe: the nearest claimers of the lane of
+        origin ahead and behind are at the RSS longitudinal distance and none of them is entering
+        the lane within it."""
+        front, rear = self.neighbours(self.origin)
+        for t in (front, rear):
+            if t is not None and not self.lon_safe(t):
+                return False
+        return not self.intruders(self.origin_number)
+
+    # ------------------------------------------------------------------ the control step
+    def apply_decision(self, decision: int) -> None:
+        """Move the phase with the decision layer's output.
+
+        ``following`` -> ``adjusting`` on 1; ``adjusting`` -> ``following`` on 0; ``executing`` ->
+        ``aborting`` on 0 while the ego's centre is still in its lane of origin (the decision layer
+        withdraws the lane change; once across the lane line the manoeuvre is committed). An abort
+        that settles returns to ``adjusting`` if the decision is 1 then, else to ``following``.
+        """
+        self.decision = int(decision)
+        if decision == 1 and self.phase == Phase.FOLLOWING:
+            self.phase = Phase.ADJUSTING
+        elif decision == 0 and self.phase == Phase.ADJUSTING:
+            self.phase = Phase.FOLLOWING
+        elif (
+            decision == 0
+            and self.phase == Phase.EXECUTING
+            and self.can_plan()
+            and not self.crossed_into_target_lane()
+        ):
+            self._abort("withdrawn")
+
+    def guard_bound(self) -> float:
+        """Upper bound [m/s^2] the guard puts on the ego's acceleration command.
+
+        The IDM acceleration with an unbounded desired speed, ``a_max (1 - (s*/s)^2)``,
+        ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the bumper-to-bumper gap, ``dv``
+        the closing speed, ``a_max`` the action box's upper bound) towards the nearest claimer ahead
+        in each lane the ego occupies (both lanes while a manoeuvre runs); with ``rss``, at most the
+        proper response ``-b_min`` while one of them is in a dangerous situation with the ego or
+        while :attr:`proper_response` is set. Never below the action box's lower bound; the box's
+        upper bound when nothing constrains it.
+        """
+        low, high = self.settings.acceleration_range
+        guard = self.settings.guard
+        p = self.settings.rss if guard is not None else None
+        ego = self.ego_state
+        bound = high
+        v = ego.v_lon
+        lanes = set(ego.lanes)
+        if self.phase in (Phase.EXECUTING, Phase.ABORTING):
+            lanes |= {self.origin_number, self.target_number}
+        for lane in sorted(lanes):
+            front, _ = nearest_in_lane(self.tracked, lane, ego.s)
+            if front is None:
+                continue
+            if guard is not None:
+                gap = front.s - ego.s - 0.5 * (ego.length + front.length)
+                closing = v - front.v_lon
+                s_star = guard.minimum_gap + max(
+                    0.0,
+                    v * guard.time_headway
+                    + v * closing / (2.0 * math.sqrt(high * guard.comfort_deceleration)),
+                )
+                a = low if gap <= 0 else high * (1.0 - (s_star / gap) ** 2)
+                bound = min(bound, max(a, low))
+            if p is not None and self.dangerous(front):
+                self.proper_response = True
+        if p is not None and self.proper_response:
+            bound = min(bound, rss.proper_response_acceleration(p, low))
+        return bound
+
+    def command(self, acceleration: float) -> float:
+        """The acceleration to apply for a commanded one [m/s^2]: at most :meth:`guard_bound`.
+
+        Sets :attr:`guard_active` (and counts :attr:`guard_interventions`) when it lowers the command.
+        """
+        self.guard_active = False
+        if self.settings.guard is None:
+            return acceleration
+        bound = self.guard_bound()
+        if acceleration > bound:
+            self.guard_active = True
+            self.guard_interventions += 1
+            return bound
+        return acceleration
+
+    def _abort(self, reason: str, emergency: bool = False) -> None:
+        if emergency:
+            self.ego.abort_lane_change(emergency=True)
+        else:
+            self.ego.abort_lane_change()
+        self.phase = Phase.ABORTING
+        self.lane_change_aborts += 1
+        self.abort_reasons.append(reason)
+
+    def update(self, control_step: int) -> None:
+        """Move the phase after a control step (start, complete, abort, or the proper response).
+
+        :param control_step: the number of control steps done in the episode.
+        """
+        ego = self.ego
+        self.completed_now = False
+        if self.proper_response:
+            self.proper_responses += 1
+        self.proper_response = False
+        if ego.crashed:
+            return
+        state = ego.lane_change_state
+        if self.phase == Phase.ADJUSTING and self.can_plan() and self.gap_is_safe():
+            ego.start_lane_change(self.target)
+            self.phase = Phase.EXECUTING
+            if not self.lane_change_started:
+                self.lane_change_start_step = control_step
+            self.lane_change_started = True
+        elif self.phase == Phase.EXECUTING:
+            if state == LaneChangeState.COMPLETED:
+                self.phase = Phase.COMPLETED
+                self.lane_change_completed = True
+                self.completed_now = True
+                self.lane_change_end_step = control_step
+                self.leader_lane = self.target
+            elif self.settings.abort_unsafe_lane_change:
+                self._respond()
+        elif self.phase == Phase.ABORTING:
+            if state == LaneChangeState.ABORTED:
+                self.phase = Phase.ADJUSTING if self.decision == 1 else Phase.FOLLOWING
+            elif self.settings.rss is not None and not self.return_is_safe():
+                self.proper_response = True
+
+    def _respond(self) -> None:
+        """While executing: abort an unsafe continuation if returning is safe, else brake.
+
+        A vehicle entering the target lane within the RSS distance aborts at any time (reason
+        ``cut-in``); the paper-side rule (:meth:`gap_became_unsafe`) before the lane line (reason
+        ``unsafe gap``). Without ``rss`` the return is not checked.
+        """
+        if self.settings.rss is not None and self.intruders(self.target_number):
+            reason = "cut-in"
+        elif self.gap_became_unsafe():
+            reason = "unsafe gap"
+        else:
+            return
+        if self.can_plan() and (self.settings.rss is None or self.return_is_safe()):
+            self._abort(reason, emergency=reason == "cut-in")
+        else:
+            self.proper_response = True
+
+    # ------------------------------------------------------------------ reporting
+    def claim_times(self, vehicle: Any) -> dict[int, float]:
+        """Lane number -> time [s] since which ``vehicle`` claims that lane (a copy)."""
+        return dict(self.claims.get(id(vehicle), {}))

@@ -1,0 +1,124 @@
+"""Fault attribution of a collision, at the step it happens: a pure function of two tracked states.
+
+The rule (written in ``docs/paper-mapping.md``, "Fault attribution"), in order:
+
+1. **stopped ego**: the ego drove slower than ``stopped_speed`` (0.5 m/s): not at fault
+   (nuPlan's ``STOPPED_EGO_COLLISION``).
+2. **who entered the shared lane last**: the *contact lane* is the lane both vehicles claim
+   (:mod:`~highway_lc_hrl.safety.corridor`: in it, or moving into it); if several, the one nearest
+   to the midpoint of the two centres; if none, the lane nearest to that midpoint. The vehicle
+   whose claim on it is the more recent entered it last and is at fault; a vehicle that does not
+   claim the contact lane counts as entering it now.
+3. **same claim time** (both in the lane all along, or entering at the same control step): the
+   rear vehicle is at fault (it must keep its distance): the ego is not at fault when hit from
+   behind, at fault when it hits a vehicle ahead or side by side.
+4. **time to respond**: rule 2 does not excuse an ego that hits a vehicle ahead more than
+   ``response_window`` (3 s) after that vehicle entered the lane: the ego had time to respond
+   (RSS: a cut-in at a safe distance leaves the rear car responsible).
+
+The kind of contact follows nuPlan's categories: ``front`` (the other is ahead of the ego),
+``rear`` (behind), ``lateral`` (side by side: the footprints overlap more along the lane than
+across it), and ``stopped_ego``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle
+
+#: Speed [m/s] below which the ego counts as stopped.
+STOPPED_SPEED = 0.5
+#: Time [s] after another vehicle entered the ego's lane from which a rear-end is the ego's fault.
+RESPONSE_WINDOW = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class Collision:
+    """One classified collision of the ego.
+
+    :param role: the other vehicle's role (``leader``, ``target_leader``, ``target_follower``,
+        ``cut_in``, ..., or ``other``).
+    :param kind: ``front``, ``rear``, ``lateral`` or ``stopped_ego``.
+    :param at_fault: whether the ego is at fault.
+    :param reason: the rule that decided, in words.
+    :param time: the episode time [s].
+    :param lane: the contact lane's number in the corridor's lanes.
+    """
+
+    role: str
+    kind: str
+    at_fault: bool
+    reason: str
+    time: float
+    lane: int
+
+    def as_dict(self) -> dict[str, object]:
+        """A JSON-ready dict."""
+        return {
+            "role": self.role,
+            "kind": self.kind,
+            "at_fault": self.at_fault,
+            "reason": self.reason,
+            "time": self.time,
+            "lane": self.lane,
+        }
+
+
+def contact_kind(ego: TrackedVehicle, other: TrackedVehicle) -> str:
+    """``front``, ``rear`` or ``lateral``: where ``other`` touches the ego (see the module docstring)."""
+    lon_overlap = 0.5 * (ego.length + other.length) - abs(other.s - ego.s)
+    lat_overlap = 0.5 * (ego.width + other.width) - abs(other.y - ego.y)
+    if lon_overlap > lat_overlap:
+        return "lateral"
+    return "front" if other.s >= ego.s else "rear"
+
+
+def classify_collision(
+    ego: TrackedVehicle,
+    other: TrackedVehicle,
+    ego_claims: Mapping[int, float],
+    other_claims: Mapping[int, float],
+    corridor: Corridor,
+    time: float,
+    role: str = "other",
+    stopped_speed: float = STOPPED_SPEED,
+    response_window: float = RESPONSE_WINDOW,
+) -> Collision:
+    """Classify a collision between the ego and ``other`` (see the module docstring).
+
+    :param ego: the ego's tracked state at the collision.
+    :param other: the other vehicle's tracked state.
+    :param ego_claims: lane number -> time [s] since which the ego claims it.
+    :param other_claims: the same for the other vehicle.
+    :param corridor: the lane frame both states are in.
+    :param time: the episode time [s].
+    :param role: the other vehicle's role.
+    :param stopped_speed: [m/s].
+    :param response_window: [s].
+    """
+    mid = 0.5 * (ego.y + other.y)
+    shared = set(ego_claims) & set(other_claims)
+    if shared:
+        lane = min(shared, key=lambda k: abs(corridor.centres[k] - mid))
+    else:
+        lane = corridor.nearest_lane(mid)
+    kind = contact_kind(ego, other)
+    if abs(ego.v_lon) < stopped_speed:
+        return Collision(role, "stopped_ego", False, "the ego was stopped", time, lane)
+    t_ego = ego_claims.get(lane, time)
+    t_other = other_claims.get(lane, time)
+    if t_other > t_ego:
+        if kind == "front" and time - t_other > response_window:
+            return Collision(
+                role, kind, True, "the ego hit a vehicle that had entered its lane long before", time, lane
+            )
+        return Collision(role, kind, False, "the other vehicle entered the ego's lane last", time, lane)
+    if t_ego > t_other:
+        return Collision(role, kind, True, "the ego entered the other vehicle's lane last", time, lane)
+    if kind == "rear":
+        return Collision(role, kind, False, "the ego was hit from behind in its lane", time, lane)
+    return Collision(
+        role, kind, True, f"the ego hit a vehicle {'ahead' if kind == 'front' else 'beside it'}", time, lane
+    )

@@ -1,0 +1,145 @@
+"""Responsibility-Sensitive Safety (RSS): closed-form safe distances, as pure functions.
+
+After Shalev-Shwartz, Shammah and Shashua, "On a Formal Model of Safe and Scalable Self-driving
+Cars" (2017, arXiv 1708.06374), Definitions 1 (longitudinal), 7 (lateral) and 8-11 (dangerous
+situation, proper response). Numbers in, numbers out: no highway-env, no env. The parameters and
+their defaults are :class:`RSSParameters` (config key ``rss``); ``docs/paper-mapping.md`` has the
+sensitivity check behind the defaults.
+
+Conventions: longitudinal speeds are along the lane [m/s], >= 0 for same-direction traffic.
+Lateral positions and speeds are along one lateral axis that points **from car 1 to car 2**
+(car 1 is the one on the negative side): a positive lateral speed of car 1, or a negative one of
+car 2, closes the lateral distance. Distances are between footprints (bumper to bumper, side to
+side), not between centres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True, slots=True)
+class RSSParameters:
+    """The RSS parameters (config ``rss``; every value > 0 except the margin, >= 0).
+
+    :param response_time: rho [s]: how long a car may keep accelerating before it responds.
+    :param max_acceleration: a_max,accel [m/s^2]: longitudinal acceleration during rho.
+    :param min_braking: a_min,brake [m/s^2]: braking the rear car guarantees after rho (and the
+        deceleration of the ego's proper response).
+    :param max_braking: a_max,brake [m/s^2]: the hardest braking of the front car.
+    :param lateral_fluctuation_margin: mu [m]: lateral margin for lateral fluctuation.
+    :param lateral_max_acceleration: a^lat_max,accel [m/s^2]: lateral acceleration during rho.
+    :param lateral_min_braking: a^lat_min,brake [m/s^2]: lateral braking after rho.
+    """
+
+    response_time: float = 0.5
+    max_acceleration: float = 2.0
+    min_braking: float = 5.0
+    max_braking: float = 5.0
+    lateral_fluctuation_margin: float = 0.2
+    lateral_max_acceleration: float = 0.5
+    lateral_min_braking: float = 1.0
+
+    @classmethod
+    def from_config(cls, values: Mapping[str, Any]) -> RSSParameters:
+        """The parameters of a validated ``rss`` config dict."""
+        return cls(**{k: float(v) for k, v in values.items()})
+
+
+def longitudinal_safe_distance(v_rear: float, v_front: float, p: RSSParameters) -> float:
+    """RSS Definition 1: the smallest safe gap [m] between a rear and a front car, same direction.
+
+    ``[v_r rho + a_acc rho^2 / 2 + (v_r + rho a_acc)^2 / (2 b_min) - v_f^2 / (2 b_max)]_+``: the rear
+    car accelerates at ``a_acc`` for ``rho`` and then brakes at ``b_min``, the front car brakes at
+    ``b_max`` from the start; both stop without contact.
+
+    :param v_rear: longitudinal speed of the rear car [m/s], >= 0.
+    :param v_front: longitudinal speed of the front car [m/s], >= 0.
+    :param p: the RSS parameters.
+    """
+    rho = p.response_time
+    v_r = max(0.0, v_rear)
+    v_f = max(0.0, v_front)
+    v_after = v_r + rho * p.max_acceleration
+    d = (
+        v_r * rho
+        + 0.5 * p.max_acceleration * rho * rho
+        + v_after * v_after / (2.0 * p.min_braking)
+        - v_f * v_f / (2.0 * p.max_braking)
+    )
+    return max(0.0, d)
+
+
+def _lateral_travel(v: float, v_rho: float, p: RSSParameters) -> float:
+    # Signed lateral displacement of a car that moves at v, accelerates (towards the other car) for
+    # rho to v_rho and then brakes its lateral speed to zero at a_lat_min_brake.
+    return 0.5 * (v + v_rho) * p.response_time + v_rho * abs(v_rho) / (2.0 * p.lateral_min_braking)
+
+
+def lateral_safe_distance(v1: float, v2: float, p: RSSParameters) -> float:
+    """RSS Definition 7: the smallest safe lateral distance [m] between car 1 and car 2.
+
+    ``mu + [(v1 + v1r) rho / 2 + v1r |v1r| / (2 b) - ((v2 + v2r) rho / 2 - v2r |v2r| / (2 b))]_+``
+    with ``v1r = v1 + rho a_lat_acc``, ``v2r = v2 - rho a_lat_acc`` and ``b = a_lat_min_brake``: both
+    cars move towards each other at up to ``a_lat_acc`` during rho, then brake laterally to zero.
+    The paper writes ``v1r^2`` and ``v2r^2``; the signed ``v |v|`` (the displacement of the braking
+    phase) is the same when each car closes in, and does not count a car moving away as closing.
+
+    :param v1: lateral speed of car 1 [m/s], positive towards car 2.
+    :param v2: lateral speed of car 2 [m/s], positive away from car 1.
+    :param p: the RSS parameters.
+    """
+    v1_rho = v1 + p.response_time * p.lateral_max_acceleration
+    v2_rho = v2 - p.response_time * p.lateral_max_acceleration
+    closing = _lateral_travel(v1, v1_rho, p) - _lateral_travel(v2, v2_rho, p)
+    return p.lateral_fluctuation_margin + max(0.0, closing)
+
+
+def longitudinal_gap(s_a: float, length_a: float, s_b: float, length_b: float) -> float:
+    """Bumper-to-bumper gap [m] between two cars on one lane axis; negative when they overlap.
+
+    :param s_a: longitudinal centre of car a [m].
+    :param length_a: length of car a [m].
+    :param s_b: longitudinal centre of car b [m].
+    :param length_b: length of car b [m].
+    """
+    return abs(s_b - s_a) - 0.5 * (length_a + length_b)
+
+
+def lateral_gap(y_a: float, width_a: float, y_b: float, width_b: float) -> float:
+    """Side-to-side gap [m] between two cars on one lateral axis; negative when they overlap.
+
+    :param y_a: lateral centre of car a [m].
+    :param width_a: width of car a [m].
+    :param y_b: lateral centre of car b [m].
+    :param width_b: width of car b [m].
+    """
+    return abs(y_b - y_a) - 0.5 * (width_a + width_b)
+
+
+def is_dangerous(lon_gap: float, d_lon: float, lat_gap: float, d_lat: float) -> bool:
+    """RSS Definition 8: a situation is dangerous when both distances are below their safe values.
+
+    :param lon_gap: longitudinal gap [m] (negative when the cars are side by side).
+    :param d_lon: longitudinal safe distance [m].
+    :param lat_gap: lateral gap [m].
+    :param d_lat: lateral safe distance [m].
+    """
+    return lon_gap < d_lon and lat_gap < d_lat
+
+
+def proper_response_acceleration(p: RSSParameters, lowest: float) -> float:
+    """The rear car's longitudinal proper response (Definition 9) [m/s^2]: brake at ``b_min``.
+
+    :param p: the RSS parameters.
+    :param lowest: the lowest acceleration the actuator can command [m/s^2].
+    :raises ValueError: if the actuator cannot brake at ``b_min`` (``lowest > -b_min``).
+    """
+    if lowest > -p.min_braking:
+        raise ValueError(
+            f"rss.min_braking {p.min_braking} m/s^2 exceeds the actuator's braking {-lowest} m/s^2 "
+            "(acceleration_range): the proper response would be unachievable"
+        )
+    return -p.min_braking

@@ -1,0 +1,289 @@
+"""The safety layer on hand-built roads: RSS closed forms worked by hand, the corridor's lane claims,
+the executor's start / abort / proper-response rules, and fault attribution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from highway_env.road.road import Road
+from highway_env.vehicle.behavior import IDMVehicle
+
+from highway_lc_hrl.road import FastRoad, straight_road_network
+from highway_lc_hrl.safety import (
+    Corridor,
+    ExecutorSettings,
+    LaneChangeExecutor,
+    Phase,
+    RSSParameters,
+    TrackedVehicle,
+    classify_collision,
+    lateral_safe_distance,
+    longitudinal_safe_distance,
+)
+from highway_lc_hrl.safety.rss import is_dangerous, proper_response_acceleration
+from highway_lc_hrl.vehicle.ego import PurePursuitEgo
+from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+
+P = RSSParameters(
+    response_time=0.5,
+    max_acceleration=2.0,
+    min_braking=4.0,
+    max_braking=5.0,  # not the defaults (5, 5): hand-worked values with b_min != b_max
+    lateral_fluctuation_margin=0.2,
+    lateral_max_acceleration=0.5,
+    lateral_min_braking=1.0,
+)
+W = 3.75
+
+
+def lane(k: int) -> tuple[str, str, int]:
+    return ("0", "1", k)
+
+
+# ---------------------------------------------------------------------------------- RSS, by hand
+def test_longitudinal_safe_distance_worked_by_hand() -> None:
+    # 30 * 0.5 + 2 * 0.25 / 2 + 31^2 / 8 - 20^2 / 10 = 15 + 0.25 + 120.125 - 40
+    assert longitudinal_safe_distance(30.0, 20.0, P) == pytest.approx(95.375)
+    # a faster front car: 5 + 0.25 + 121 / 8 - 900 / 10 < 0, clipped to 0
+    assert longitudinal_safe_distance(10.0, 30.0, P) == 0.0
+    # equal braking, equal speeds: only the response time's travel and acceleration count
+    equal = RSSParameters(min_braking=5.0, max_braking=5.0)
+    assert longitudinal_safe_distance(20.0, 20.0, equal) == pytest.approx(10 + 0.25 + 21**2 / 10 - 40)
+
+
+def test_lateral_safe_distance_worked_by_hand() -> None:
+    # v1 = 1 towards car 2, v2 = -0.5 towards car 1: v1r = 1.25, v2r = -0.75
+    # 0.2 + [(1 + 1.25) / 2 * 0.5 + 1.25^2 / 2 - ((-0.5 - 0.75) / 2 * 0.5 - 0.75^2 / 2)]
+    assert lateral_safe_distance(1.0, -0.5, P) == pytest.approx(0.2 + 0.5625 + 0.78125 + 0.3125 + 0.28125)
+    # both lane keeping: only the response time's lateral acceleration counts
+    assert lateral_safe_distance(0.0, 0.0, P) == pytest.approx(0.2 + 2 * (0.0625 + 0.03125))
+    # two cars moving apart fast need no more than the margin
+    assert lateral_safe_distance(-3.0, 3.0, P) == pytest.approx(0.2)
+
+
+def test_dangerous_needs_both_distances_below_safe() -> None:
+    assert is_dangerous(10.0, 20.0, 0.1, 0.4)
+    assert not is_dangerous(25.0, 20.0, 0.1, 0.4)
+    assert not is_dangerous(10.0, 20.0, 1.0, 0.4)
+    assert proper_response_acceleration(P, -5.0) == -4.0
+    with pytest.raises(ValueError, match="min_braking"):
+        proper_response_acceleration(P, -3.0)
+
+
+# ---------------------------------------------------------------------------------- hand-built road
+def _road(lanes: int = 3, fast: bool = True) -> Road:
+    network = straight_road_network(
+        lanes_count=lanes, lane_width=W, length=2000.0, speed_limit=40.0, x_start=-500.0
+    )
+    return (FastRoad if fast else Road)(network=network, np_random=np.random.default_rng(0))
+
+
+def _ego(road: Road, k: int, x: float = 0.0, speed: float = 25.0) -> PurePursuitEgo:
+    ego = PurePursuitEgo(road, [x, k * W], speed=speed, target_lane_index=lane(k))
+    road.vehicles.append(ego)
+    return ego
+
+
+def _car(road: Road, k: int, x: float, speed: float = 25.0, cls: type = LaneKeepingIDMVehicle) -> IDMVehicle:
+    car = cls(
+        road, [x, k * W], speed=speed, target_lane_index=lane(k), target_speed=speed, enable_lane_change=False
+    )
+    road.vehicles.append(car)
+    return car
+
+
+def _executor(
+    road: Road, ego: PurePursuitEgo, origin: int = 2, target: int = 1, **kw: object
+) -> LaneChangeExecutor:
+    settings = ExecutorSettings(**kw)  # type: ignore[arg-type]
+    return LaneChangeExecutor(road, ego, lane(origin), lane(target), settings, initial_phase="adjusting")
+
+
+def _step(road: Road, executor: LaneChangeExecutor, step: int, acceleration: float = 0.0) -> None:
+    executor.ego.act({"acceleration": executor.command(acceleration)})
+    road.act()
+    road.step(0.1)
+    executor.refresh(step * 0.1)
+    executor.update(step)
+
+
+def test_corridor_claims_follow_the_lateral_motion() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    keeper = _car(road, 1, 30.0)
+    changer = _car(road, 0, 5.0)
+    changer.target_lane_index = lane(1)
+    corridor = Corridor(road, lane(2))
+    assert corridor.centres == pytest.approx((-2 * W, -W, 0.0))  # lanes 0, 1, 2 in the frame of lane 2
+    claims = {id(t.vehicle): t for t in corridor.snapshot(exclude=ego)}
+    # lane numbers are positions in corridor.lanes: 0 is lane 0, 1 lane 1, 2 lane 2
+    assert corridor.lanes == (lane(0), lane(1), lane(2))
+    assert claims[id(keeper)].lanes == frozenset({1}) and not claims[id(keeper)].changing
+    # a car told to change lane claims its target lane from the moment it starts
+    assert claims[id(changer)].lanes == frozenset({0, 1}) and claims[id(changer)].changing
+    # a lateral speed towards the next lane claims it too, over the horizon
+    drifting = _car(road, 0, 60.0)
+    drifting.heading = 0.05  # 1.25 m/s to the right: 2.5 m over the 2 s horizon
+    assert Corridor(road, lane(2)).track(drifting).lanes == frozenset({0, 1})
+
+
+def test_a_car_moving_into_the_target_lane_beside_the_ego_stops_the_start() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    beside = _car(road, 0, 3.0)
+    executor = _executor(road, ego, far_lane_caution=False)
+    assert executor.gap_is_safe()  # two lanes away and keeping its lane: no constraint
+    beside.target_lane_index = lane(1)  # now it moves into the target lane
+    executor.refresh(0.0)
+    assert not executor.gap_is_safe()
+    _step(road, executor, 1)
+    assert executor.phase == Phase.ADJUSTING
+
+
+def test_far_lane_caution_waits_for_a_car_beside_two_lanes_over() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    beside = _car(road, 0, 3.0)
+    assert not _executor(road, ego).gap_is_safe()  # it could merge into the target lane with the ego
+    beside.position[0] = 80.0  # far ahead: at the RSS distance, no constraint
+    assert _executor(road, ego).gap_is_safe()
+
+
+def test_a_car_moving_into_the_target_lane_during_the_manoeuvre_triggers_a_safe_abort() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    beside = _car(road, 0, 3.0)
+    executor = _executor(road, ego, far_lane_caution=False)
+    _step(road, executor, 1)
+    assert executor.phase == Phase.EXECUTING
+    for step in range(2, 6):
+        _step(road, executor, step)
+    assert executor.phase == Phase.EXECUTING
+    beside.target_lane_index = lane(1)  # the cut-in starts while the ego executes
+    phases = []
+    for step in range(6, 80):
+        _step(road, executor, step)
+        phases.append(executor.phase)
+        assert not ego.crashed and not beside.crashed
+    assert executor.abort_reasons == ["cut-in"] and phases[0] == Phase.ABORTING
+    # settled back in its lane, then (the decision is still 1) adjusting to the new gap
+    assert Phase.ADJUSTING in phases[phases.index(Phase.ABORTING) :]
+    assert executor.lane_change_aborts == 1
+
+
+def test_when_returning_is_unsafe_too_the_ego_brakes_by_the_proper_response() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    beside = _car(road, 0, 3.0)
+    executor = _executor(road, ego, far_lane_caution=False)
+    _step(road, executor, 1)
+    assert executor.phase == Phase.EXECUTING
+    # a car entering the lane of origin right ahead of the ego makes the return unsafe too
+    merging = _car(road, 1, 20.0, speed=25.0)  # 15 m bumper gap: RSS (17.85 m) violated
+    beside.target_lane_index = lane(1)
+    merging.target_lane_index = lane(2)
+    executor.refresh(0.1)
+    assert not executor.continue_is_safe() and not executor.return_is_safe()
+    executor.update(2)
+    assert executor.phase == Phase.EXECUTING and executor.proper_response
+    assert executor.command(2.0) == pytest.approx(-5.0)  # -b_min (and the IDM bound's floor)
+    assert executor.guard_active
+
+
+def test_without_rss_the_executor_ignores_cars_entering_the_corridor_the_paper_way() -> None:
+    road = _road()
+    ego = _ego(road, 2)
+    beside = _car(road, 0, 3.0)
+    beside.target_lane_index = lane(1)
+    executor = _executor(road, ego, rss=None)
+    # the corridor still sees it in the target lane: the eq. (5) clearance rule refuses the start
+    assert not executor.gap_is_safe()
+
+
+def test_guard_sees_a_car_cutting_in_ahead_before_it_is_in_the_lane() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=30.0)
+    ahead = _car(road, 1, 15.0, speed=25.0)
+    executor = _executor(road, ego)
+    executor.phase = Phase.FOLLOWING
+    assert executor.guard_bound() == pytest.approx(5.0)  # nobody ahead in the ego's lane
+    ahead.target_lane_index = lane(2)
+    executor.refresh(0.0)
+    assert executor.guard_bound() == pytest.approx(-5.0)  # IDM bound at the box's floor, RSS dangerous
+
+
+def test_corridor_is_the_same_on_stock_road() -> None:
+    for fast in (True, False):
+        road = _road(fast=fast)
+        ego = _ego(road, 2)
+        front = _car(road, 1, 30.0)
+        rear = _car(road, 1, -20.0)
+        executor = _executor(road, ego)
+        f, r = executor.neighbours(lane(1))
+        assert f is not None and r is not None and f.vehicle is front and r.vehicle is rear
+        assert road.neighbour_vehicles(ego, lane(1)) == (front, rear)
+
+
+# ---------------------------------------------------------------------------------- fault
+def _state(vehicle: object, s: float, y: float, v: float, lanes: set[int]) -> TrackedVehicle:
+    return TrackedVehicle(vehicle, s, y, v, 0.0, 5.0, 2.0, frozenset(lanes), False)
+
+
+def test_a_rear_end_of_a_stopped_ego_is_not_at_fault() -> None:
+    corridor = Corridor(_road(), lane(2))
+    ego, other = object(), object()
+    collision = classify_collision(
+        _state(ego, 0.0, 0.0, 0.0, {2}),
+        _state(other, -4.9, 0.0, 15.0, {2}),
+        {2: 0.0},
+        {2: 0.0},
+        corridor,
+        12.0,
+    )
+    assert not collision.at_fault and collision.kind == "stopped_ego"
+
+
+def test_fault_rules_by_hand() -> None:
+    corridor = Corridor(_road(), lane(2))
+    e, o = object(), object()
+    ego_keeping = _state(e, 0.0, 0.0, 20.0, {2})  # y in the frame of lane 2 (lane 1 at -W)
+    # rear-ended while keeping its lane (both in the lane from the start): not at fault
+    c = classify_collision(ego_keeping, _state(o, -4.9, 0.0, 25.0, {2}), {2: 0.0}, {2: 0.0}, corridor, 5.0)
+    assert (c.kind, c.at_fault) == ("rear", False)
+    # hits the vehicle ahead, both in the lane from the start: at fault
+    c = classify_collision(ego_keeping, _state(o, 4.9, 0.0, 15.0, {2}), {2: 0.0}, {2: 0.0}, corridor, 5.0)
+    assert (c.kind, c.at_fault) == ("front", True)
+    # a car that entered the ego's lane at 4.5 s hits it at 5 s: not at fault
+    c = classify_collision(
+        ego_keeping, _state(o, 1.0, -1.9, 20.0, {1, 2}), {2: 0.0}, {1: 0.0, 2: 4.5}, corridor, 5.0
+    )
+    assert (c.kind, c.at_fault) == ("lateral", False)
+    # the ego moved into the lane of a car already there: at fault
+    ego_changing = _state(e, 0.0, -0.6 * W, 20.0, {1, 2})
+    c = classify_collision(
+        ego_changing, _state(o, 2.0, -W, 20.0, {1}), {2: 0.0, 1: 3.0}, {1: 0.0}, corridor, 5.0
+    )
+    assert (c.lane, c.at_fault) == (1, True)
+    # ... the ego rear-ends a car that cut in 4 s ago: it had time to respond, at fault
+    c = classify_collision(ego_keeping, _state(o, 4.9, 0.0, 15.0, {2}), {2: 0.0}, {2: 1.0}, corridor, 5.0)
+    assert c.at_fault and math.isclose(c.time, 5.0)
+
+
+def test_env_attributes_a_rear_end_of_the_leader_to_the_ego() -> None:
+    from highway_lc_hrl.envs import CarFollowingEnv
+
+    config = {
+        "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0},
+        "vehicles_count": 3,
+        "safety_guard": None,
+    }
+    env = CarFollowingEnv(config=config)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, _, terminated, _, info = env.step(np.array([5.0], dtype=np.float32))
+        if terminated:
+            break
+    assert info["crashed"] and info["at_fault_collision"]
+    assert info["collision"]["role"] == "leader" and info["collision"]["kind"] == "front"
