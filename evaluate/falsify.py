@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from evaluate.agents import AGENTS, EvalAgent, ModelNotFoundError, build_agent
-from evaluate.core import ResetPolicyOnReset, record_videos
+from evaluate.core import ResetPolicyOnReset, record_videos, source_fingerprint
 from highway_lc_hrl.envs.events import STRESS_EVENTS
 from highway_lc_hrl.envs.scenario import feasible_distance
 from highway_lc_hrl.envs.scenarios import SCENARIOS
@@ -280,6 +280,7 @@ def falsify(
         "batches": batches,
         "videos": videos,
         "seconds": round(time.perf_counter() - started, 1),
+        "source": source_fingerprint(),
     }
     (out / "falsification.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

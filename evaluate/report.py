@@ -80,6 +80,11 @@ SCENARIO_NOTES = {
 README_START = "<!-- results-headline:start -->"
 README_END = "<!-- results-headline:end -->"
 MODEL_AGENTS = ("hrl", "hrl-now", "td3", "flat-dqn")
+#: Falsification runs of the report: the same budget for each (agent, scenario).
+FALSIFY_AGENTS = ("hrl", "gap-acceptance", "idm-mobil")
+FALSIFY_SCENARIOS = ("cut-in", "mixed")
+#: Stress scenarios of the safety targets (every scenario but nominal and sensor-noise).
+STRESS_SCENARIOS = tuple(s for s in SCENARIO_ORDER if s not in ("nominal", "sensor-noise"))
 
 
 # ============================================================================ running the cells
@@ -113,6 +118,142 @@ def _run_cell(
     torch.set_num_threads(1)
     agent = build_agent(agent_name, model)
     return evaluate(agent, scenario, episodes, out=Path(out), seed=seed, command=command)
+
+
+def _run_falsification(
+    agent_name: str, model: str | None, scenario: str, budget: int, out: str
+) -> dict[str, Any]:
+    """One falsification run in a worker process (``python -m evaluate.falsify`` with its defaults)."""
+    from evaluate.falsify import FALSIFY_SEED, falsify
+
+    agent = build_agent(agent_name, model)
+    return falsify(agent, scenario, budget, FALSIFY_SEED, Path(out), progress=False)
+
+
+def falsification_results(
+    runs: Sequence[tuple[str, str]],
+    models: Mapping[str, str | None],
+    budget: int,
+    cache: Path,
+    workers: int,
+    force: bool,
+) -> dict[tuple[str, str], dict[str, Any]]:
+    """The falsification summary of every (agent, scenario), from the cache when it was made by the
+    same code with the same budget, else computed (over ``workers`` processes)."""
+    from evaluate.falsify import FALSIFY_SEED
+
+    fingerprint = source_fingerprint()
+    results: dict[tuple[str, str], dict[str, Any]] = {}
+    todo = []
+    for agent, scenario in runs:
+        path = cache / f"{agent}-{scenario}" / "falsification.json"
+        if not force and path.exists():
+            data = json.loads(path.read_text())
+            if (data.get("budget"), data.get("seed"), data.get("source")) == (
+                budget,
+                FALSIFY_SEED,
+                fingerprint,
+            ):
+                results[(agent, scenario)] = data
+                continue
+        todo.append((agent, models.get(agent), scenario, budget, str(cache / f"{agent}-{scenario}")))
+    if todo:
+        print(f"falsification: {len(todo)} run(s) of {budget} evaluations", file=sys.stderr)
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context) as pool:
+            futures = {pool.submit(_run_falsification, *job): job for job in todo}
+            for future in as_completed(futures):
+                job = futures[future]
+                results[(job[0], job[2])] = future.result()
+                print(f"falsified {job[0]}/{job[2]}", file=sys.stderr)
+    return results
+
+
+def falsification_table(falsified: Mapping[tuple[str, str], Mapping[str, Any]]) -> str:
+    """Markdown table of the falsification runs."""
+    lines = [
+        "| agent | scenario | evaluations | collisions found | at-fault collisions found | cases replayed |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (agent, scenario), d in falsified.items():
+        n = int(d["evaluations"])
+        lines.append(
+            f"| `{agent}` | `{scenario}` | {n} | {d['collisions']} ({100 * d['collisions'] / n:.1f} %) | "
+            f"{d['at_fault_collisions']} ({100 * d['at_fault_collisions'] / n:.1f} %) | "
+            f"{d['cases_reproduced']} of {len(d['cases'])} |"
+        )
+    return "\n".join(lines)
+
+
+def safety_targets(
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+    falsified: Mapping[tuple[str, str], Mapping[str, Any]],
+) -> list[str]:
+    """The safety targets of the safety-layer issue, each checked against the results (markdown lines)."""
+
+    def est(agent: str, scenario: str, metric: str) -> float | None:
+        data = results.get((agent, scenario))
+        if data is None or metric not in data["summary"]["metrics"]:
+            return None
+        value = data["summary"]["metrics"][metric]["estimate"]
+        return None if value is None else float(value)
+
+    lines = []
+
+    def check(ok: bool | None, text: str) -> None:
+        mark = "n/a" if ok is None else ("met" if ok else "**not met**")
+        lines.append(f"- {mark}: {text}")
+
+    for scenario in STRESS_SCENARIOS:
+        hrl = est("hrl", scenario, "collision_rate")
+        mobil = est("idm-mobil", scenario, "collision_rate")
+        if hrl is None:
+            continue
+        check(hrl <= 0.01, f"`hrl` collisions <= 1 % on `{scenario}`: {100 * hrl:.1f} %")
+        if mobil is not None:
+            check(
+                hrl <= mobil,
+                f"`hrl` collisions <= `idm-mobil`'s on `{scenario}`: {100 * hrl:.1f} % vs "
+                f"{100 * mobil:.1f} %",
+            )
+    at_fault = []
+    for s in SCENARIO_ORDER:
+        rate = est("hrl", s, "at_fault_collision_rate")
+        if rate is not None:
+            at_fault.append(
+                (
+                    s,
+                    round(
+                        rate * int(results[("hrl", s)]["summary"]["metrics"]["at_fault_collision_rate"]["n"])
+                    ),
+                )
+            )
+    if at_fault:
+        total = sum(n for _, n in at_fault)
+        where = ", ".join(f"{n} on `{s}`" for s, n in at_fault if n) or "none"
+        check(total == 0, f"0 at-fault collisions of `hrl` over all scenarios together: {total} ({where})")
+    success = est("hrl", "nominal", "lane_change_success_rate")
+    if success is not None:
+        check(success >= 0.97, f"`hrl` nominal success >= 97 %: {100 * success:.1f} %")
+        coll = est("hrl", "nominal", "collision_rate") or 0.0
+        check(coll == 0.0, f"`hrl` nominal collisions 0: {100 * coll:.1f} %")
+        lat = est("hrl", "nominal", "peak_lateral_acceleration")
+        if lat is not None:
+            check(lat <= 1.2, f"`hrl` nominal peak lateral acceleration mean <= 1.2 m/s^2: {lat:.2f} m/s^2")
+    for (agent, scenario), d in falsified.items():
+        if agent != "hrl":
+            continue
+        rate = d["at_fault_collisions"] / d["evaluations"]
+        check(
+            rate <= 0.01,
+            f"falsification of `hrl` on `{scenario}`: at-fault collisions found <= 1 %: {100 * rate:.1f} %",
+        )
+        check(
+            d["cases_reproduced"] == len(d["cases"]),
+            f"every written case of `hrl` on `{scenario}` reproduces: {d['cases_reproduced']} of "
+            f"{len(d['cases'])}",
+        )
+    return lines
 
 
 def _expected(agent: EvalAgent, scenario: str, episodes: int, seed: int) -> dict[str, Any]:
@@ -328,7 +469,8 @@ def write_document(
         "",
         "## Setup",
         "",
-        f"- Episodes per cell: {run['episodes']} ({run['hrl_nominal_episodes']} for `hrl` on `nominal`); "
+        f"- Episodes per cell: {run['episodes']} ({run['hrl_nominal_episodes']} for `hrl` on `nominal`, "
+        f"{run.get('hrl_stress_episodes', run['episodes'])} on every other scenario); "
         f"cells with {', '.join(map(str, counts))} episodes.",
         f"- Seeds: episode i of every cell is reset with seed {seed} + i, so every agent meets the same "
         "initial scenes in every scenario (paired comparison). Training seeds are `1000 s + i` "
@@ -390,6 +532,30 @@ def write_document(
         ("Episodes with a minimum TTC below 1.5 s [%]", "ttc_below_threshold_rate", "rate_only"),
     ):
         out += [f"### {title}", "", matrix_table(results, agents, scenarios, metric, kind)]
+    falsified = run.get("falsification") or {}
+    out += ["## Safety targets", ""]
+    out += [
+        "The targets of the safety layer (`hrl` on held-out seeds; each line checked from the tables "
+        "of this document):",
+        "",
+        *safety_targets(results, {tuple(k.split("/")): v for k, v in falsified.items()}),  # type: ignore[misc]
+        "",
+    ]
+    if falsified:
+        budget = next(iter(falsified.values()))["budget"]
+        out += [
+            "## Falsification",
+            "",
+            f"`python -m evaluate.falsify --agent A --scenario S --budget {budget}` for each row (the same "
+            "budget for every agent): a cross-entropy search over the scenario's parameters (initial speeds, "
+            "gap length and offset, each stress event's time and magnitude) towards collisions, at-fault "
+            "ones first, then a low time to collision. Every collision found is written as a replayable "
+            "case (agent, scenario, env config, seed) and replayed at the end. Runs under "
+            f"`{run.get('falsify_cache', 'runs/falsify')}/<agent>-<scenario>/`.",
+            "",
+            falsification_table({tuple(k.split("/")): v for k, v in falsified.items()}),  # type: ignore[misc]
+            "",
+        ]
     out += ["## Each scenario", ""]
     for scenario in scenarios:
         cells = {a: results[(a, scenario)] for a in agents if (a, scenario) in results}
@@ -446,6 +612,9 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--episodes", type=int, default=200, help="episodes per cell (default 200)")
     p.add_argument("--hrl-nominal-episodes", type=int, default=500, help="episodes of hrl on nominal (500)")
+    p.add_argument(
+        "--hrl-stress-episodes", type=int, default=500, help="episodes of hrl on every other scenario (500)"
+    )
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first seed (default {EVAL_SEED})")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--agents", nargs="+", default=list(AGENTS), choices=AGENTS)
@@ -455,6 +624,20 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--figures", default="docs/figures", help="figure directory (default docs/figures)")
     p.add_argument("--readme", default="README.md", help="README whose headline markers are updated")
     p.add_argument("--force", action="store_true", help="recompute every cell")
+    p.add_argument(
+        "--falsify-budget", type=int, default=2000, help="evaluations per falsification run (default 2000)"
+    )
+    p.add_argument(
+        "--falsify-agents",
+        nargs="*",
+        default=list(FALSIFY_AGENTS),
+        choices=AGENTS,
+        help="none: no falsification",
+    )
+    p.add_argument("--falsify-scenarios", nargs="+", default=list(FALSIFY_SCENARIOS), choices=SCENARIO_ORDER)
+    p.add_argument(
+        "--falsify-cache", default="runs/falsify", help="falsification runs (default runs/falsify)"
+    )
     p.add_argument("--skip-figures", action="store_true", help="do not make the figures")
     p.add_argument("--hrl-bundle", default=None, help="hrl bundle (default the shipped hrl-v0)")
     p.add_argument("--td3-bundle", default=None, help="td3 bundle (default the shipped td3-v0)")
@@ -496,7 +679,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     """Run the report; returns (agent, scenario) -> metrics.json content."""
     p = parser()
     args = p.parse_args(argv)
-    for name in ("episodes", "hrl_nominal_episodes", "workers"):
+    for name in ("episodes", "hrl_nominal_episodes", "hrl_stress_episodes", "workers"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     start = time.perf_counter()
@@ -523,7 +706,9 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     todo: list[tuple[str, str, int]] = []
     for agent in agents:
         for scenario in scenarios:
-            episodes = args.hrl_nominal_episodes if (agent, scenario) == ("hrl", "nominal") else args.episodes
+            episodes = args.episodes
+            if agent == "hrl":
+                episodes = args.hrl_nominal_episodes if scenario == "nominal" else args.hrl_stress_episodes
             expected = _expected(built[agent], scenario, episodes, args.seed)
             cached = None if args.force else _cached(_cell_dir(cache, agent, scenario), expected)
             if cached is not None:
@@ -601,7 +786,13 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
                     "for them."
                 )
 
-    # 5. The document.
+    # 5. Falsification (cached like the cells).
+    falsify_runs = [(a, s) for s in args.falsify_scenarios for a in args.falsify_agents]
+    falsified = falsification_results(
+        falsify_runs, models, args.falsify_budget, Path(args.falsify_cache), args.workers, args.force
+    )
+
+    # 6. The document.
     run = {
         "command": command,
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
@@ -612,7 +803,10 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
         "cache": args.cache,
         "episodes": args.episodes,
         "hrl_nominal_episodes": args.hrl_nominal_episodes,
+        "hrl_stress_episodes": args.hrl_stress_episodes,
         "notes": notes,
+        "falsification": {f"{a}/{s}": falsified[(a, s)] for a, s in falsify_runs},
+        "falsify_cache": args.falsify_cache,
         "training_differences": {a: built[a].training_differences() for a in agents},
     }
     doc = Path(args.doc)

@@ -415,6 +415,8 @@ def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None
     args += ["--episodes", "2", "--hrl-nominal-episodes", "3", "--workers", "1", "--skip-figures"]
     args += ["--cache", str(tmp_path / "cache"), "--doc", str(tmp_path / "results.md")]
     args += ["--readme", str(readme)]
+    args += ["--falsify-agents", "gap-acceptance", "--falsify-scenarios", "cut-in", "--falsify-budget", "4"]
+    args += ["--falsify-cache", str(tmp_path / "falsify")]
     results = report.main(args)
     assert sorted(results) == [
         ("gap-acceptance", "gap-closing"),
@@ -426,13 +428,22 @@ def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None
     for needle in ("## Headline: the nominal scenario", "`gap-acceptance`", "`idm-mobil`", "`gap-closing`"):
         assert needle in text
     assert "seed 1000000 + i" in text and "python -m evaluate.report" in text
+    assert (
+        "## Safety targets" in text
+        and "## Falsification" in text
+        and "| `gap-acceptance` | `cut-in` | 4 |" in text
+    )
+    falsified = tmp_path / "falsify" / "gap-acceptance-cut-in" / "falsification.json"
+    assert json.loads(falsified.read_text())["evaluations"] == 4
     assert (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").is_file()
     updated = readme.read_text()
     assert "old" not in updated and "| `idm-mobil` | 2 |" in updated and updated.endswith("rest\n")
     # Second run: every cell comes from the cache (same files, untouched).
     stamp = (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").stat().st_mtime_ns
+    falsified_stamp = falsified.stat().st_mtime_ns
     report.main(args)
     assert (tmp_path / "cache" / "idm-mobil" / "nominal" / "metrics.json").stat().st_mtime_ns == stamp
+    assert falsified.stat().st_mtime_ns == falsified_stamp
 
 
 def test_report_formatting_helpers() -> None:
