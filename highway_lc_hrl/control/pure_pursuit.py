@@ -35,7 +35,22 @@ def pure_pursuit_steering(alpha: float, lookahead: float, wheelbase: float) -> f
         raise ValueError(f"inputs must be finite, got {alpha!r}, {lookahead!r}, {wheelbase!r}")
     if lookahead <= 0.0 or wheelbase <= 0.0:
         raise ValueError(f"lookahead and wheelbase must be > 0, got {lookahead!r}, {wheelbase!r}")
-    return math.atan(2.0 * wheelbase * math.sin(alpha) / lookahead)
+    return pure_pursuit_steering_sin(math.sin(alpha), lookahead, wheelbase)
+
+
+def pure_pursuit_steering_sin(sin_alpha: float, lookahead: float, wheelbase: float) -> float:
+    """Eq. (18) from ``sin(alpha)``: ``delta = atan(2 L sin(alpha) / l_d)``, unchecked.
+
+    The form the ego calls every frame: it has ``sin(alpha)`` from a cross product (no angle to
+    take the sine of) and a chord that is > 0 by construction. :func:`pure_pursuit_steering` is the
+    checked form from ``alpha``.
+
+    :param sin_alpha: sine of the angle from the heading to the chord [-], in ``[-1, 1]``.
+    :param lookahead: chord length ``l_d`` [m], > 0.
+    :param wheelbase: wheelbase ``L`` [m], > 0.
+    :return: steering angle ``delta`` [rad].
+    """
+    return math.atan(2.0 * wheelbase * sin_alpha / lookahead)
 
 
 def pursuit_radius(alpha: float, lookahead: float) -> float:

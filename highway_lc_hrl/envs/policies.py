@@ -16,10 +16,10 @@ their command at the action bounds (a physical actuator limit, documented here, 
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 from highway_lc_hrl.envs.rewards import desired_following_distance
+from highway_lc_hrl.vehicle.laws import idm_acceleration, idm_desired_gap
 
 if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
@@ -28,37 +28,6 @@ if TYPE_CHECKING:
 IDM_MAX_ACCELERATION = 2.0  # [m/s^2]
 IDM_COMFORT_DECELERATION = 3.0  # [m/s^2]
 IDM_DELTA = 4.0
-
-
-def idm_acceleration(
-    v: float,
-    gap: float | None,
-    closing_speed: float,
-    desired_speed: float,
-    desired_gap_at_rest_and_speed: float,
-    max_acceleration: float = IDM_MAX_ACCELERATION,
-    comfort_deceleration: float = IDM_COMFORT_DECELERATION,
-    delta: float = IDM_DELTA,
-) -> float:
-    """The Intelligent Driver Model (Treiber et al., 2000) [m/s^2].
-
-    :param v: own speed [m/s].
-    :param gap: bumper-to-bumper distance to the leader [m], ``None`` for a free road.
-    :param closing_speed: ``v - v_leader`` [m/s].
-    :param desired_speed: v_0 [m/s], > 0.
-    :param desired_gap_at_rest_and_speed: ``s_0 + v T`` [m], the equilibrium gap at speed ``v``.
-    :param max_acceleration: a [m/s^2].
-    :param comfort_deceleration: b [m/s^2].
-    :param delta: acceleration exponent.
-    """
-    free = 1.0 - (max(v, 0.0) / desired_speed) ** delta
-    if gap is None:
-        return max_acceleration * free
-    s_star = desired_gap_at_rest_and_speed + v * closing_speed / (
-        2.0 * math.sqrt(max_acceleration * comfort_deceleration)
-    )
-    s_star = max(s_star, 0.0)
-    return max_acceleration * (free - (s_star / max(gap, 0.1)) ** 2)
 
 
 class _EnvPolicy:
@@ -79,8 +48,14 @@ class _EnvPolicy:
         )
         desired_speed = float(c["speed_limit"] or 40.0)
         perception = float(c["observation"]["perception_distance"])
-        gap = None if f["dx_leader"] >= perception else f["dx_leader"] - length
-        return idm_acceleration(v, gap, -f["dv_leader"], desired_speed, max(d_ego - length, 0.0))
+        if f["dx_leader"] >= perception:
+            return idm_acceleration(v, desired_speed, None, 0.0, IDM_MAX_ACCELERATION, IDM_DELTA)
+        # IDM with eq. (6)'s gap as equilibrium gap, s* floored at 0 and the gap at 0.1 m.
+        s_star = idm_desired_gap(
+            v, -f["dv_leader"], max(d_ego - length, 0.0), IDM_MAX_ACCELERATION, IDM_COMFORT_DECELERATION
+        )
+        gap = max(f["dx_leader"] - length, 0.1)
+        return idm_acceleration(v, desired_speed, gap, max(s_star, 0.0), IDM_MAX_ACCELERATION, IDM_DELTA)
 
 
 class IDMFollowingPolicy(_EnvPolicy):

@@ -42,6 +42,7 @@ from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, RoadObject
 
+from highway_lc_hrl.vehicle.laws import bicycle_step_array, idm_acceleration_array, idm_desired_gap_array
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
 _TWO_PI = 2.0 * math.pi
@@ -407,7 +408,9 @@ class FastRoad(Road):
 
         # Longitudinal: IDMVehicle.acceleration.
         target = np.where(np.isnan(limits), target, _clip(target, 0, np.where(np.isnan(limits), 0, limits)))
-        acceleration = cam * (1 - np.power(np.maximum(speeds, 0) / np.abs(_not_zero(target)), delta))
+        # A free road is gap = inf, s* = 0: the interaction term is exactly 0 there.
+        gap = np.full(k, np.inf)
+        d_star = np.zeros(k)
         has_front = np.array([f is not None and f is not _TIE for f in fronts])
         if has_front.any():
             rows = np.flatnonzero(has_front)
@@ -415,10 +418,11 @@ class FastRoad(Road):
             cos_h, sin_h = np.cos(headings[rows]), np.sin(headings[rows])
             v = speeds[rows]
             dv = (v * cos_h - front_velocity[:, 0]) * cos_h + (v * sin_h - front_velocity[:, 1]) * sin_h
-            ab = -cam[rows] * camin[rows]
-            d_star = d_wanted[rows] + v * t_wanted[rows] + v * dv / (2 * np.sqrt(ab))
-            d = front_s[rows] - s[rows]
-            acceleration[rows] -= cam[rows] * np.power(d_star / _not_zero(d), 2)
+            d_star[rows] = idm_desired_gap_array(
+                v, dv, d_wanted[rows] + v * t_wanted[rows], cam[rows], -camin[rows]
+            )
+            gap[rows] = _not_zero(front_s[rows] - s[rows])
+        acceleration = idm_acceleration_array(speeds, np.abs(_not_zero(target)), gap, d_star, cam, delta)
         acceleration = _clip(acceleration, -acc_max, acc_max)
 
         steering_list = steering.tolist()
@@ -548,11 +552,9 @@ class FastRoad(Road):
             np.where(speed < min_speed, np.maximum(acceleration, 1.0 * (min_speed - speed)), acceleration),
         )
         positions = np.array([v.position for v in batch], dtype=np.float64).reshape(k, 2)
-        beta = np.arctan(1 / 2 * np.tan(steering))
-        x = positions[:, 0] + speed * np.cos(heading + beta) * dt
-        y = positions[:, 1] + speed * np.sin(heading + beta) * dt
-        new_heading = heading + speed * np.sin(beta) / (length / 2) * dt
-        new_speed = speed + acceleration * dt
+        x, y, new_heading, new_speed = bicycle_step_array(
+            positions[:, 0], positions[:, 1], heading, speed, steering, acceleration, length, dt
+        )
         new_timer = timer + dt
         lanes = self._closest_lanes(table, x, y, new_heading)
         rows = zip(

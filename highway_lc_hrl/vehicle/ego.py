@@ -32,8 +32,14 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.utils import Vector
 from highway_env.vehicle.kinematics import Vehicle
 
-from highway_lc_hrl.control.pure_pursuit import lookahead_distance, lookahead_point, wrap_angle
+from highway_lc_hrl.control.pure_pursuit import (
+    lookahead_distance,
+    lookahead_point,
+    pure_pursuit_steering_sin,
+    wrap_angle,
+)
 from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
+from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 
 
@@ -371,23 +377,20 @@ class PurePursuitEgo(Vehicle):
         chord = math.hypot(dx, dy)
         # sin(alpha) with alpha the angle from the heading to the chord: cross(heading, chord) / |chord|.
         sin_alpha = (ch * dy - sh * dx) / chord
-        delta = math.atan(2.0 * self.LENGTH * sin_alpha / chord)
+        delta = pure_pursuit_steering_sin(sin_alpha, chord, self.LENGTH)
         limit = self.max_steering_angle
         return limit if delta > limit else -limit if delta < -limit else delta
 
     # ------------------------------------------------------------------------------------ manoeuvres
     def _current_lateral_state(self) -> tuple[float, float, float, float, float]:
         """(x, y, dx/dt, dy/dt, d2y/dt2) of the centre from the model and the last action."""
-        v = float(self.speed)
         h = float(self.heading)
         delta = float(self.action.get("steering", 0.0))
         acc = float(self.action.get("acceleration", 0.0))
-        beta = math.atan(0.5 * math.tan(delta))
-        yaw_rate = v * math.sin(beta) / (0.5 * self.LENGTH)
-        hb = h + beta
+        rates = bicycle_rates(float(self.speed), h, delta, self.LENGTH)
         # d/dt of v sin(h + beta) with beta held: a sin(h + beta) + v cos(h + beta) * yaw_rate.
-        ay = acc * math.sin(hb) + v * math.cos(hb) * yaw_rate
-        return float(self.position[0]), float(self.position[1]), v * math.cos(hb), v * math.sin(hb), ay
+        ay = acc * math.sin(h + rates.slip) + rates.vx * rates.yaw_rate
+        return float(self.position[0]), float(self.position[1]), rates.vx, rates.vy, ay
 
     def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
         x, y, vx, vy, ay = self._current_lateral_state()
@@ -539,20 +542,19 @@ class PurePursuitEgo(Vehicle):
         delta_f = self.action["steering"]
         acc = self.action["acceleration"]
         heading0 = float(self.heading)
-        speed0 = float(self.speed)
-        beta = math.atan(1 / 2 * math.tan(delta_f))
-        vx = speed0 * math.cos(heading0 + beta)
-        vy = speed0 * math.sin(heading0 + beta)
         position = self.position
-        position[0] += vx * dt
-        position[1] += vy * dt
+        state = bicycle_step(
+            float(position[0]), float(position[1]), heading0, float(self.speed), delta_f, acc, self.LENGTH, dt
+        )
+        vx, vy, yaw_rate = state.rates.vx, state.rates.vy, state.rates.yaw_rate
+        position[0] = state.x
+        position[1] = state.y
         if self.impact is not None:
             self.position += self.impact
             self.crashed = True
             self.impact = None
-        yaw_rate = speed0 * math.sin(beta) / (self.LENGTH / 2)
-        self.heading = heading0 + yaw_rate * dt
-        self.speed = speed0 + acc * dt
+        self.heading = state.heading
+        self.speed = state.speed
         self.on_state_update()
         self.time += dt
         self._update_lane_change_state()

@@ -18,6 +18,8 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
+from highway_lc_hrl.vehicle.laws import bicycle_step, idm_acceleration, idm_desired_gap
+
 _TWO_PI = 2.0 * math.pi
 _QUARTER_PI = math.pi / 4.0
 
@@ -188,20 +190,26 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         target_speed = float(self.target_speed)
         if lane.speed_limit is not None:
             target_speed = _clip(target_speed, 0.0, float(lane.speed_limit))
-        acceleration = self.COMFORT_ACC_MAX * (
-            1 - math.pow(max(speed, 0.0) / abs(_not_zero(target_speed)), self.DELTA)
+        if not front:
+            return idm_acceleration(
+                speed, abs(_not_zero(target_speed)), None, 0.0, self.COMFORT_ACC_MAX, self.DELTA
+            )
+        fx, fy = front.position.tolist()
+        d = _straight_coordinates(lane, fx, fy)[0] - s
+        heading = float(self.heading)
+        cos_h, sin_h = math.cos(heading), math.sin(heading)
+        fvx, fvy = _velocity(front)
+        dv = (speed * cos_h - fvx) * cos_h + (speed * sin_h - fvy) * sin_h
+        d_star = idm_desired_gap(
+            speed,
+            dv,
+            self.DISTANCE_WANTED + speed * self.TIME_WANTED,
+            self.COMFORT_ACC_MAX,
+            -self.COMFORT_ACC_MIN,
         )
-        if front:
-            fx, fy = front.position.tolist()
-            d = _straight_coordinates(lane, fx, fy)[0] - s
-            heading = float(self.heading)
-            cos_h, sin_h = math.cos(heading), math.sin(heading)
-            fvx, fvy = _velocity(front)
-            dv = (speed * cos_h - fvx) * cos_h + (speed * sin_h - fvy) * sin_h
-            ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
-            d_star = self.DISTANCE_WANTED + speed * self.TIME_WANTED + speed * dv / (2 * math.sqrt(ab))
-            acceleration -= self.COMFORT_ACC_MAX * math.pow(d_star / _not_zero(d), 2)
-        return acceleration
+        return idm_acceleration(
+            speed, abs(_not_zero(target_speed)), _not_zero(d), d_star, self.COMFORT_ACC_MAX, self.DELTA
+        )
 
     # ------------------------------------------------------------------ dynamics
     def step(self, dt: float) -> None:
@@ -211,22 +219,26 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         """
         self.timer += dt
         self.clip_actions()
-        delta_f = self.action["steering"]
-        beta = math.atan(1 / 2 * math.tan(delta_f))
-        heading = float(self.heading)
-        speed = float(self.speed)
         position = self.position
         x, y = position.tolist()
-        x += speed * math.cos(heading + beta) * dt
-        y += speed * math.sin(heading + beta) * dt
-        position[0] = x
-        position[1] = y
+        state = bicycle_step(
+            x,
+            y,
+            float(self.heading),
+            float(self.speed),
+            self.action["steering"],
+            self.action["acceleration"],
+            self.LENGTH,
+            dt,
+        )
+        position[0] = state.x
+        position[1] = state.y
         if self.impact is not None:
             position += self.impact
             self.crashed = True
             self.impact = None
-        self.heading = heading + speed * math.sin(beta) / (self.LENGTH / 2) * dt
-        self.speed = speed + self.action["acceleration"] * dt
+        self.heading = state.heading
+        self.speed = state.speed
         self.on_state_update()
 
     def on_state_update(self) -> None:

@@ -1,0 +1,237 @@
+"""The physical laws of the simulation, written once: the IDM and the kinematic bicycle.
+
+Every vehicle, policy and fast path computes these laws through the functions here, so that a
+change to a law is a change in one place:
+
+- **IDM** (Treiber, Hennecke & Helbing 2000): :func:`idm_desired_gap` (the dynamic desired gap
+  ``s*``) and :func:`idm_acceleration`; the traffic (:mod:`highway_lc_hrl.vehicle.traffic`), the
+  default longitudinal policies (:mod:`highway_lc_hrl.envs.policies`) and, as the array twins
+  :func:`idm_desired_gap_array` / :func:`idm_acceleration_array`, the vectorised traffic of
+  :class:`~highway_lc_hrl.road.fast_road.FastRoad`. The callers differ only in what they feed in
+  (highway-env's ``not_zero`` on the gap, a floor on ``s*``), never in the law.
+- **Kinematic bicycle** of highway-env's ``Vehicle.step`` (about the centre, ``l_f = l_r =
+  LENGTH / 2``): :func:`bicycle_rates` and :func:`bicycle_step`, and the array twin
+  :func:`bicycle_step_array`.
+
+The scalar functions use ``math`` on Python floats (the hot paths call them per vehicle and per
+frame); the array twins use numpy with the same operations in the same order, so both agree to
+rounding on the same inputs (numpy's vectorised ``pow``, ``sin``, ``cos`` may differ from libm's by
+an ulp; ``tests/test_laws.py``). Pure math: no highway-env import.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = [
+    "BicycleRates",
+    "BicycleState",
+    "bicycle_rates",
+    "bicycle_step",
+    "bicycle_step_array",
+    "idm_acceleration",
+    "idm_acceleration_array",
+    "idm_desired_gap",
+    "idm_desired_gap_array",
+]
+
+
+# ============================================================================ IDM
+
+
+def idm_desired_gap(
+    speed: float,
+    closing_speed: float,
+    equilibrium_gap: float,
+    max_acceleration: float,
+    comfort_deceleration: float,
+) -> float:
+    """IDM's desired gap ``s* = (s_0 + v T) + v dv / (2 sqrt(a b))`` [m].
+
+    :param speed: own speed v [m/s].
+    :param closing_speed: ``dv = v - v_leader`` [m/s] (positive when closing in).
+    :param equilibrium_gap: ``s_0 + v T`` [m], the gap kept at steady state at speed ``v``.
+    :param max_acceleration: a [m/s^2], > 0.
+    :param comfort_deceleration: b [m/s^2], > 0.
+    """
+    return equilibrium_gap + speed * closing_speed / (2 * math.sqrt(max_acceleration * comfort_deceleration))
+
+
+def idm_acceleration(
+    speed: float,
+    desired_speed: float | None,
+    gap: float | None,
+    desired_gap: float,
+    max_acceleration: float,
+    delta: float,
+) -> float:
+    """IDM acceleration ``a (1 - (v / v_0)^delta) - a (s* / s)^2`` [m/s^2].
+
+    Evaluated as highway-env's ``IDMVehicle.acceleration`` does: the free-road term first, then the
+    interaction term subtracted.
+
+    :param speed: own speed v [m/s] (negative speeds count as 0 in the free-road term).
+    :param desired_speed: v_0 [m/s], non-zero; ``None`` for an unbounded desired speed (free-road
+        term ``a``).
+    :param gap: distance s to the leader [m], non-zero; ``None`` for a free road (no interaction
+        term).
+    :param desired_gap: ``s*`` [m] (:func:`idm_desired_gap`); unused on a free road.
+    :param max_acceleration: a [m/s^2].
+    :param delta: acceleration exponent [-].
+    """
+    if desired_speed is None:
+        acceleration = max_acceleration
+    else:
+        acceleration = max_acceleration * (1 - math.pow(max(speed, 0.0) / desired_speed, delta))
+    if gap is not None:
+        acceleration -= max_acceleration * math.pow(desired_gap / gap, 2)
+    return acceleration
+
+
+def idm_desired_gap_array(
+    speed: np.ndarray,
+    closing_speed: np.ndarray,
+    equilibrium_gap: np.ndarray,
+    max_acceleration: np.ndarray,
+    comfort_deceleration: np.ndarray,
+) -> np.ndarray:
+    """Array twin of :func:`idm_desired_gap` (same units, element-wise).
+
+    :param speed: own speeds [m/s].
+    :param closing_speed: ``v - v_leader`` [m/s].
+    :param equilibrium_gap: ``s_0 + v T`` [m].
+    :param max_acceleration: a [m/s^2].
+    :param comfort_deceleration: b [m/s^2].
+    """
+    return equilibrium_gap + speed * closing_speed / (2 * np.sqrt(max_acceleration * comfort_deceleration))
+
+
+def idm_acceleration_array(
+    speed: np.ndarray,
+    desired_speed: np.ndarray,
+    gap: np.ndarray,
+    desired_gap: np.ndarray,
+    max_acceleration: np.ndarray,
+    delta: np.ndarray,
+) -> np.ndarray:
+    """Array twin of :func:`idm_acceleration` (same units, element-wise).
+
+    A free road is ``gap = inf`` with a finite ``desired_gap`` (the interaction term is then exactly
+    0, so the result equals the scalar function's with ``gap=None``).
+
+    :param speed: own speeds [m/s].
+    :param desired_speed: v_0 [m/s], non-zero.
+    :param gap: distances to the leaders [m], non-zero, ``inf`` for none.
+    :param desired_gap: ``s*`` [m].
+    :param max_acceleration: a [m/s^2].
+    :param delta: acceleration exponents [-].
+    """
+    acceleration = max_acceleration * (1 - np.power(np.maximum(speed, 0) / desired_speed, delta))
+    return acceleration - max_acceleration * np.power(desired_gap / gap, 2)
+
+
+# ============================================================================ kinematic bicycle
+
+
+class BicycleRates(NamedTuple):
+    """Rates of the kinematic bicycle at one state."""
+
+    #: Slip angle beta of the centre's velocity to the heading [rad].
+    slip: float
+    #: World velocity of the centre [m/s].
+    vx: float
+    vy: float
+    #: Heading rate [rad/s].
+    yaw_rate: float
+
+
+class BicycleState(NamedTuple):
+    """The state after one step of the kinematic bicycle, with the rates used for it."""
+
+    x: float  #: [m]
+    y: float  #: [m]
+    heading: float  #: [rad]
+    speed: float  #: [m/s]
+    rates: BicycleRates
+
+
+def bicycle_rates(speed: float, heading: float, steering: float, length: float) -> BicycleRates:
+    """highway-env's kinematic bicycle about the centre (``l_f = l_r = length / 2``).
+
+    ``beta = atan(tan(delta) / 2)``, ``(vx, vy) = v (cos(h + beta), sin(h + beta))``,
+    ``yaw_rate = v sin(beta) / (length / 2)``.
+
+    :param speed: v [m/s].
+    :param heading: h [rad].
+    :param steering: front steering angle delta [rad].
+    :param length: vehicle length [m] (twice the centre-to-axle distance).
+    """
+    beta = math.atan(1 / 2 * math.tan(steering))
+    return BicycleRates(
+        beta,
+        speed * math.cos(heading + beta),
+        speed * math.sin(heading + beta),
+        speed * math.sin(beta) / (length / 2),
+    )
+
+
+def bicycle_step(
+    x: float,
+    y: float,
+    heading: float,
+    speed: float,
+    steering: float,
+    acceleration: float,
+    length: float,
+    dt: float,
+) -> BicycleState:
+    """One explicit Euler step of :func:`bicycle_rates`, in ``Vehicle.step``'s order.
+
+    :param x: centre x [m].
+    :param y: centre y [m].
+    :param heading: heading [rad].
+    :param speed: speed [m/s].
+    :param steering: front steering angle [rad].
+    :param acceleration: longitudinal acceleration [m/s^2].
+    :param length: vehicle length [m].
+    :param dt: step [s].
+    """
+    rates = bicycle_rates(speed, heading, steering, length)
+    return BicycleState(
+        x + rates.vx * dt,
+        y + rates.vy * dt,
+        heading + rates.yaw_rate * dt,
+        speed + acceleration * dt,
+        rates,
+    )
+
+
+def bicycle_step_array(
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    steering: np.ndarray,
+    acceleration: np.ndarray,
+    length: np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Array twin of :func:`bicycle_step`: ``(x, y, heading, speed)`` after one step.
+
+    :param x: centre x [m].
+    :param y: centre y [m].
+    :param heading: headings [rad].
+    :param speed: speeds [m/s].
+    :param steering: front steering angles [rad].
+    :param acceleration: longitudinal accelerations [m/s^2].
+    :param length: vehicle lengths [m].
+    :param dt: step [s].
+    """
+    beta = np.arctan(1 / 2 * np.tan(steering))
+    vx = speed * np.cos(heading + beta)
+    vy = speed * np.sin(heading + beta)
+    yaw_rate = speed * np.sin(beta) / (length / 2)
+    return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt

@@ -1,0 +1,128 @@
+"""The laws written once (highway_lc_hrl.vehicle.laws): IDM and the kinematic bicycle, scalar and
+array twins, against each other, against highway-env and against values worked by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from highway_env.road.lane import StraightLane
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from highway_lc_hrl.control import pure_pursuit_steering, pure_pursuit_steering_sin
+from highway_lc_hrl.vehicle.laws import (
+    bicycle_rates,
+    bicycle_step,
+    bicycle_step_array,
+    idm_acceleration,
+    idm_acceleration_array,
+    idm_desired_gap,
+    idm_desired_gap_array,
+)
+
+
+def test_idm_by_hand() -> None:
+    # v = 20, v0 = 40, delta = 4: free term 2 (1 - 1/16) = 1.875.
+    assert idm_acceleration(20.0, 40.0, None, 0.0, 2.0, 4.0) == pytest.approx(1.875, abs=1e-15)
+    # s* = (2 + 20 * 1.5) + 20 * 5 / (2 sqrt(2 * 2)) = 32 + 25 = 57; s = 57: 1.875 - 2 = -0.125.
+    s_star = idm_desired_gap(20.0, 5.0, 2.0 + 20.0 * 1.5, 2.0, 2.0)
+    assert s_star == pytest.approx(57.0, abs=1e-12)
+    assert idm_acceleration(20.0, 40.0, 57.0, s_star, 2.0, 4.0) == pytest.approx(-0.125, abs=1e-12)
+    # An unbounded desired speed leaves the free term a; a negative speed counts as standing still.
+    assert idm_acceleration(50.0, None, None, 0.0, 2.0, 4.0) == 2.0
+    assert idm_acceleration(-3.0, 40.0, None, 0.0, 2.0, 4.0) == 2.0
+
+
+def test_idm_array_twin_gives_the_scalar_numbers() -> None:
+    # To rounding, not to the bit: numpy's vectorised pow may differ from libm's by an ulp.
+    rng = np.random.default_rng(0)
+    n = 500
+    v = rng.uniform(-1.0, 45.0, n)
+    v0 = rng.uniform(5.0, 45.0, n)
+    dv = rng.uniform(-15.0, 15.0, n)
+    eq = 10.0 + v * 1.5
+    a = rng.uniform(0.5, 3.0, n)
+    b = rng.uniform(1.0, 5.0, n)
+    delta = np.full(n, 4.0)
+    gap = rng.uniform(0.5, 200.0, n)
+    gap[::7] = np.inf  # free road
+    s_star = idm_desired_gap_array(v, dv, eq, a, b)
+    s_star[::7] = 0.0
+    array = idm_acceleration_array(v, v0, gap, s_star, a, delta)
+    for i in range(n):
+        free = i % 7 == 0
+        s_i = 0.0 if free else idm_desired_gap(v[i], dv[i], eq[i], a[i], b[i])
+        assert s_i == pytest.approx(s_star[i], rel=1e-14, abs=1e-12)
+        scalar = idm_acceleration(v[i], v0[i], None if free else gap[i], s_i, a[i], delta[i])
+        assert scalar == pytest.approx(array[i], rel=1e-13, abs=1e-12), i
+
+
+def test_idm_is_highway_envs_idm() -> None:
+    net = RoadNetwork()
+    net.add_lane("a", "b", StraightLane([0.0, 0.0], [1000.0, 0.0], speed_limit=None))
+    road = Road(net)
+    ego = IDMVehicle(road, [100.0, 0.0], speed=27.0, target_speed=33.0)
+    front = Vehicle(road, [140.0, 0.0], speed=22.0)
+    road.vehicles += [ego, front]
+    stock = ego.acceleration(ego, front)
+    s_star = idm_desired_gap(
+        27.0,
+        27.0 - 22.0,
+        ego.DISTANCE_WANTED + 27.0 * ego.TIME_WANTED,
+        ego.COMFORT_ACC_MAX,
+        -ego.COMFORT_ACC_MIN,
+    )
+    ours = idm_acceleration(27.0, 33.0, 40.0, s_star, ego.COMFORT_ACC_MAX, ego.DELTA)
+    assert ours == pytest.approx(stock, abs=1e-12)
+    assert ours < 0.0  # 40 m at 5 m/s closing is too close: it brakes
+
+
+@pytest.mark.parametrize("steering", [0.0, 0.05, -0.3, 1.0])
+def test_bicycle_step_is_highway_envs_vehicle_step(steering: float) -> None:
+    vehicle = Vehicle(None, [3.0, -1.0], heading=0.2, speed=25.0)
+    vehicle.MAX_SPEED, vehicle.MIN_SPEED = 1e3, -1e3  # no speed clipping in the comparison
+    vehicle.action = {"steering": steering, "acceleration": 1.5}
+    ours = bicycle_step(3.0, -1.0, 0.2, 25.0, steering, 1.5, vehicle.LENGTH, 0.1)
+    vehicle.step(0.1)
+    np.testing.assert_allclose(
+        [ours.x, ours.y, ours.heading, ours.speed],
+        [*vehicle.position, vehicle.heading, vehicle.speed],
+        atol=1e-12,
+    )
+
+
+def test_bicycle_by_hand_and_array_twin() -> None:
+    # Straight ahead: no slip, no yaw, v along the heading.
+    r = bicycle_rates(10.0, math.pi / 2, 0.0, 5.0)
+    assert (r.slip, r.yaw_rate) == (0.0, 0.0)
+    assert r.vx == pytest.approx(0.0, abs=1e-12) and r.vy == pytest.approx(10.0)
+    # tan(delta) = 2: beta = atan(1) = pi/4, yaw rate = v sin(pi/4) / 2.5.
+    r = bicycle_rates(10.0, 0.0, math.atan(2.0), 5.0)
+    assert r.slip == pytest.approx(math.pi / 4) and r.yaw_rate == pytest.approx(10.0 * math.sqrt(0.5) / 2.5)
+    rng = np.random.default_rng(1)
+    n = 200
+    x, y, h, v = (
+        rng.uniform(0, 500, n),
+        rng.uniform(-5, 5, n),
+        rng.uniform(-0.5, 0.5, n),
+        rng.uniform(0, 40, n),
+    )
+    st, acc, length = rng.uniform(-0.6, 0.6, n), rng.uniform(-5, 5, n), np.full(n, 5.0)
+    ax, ay, ah, av = bicycle_step_array(x, y, h, v, st, acc, length, 0.1)
+    for i in range(n):
+        s = bicycle_step(x[i], y[i], h[i], v[i], st[i], acc[i], 5.0, 0.1)
+        np.testing.assert_allclose(
+            [s.x, s.y, s.heading, s.speed], [ax[i], ay[i], ah[i], av[i]], rtol=1e-14, atol=1e-12
+        )
+
+
+def test_eq18_sin_form_is_the_angle_form() -> None:
+    for alpha in (-1.0, -0.2, 0.0, 0.3, 1.2):
+        assert pure_pursuit_steering_sin(math.sin(alpha), 12.0, 5.0) == pure_pursuit_steering(
+            alpha, 12.0, 5.0
+        )
+    # sin(alpha) = 0.3, l_d = 10, L = 5: atan(2 * 5 * 0.3 / 10) = atan(0.3).
+    assert pure_pursuit_steering_sin(0.3, 10.0, 5.0) == pytest.approx(math.atan(0.3))
