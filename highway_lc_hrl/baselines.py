@@ -56,7 +56,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import ControlledVehicle, MDPVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from highway_lc_hrl.envs.action import ParsedAction, _Base
+from highway_lc_hrl.envs.action import LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
@@ -372,7 +372,7 @@ class MetaActionEgo(_TrackedEgo, MDPVehicle):
 # ============================================================================ the envs
 
 
-class _NoAction(_Base):
+class _NoAction(LaneChangeActionType):
     """``Discrete(1)``: the ego drives itself (the only action, 0, changes nothing)."""
 
     def space(self) -> spaces.Discrete:
@@ -384,11 +384,8 @@ class _NoAction(_Base):
             raise ValueError(f"this env's only action is 0 (the ego drives itself), got {action!r}")
         return ParsedAction(None, None)
 
-    def act(self, action: Any) -> None:
-        """Nothing to forward: the ego's own ``act`` runs every frame."""
 
-
-class _MetaAction(_Base):
+class _MetaAction(LaneChangeActionType):
     """``Discrete(5)``: highway-env's meta-actions ``DiscreteMetaAction.ACTIONS_ALL``
     (0 ``LANE_LEFT``, 1 ``IDLE``, 2 ``LANE_RIGHT``, 3 ``FASTER``, 4 ``SLOWER``)."""
 
@@ -413,10 +410,6 @@ class _MetaAction(_Base):
     def parse(self, action: Any) -> ParsedAction:
         self.meta_action(action)
         return ParsedAction(None, None)
-
-    def act(self, action: Any) -> None:
-        """Give the meta-action to the ego."""
-        self.controlled_vehicle.act(self.meta_action(action))
 
 
 class ObservedManoeuvre(LaneChangeExecutor):

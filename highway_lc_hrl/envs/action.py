@@ -31,57 +31,89 @@ def _tolerance(bound: float) -> float:
     return 4.0 * float(np.spacing(np.float32(abs(bound)))) + 1e-12
 
 
-class _Base(ActionType):
+def parse_acceleration(value: Any, low: float, high: float, name: str = "action") -> float:
+    """A validated longitudinal acceleration [m/s^2].
+
+    :param value: a number or an array of shape ``(1,)``.
+    :param low: lower bound of ``acceleration_range`` [m/s^2].
+    :param high: upper bound of ``acceleration_range`` [m/s^2].
+    :param name: what to call the value in an error message.
+    :return: the acceleration, within ``[low, high]`` (float32 rounding of a bound is accepted and
+        brought back to the bound; nothing else is clipped).
+    :raises ValueError: for a non-numeric, wrongly shaped, non-finite or out-of-range value.
+    """
+    array = np.asarray(value)
+    if array.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be numeric, got {value!r}")
+    if array.shape not in ((1,), ()):
+        raise ValueError(f"{name} must have shape (1,) (an acceleration in m/s^2), got shape {array.shape}")
+    a = float(array.reshape(-1)[0])
+    if not math.isfinite(a):
+        raise ValueError(f"{name} must be finite, got {a!r}")
+    if a < low - _tolerance(low) or a > high + _tolerance(high):
+        raise ValueError(
+            f"{name} {a!r} m/s^2 is outside acceleration_range [{low}, {high}]; actions are not clipped"
+        )
+    return min(max(a, low), high)
+
+
+def parse_decision(value: Any, name: str = "action") -> int:
+    """A validated lane-change decision a_I: 0 (not now) or 1 (now).
+
+    :param value: an integer (or boolean) scalar or array of shape ``(1,)``.
+    :param name: what to call the value in an error message.
+    :raises ValueError: for anything but 0 or 1.
+    """
+    array = np.asarray(value)
+    if array.shape not in ((), (1,)) or array.dtype.kind not in "iub":
+        raise ValueError(f"{name} must be an integer 0 or 1, got {value!r}")
+    d = int(array.reshape(-1)[0])
+    if d not in (0, 1):
+        raise ValueError(f"{name} must be 0 (not now) or 1 (now), got {d}")
+    return d
+
+
+class LaneChangeActionType(ActionType):
+    """Base of the action types of the lane-change envs (the type of ``LaneChangeBaseEnv.ACTION_TYPE``).
+
+    A subclass defines ``space()`` and :meth:`parse`. The envs' ``step()`` parses the action and
+    drives the ego itself (it does not go through ``AbstractEnv._simulate``), so no action type
+    defines highway-env's ``act``.
+
+    :param env: the env.
+    """
+
     env: LaneChangeBaseEnv
 
     def __init__(self, env: LaneChangeBaseEnv, **kwargs: Any) -> None:
         super().__init__(env)
         self.env = env
         low, high = env.config["acceleration_range"]
+        #: Bounds of the longitudinal action [m/s^2] (config ``acceleration_range``).
         self.low, self.high = float(low), float(high)
 
     @property
     def vehicle_class(self) -> Any:
+        """The ego class the env builds: :class:`~highway_lc_hrl.vehicle.ego.PurePursuitEgo`."""
         from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 
         return PurePursuitEgo
 
     def parse(self, action: Any) -> ParsedAction:
+        """Validate an action and split it into decision and acceleration.
+
+        :param action: an element of ``space()``.
+        :raises ValueError: for an invalid action.
+        """
         raise NotImplementedError
 
-    def act(self, action: Any) -> None:
-        """Forward the acceleration of ``action`` to the controlled vehicle (decisions are the env's)."""
-        parsed = self.parse(action)
-        if parsed.acceleration is not None:
-            self.controlled_vehicle.act({"acceleration": parsed.acceleration})
+    def parse_acceleration(self, value: Any, name: str = "action") -> float:
+        """:func:`parse_acceleration` within this env's ``acceleration_range`` [m/s^2].
 
-    def _acceleration(self, value: Any, name: str = "action") -> float:
-        array = np.asarray(value)
-        if array.dtype.kind not in "fiu":
-            raise ValueError(f"{name} must be numeric, got {value!r}")
-        if array.shape not in ((1,), ()):
-            raise ValueError(
-                f"{name} must have shape (1,) (an acceleration in m/s^2), got shape {array.shape}"
-            )
-        a = float(array.reshape(-1)[0])
-        if not math.isfinite(a):
-            raise ValueError(f"{name} must be finite, got {a!r}")
-        if a < self.low - _tolerance(self.low) or a > self.high + _tolerance(self.high):
-            raise ValueError(
-                f"{name} {a!r} m/s^2 is outside acceleration_range [{self.low}, {self.high}]; "
-                "actions are not clipped"
-            )
-        return min(max(a, self.low), self.high)
-
-    @staticmethod
-    def _decision(value: Any, name: str = "action") -> int:
-        array = np.asarray(value)
-        if array.shape not in ((), (1,)) or array.dtype.kind not in "iub":
-            raise ValueError(f"{name} must be an integer 0 or 1, got {value!r}")
-        d = int(array.reshape(-1)[0])
-        if d not in (0, 1):
-            raise ValueError(f"{name} must be 0 (not now) or 1 (now), got {d}")
-        return d
+        :param value: a number or an array of shape ``(1,)`` [m/s^2].
+        :param name: what to call the value in an error message.
+        """
+        return parse_acceleration(value, self.low, self.high, name)
 
     def _box(self) -> spaces.Box:
         return spaces.Box(
@@ -91,27 +123,27 @@ class _Base(ActionType):
         )
 
 
-class AccelerationAction(_Base):
+class AccelerationAction(LaneChangeActionType):
     """``Box(1)``: the longitudinal acceleration a_E [m/s^2] of eq. (3), within ``acceleration_range``."""
 
     def space(self) -> spaces.Box:
         return self._box()
 
     def parse(self, action: Any) -> ParsedAction:
-        return ParsedAction(None, self._acceleration(action))
+        return ParsedAction(None, self.parse_acceleration(action))
 
 
-class DecisionAction(_Base):
+class DecisionAction(LaneChangeActionType):
     """``Discrete(2)``: the decision a_I of eq. (2), 0 = not now, 1 = now."""
 
     def space(self) -> spaces.Discrete:
         return spaces.Discrete(2)
 
     def parse(self, action: Any) -> ParsedAction:
-        return ParsedAction(self._decision(action), None)
+        return ParsedAction(parse_decision(action), None)
 
 
-class LaneChangeAction(_Base):
+class LaneChangeAction(LaneChangeActionType):
     """``Dict(decision=Discrete(2), acceleration=Box(1))``: both layers' outputs at control rate."""
 
     def space(self) -> spaces.Dict:
@@ -121,6 +153,6 @@ class LaneChangeAction(_Base):
         if not isinstance(action, dict) or set(action) != {"decision", "acceleration"}:
             raise ValueError(f"action must be a dict with keys 'decision' and 'acceleration', got {action!r}")
         return ParsedAction(
-            self._decision(action["decision"], "action['decision']"),
-            self._acceleration(action["acceleration"], "action['acceleration']"),
+            parse_decision(action["decision"], "action['decision']"),
+            self.parse_acceleration(action["acceleration"], "action['acceleration']"),
         )

@@ -38,7 +38,7 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.behavior import IDMVehicle
 
 from highway_lc_hrl.envs import rewards
-from highway_lc_hrl.envs.action import AccelerationAction, ParsedAction, _Base
+from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
 from highway_lc_hrl.envs.events import SCRIPTED_EVENTS, STRESS_EVENTS, StressEvents, active_events
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements
@@ -71,7 +71,7 @@ class LaneChangeBaseEnv(AbstractEnv):
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
     #: Action type installed by ``define_spaces``.
-    ACTION_TYPE: ClassVar[type[_Base]] = AccelerationAction
+    ACTION_TYPE: ClassVar[type[LaneChangeActionType]] = AccelerationAction
     #: Phase and decision at reset.
     INITIAL_PHASE: ClassVar[str] = "following"
     #: Whether the task ends when the lane change completes (with ``terminate_on_lane_change``).
@@ -84,7 +84,7 @@ class LaneChangeBaseEnv(AbstractEnv):
     vehicle: PurePursuitEgo
     target_lane_index: LaneIndex
     observation_type: LaneChangeObservation
-    action_type: _Base
+    action_type: LaneChangeActionType
     road: Road
     measurements: Measurements
     executor: LaneChangeExecutor | None = None

@@ -40,7 +40,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from highway_lc_hrl.envs.action import _Base
+from highway_lc_hrl.envs.action import parse_decision
 from highway_lc_hrl.envs.lane_change import LaneChangeEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 
@@ -138,7 +138,7 @@ class MacroStepWrapper(gym.Wrapper):
             raise RuntimeError("call reset() before step()")
         if self._failed is not None:
             raise RuntimeError(f"{self._failed}; call reset() before step()")
-        decision = _Base._decision(action)
+        decision = parse_decision(action)
         config = self.base.config
         gamma = float(config["gamma"])
         period = int(config["decision_period"])
@@ -152,7 +152,7 @@ class MacroStepWrapper(gym.Wrapper):
             policy = self.policy_for(decision)
             stage = f"{type(policy).__name__} (the {role} policy)"
             try:
-                acceleration = self.base.action_type._acceleration(policy(obs), f"output of {stage}")
+                acceleration = self.base.action_type.parse_acceleration(policy(obs), f"output of {stage}")
                 stage = "the inner env's step"
                 obs, reward, terminated, truncated, info = self.env.step(
                     {"decision": decision, "acceleration": np.array([acceleration], dtype=np.float32)}
