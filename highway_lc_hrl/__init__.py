@@ -1,7 +1,9 @@
 """highway_lc_hrl: hierarchical RL for automated lane changes, as a highway-env plugin.
 
 Importing the package registers the environments with gymnasium (idempotently):
-``car-following-v0``, ``gap-adjustment-v0``, ``lane-change-decision-v0`` and ``lane-change-v0``.
+``car-following-v0``, ``gap-adjustment-v0``, ``lane-change-decision-v0`` and ``lane-change-v0``
+(:data:`ENV_IDS`), and the baselines ``idm-mobil-lane-change-v0`` and ``flat-lane-change-v0``
+(:data:`BASELINE_ENV_IDS`).
 ``gym.make("highway_lc_hrl:lane-change-v0")`` works without a prior import.
 
 Heavy parts (torch-based learners) are imported lazily, on first attribute access.
@@ -11,7 +13,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from highway_lc_hrl.registration import ENV_IDS, register_envs
+from highway_lc_hrl.registration import BASELINE_ENV_IDS, ENV_IDS, register_envs
 
 __version__ = "0.1.0"
 
@@ -26,7 +28,7 @@ _LAZY = {
     "HierarchicalAgent": "highway_lc_hrl.hierarchy",
 }
 
-__all__ = ["ENV_IDS", "HierarchicalAgent", "QuadraticQ", "__version__", "register_envs"]
+__all__ = ["BASELINE_ENV_IDS", "ENV_IDS", "HierarchicalAgent", "QuadraticQ", "__version__", "register_envs"]
 
 
 def __getattr__(name: str) -> Any:

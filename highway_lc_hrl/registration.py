@@ -1,10 +1,10 @@
-"""Idempotent registration of the package's environments with gymnasium."""
+"""Idempotent registration of the package's environments with gymnasium: the one list of ids."""
 
 from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-#: Registered ids mapped to their entry points.
+#: The paper's envs: registered ids mapped to their entry points.
 ENV_IDS: dict[str, str] = {
     "car-following-v0": "highway_lc_hrl.envs:CarFollowingEnv",
     "gap-adjustment-v0": "highway_lc_hrl.envs:GapAdjustmentEnv",
@@ -12,10 +12,19 @@ ENV_IDS: dict[str, str] = {
     "lane-change-v0": "highway_lc_hrl.envs:LaneChangeEnv",
 }
 
+#: The baseline envs (:mod:`highway_lc_hrl.envs.baselines`), registered alongside: registered ids
+#: mapped to their entry points. ``gym.make("highway_lc_hrl:<id>")`` and the legacy
+#: ``gym.make("highway_lc_hrl.baselines:<id>")`` both reach them.
+BASELINE_ENV_IDS: dict[str, str] = {
+    "idm-mobil-lane-change-v0": "highway_lc_hrl.envs.baselines:IDMMobilLaneChangeEnv",
+    "flat-lane-change-v0": "highway_lc_hrl.envs.baselines:FlatLaneChangeEnv",
+}
+
 
 def register_envs() -> None:
-    """Register every env id once; calling it again is a no-op."""
-    for env_id, entry_point in ENV_IDS.items():
+    """Register every id of :data:`ENV_IDS` and :data:`BASELINE_ENV_IDS` once; calling it again is
+    a no-op."""
+    for env_id, entry_point in {**ENV_IDS, **BASELINE_ENV_IDS}.items():
         if env_id in registry:
             continue
         register(id=env_id, entry_point=entry_point)

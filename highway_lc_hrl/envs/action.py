@@ -9,11 +9,11 @@ acceleration [m/s^2] (or ``None``). Invalid actions raise ``ValueError``; nothin
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
-from highway_env.envs.common.action import ActionType
+from highway_env.envs.common.action import ActionType, DiscreteMetaAction
 
 if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
@@ -156,3 +156,47 @@ class LaneChangeAction(LaneChangeActionType):
             parse_decision(action["decision"], "action['decision']"),
             self.parse_acceleration(action["acceleration"], "action['acceleration']"),
         )
+
+
+class NoAction(LaneChangeActionType):
+    """``Discrete(1)``: the ego drives itself (the only action, 0, changes nothing); used by
+    :class:`~highway_lc_hrl.envs.baselines.IDMMobilLaneChangeEnv`."""
+
+    def space(self) -> spaces.Discrete:
+        return spaces.Discrete(1)
+
+    def parse(self, action: Any) -> ParsedAction:
+        array = np.asarray(action)
+        if array.shape not in ((), (1,)) or array.dtype.kind not in "iu" or int(array.reshape(-1)[0]) != 0:
+            raise ValueError(f"this env's only action is 0 (the ego drives itself), got {action!r}")
+        return ParsedAction(None, None)
+
+
+class MetaAction(LaneChangeActionType):
+    """``Discrete(5)``: highway-env's meta-actions ``DiscreteMetaAction.ACTIONS_ALL``
+    (0 ``LANE_LEFT``, 1 ``IDLE``, 2 ``LANE_RIGHT``, 3 ``FASTER``, 4 ``SLOWER``); used by
+    :class:`~highway_lc_hrl.envs.baselines.FlatLaneChangeEnv`, which gives :meth:`meta_action`'s
+    name to its ego."""
+
+    ACTIONS: ClassVar[dict[int, str]] = dict(DiscreteMetaAction.ACTIONS_ALL)
+
+    def space(self) -> spaces.Discrete:
+        return spaces.Discrete(len(self.ACTIONS))
+
+    def meta_action(self, action: Any) -> str:
+        """The meta-action name of an action index.
+
+        :param action: an integer index in ``[0, 5)``.
+        :raises ValueError: for anything but an integer in ``[0, 5)``.
+        """
+        array = np.asarray(action)
+        if array.shape not in ((), (1,)) or array.dtype.kind not in "iu":
+            raise ValueError(f"action must be an integer meta-action index, got {action!r}")
+        index = int(array.reshape(-1)[0])
+        if index not in self.ACTIONS:
+            raise ValueError(f"action must be one of {self.ACTIONS}, got {index}")
+        return self.ACTIONS[index]
+
+    def parse(self, action: Any) -> ParsedAction:
+        self.meta_action(action)
+        return ParsedAction(None, None)

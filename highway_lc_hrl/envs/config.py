@@ -12,6 +12,7 @@ Units are SI: metres, seconds, metres per second, metres per second squared.
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -113,6 +114,15 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
 
 OBSERVATION_KEYS = frozenset(HIGHWAY_ENV_KEYS["observation"])
 
+#: Extra keys of the baseline ``flat-lane-change-v0``
+#: (:class:`~highway_lc_hrl.envs.baselines.FlatLaneChangeEnv`) with their defaults; the other envs
+#: neither have nor accept them (:func:`flat_lane_change_config`, :func:`validate_flat_lane_change_config`).
+FLAT_LANE_CHANGE_KEYS: dict[str, Any] = {
+    "target_lane_reward": 10.0,  # added when the lane change into the target lane completes
+    "time_penalty": 0.2,  # [1/s] subtracted per second of simulated time
+    "target_speeds": [15.0 + 2.5 * i for i in range(11)],  # [m/s] MDPVehicle speed grid (15-40)
+}
+
 #: Keys of each stress event dict, with their meaning.
 EVENT_KEYS: dict[str, dict[str, str]] = {
     "leader_brake": {
@@ -192,6 +202,14 @@ def default_config() -> dict[str, Any]:
     """A fresh copy of every key with its default."""
     config = copy.deepcopy(HIGHWAY_ENV_KEYS)
     config.update(copy.deepcopy(LANE_CHANGE_KEYS))
+    return config
+
+
+def flat_lane_change_config() -> dict[str, Any]:
+    """A fresh copy of every key of ``flat-lane-change-v0``: :func:`default_config` plus
+    :data:`FLAT_LANE_CHANGE_KEYS`."""
+    config = default_config()
+    config.update(copy.deepcopy(FLAT_LANE_CHANGE_KEYS))
     return config
 
 
@@ -463,3 +481,23 @@ def _validate_event(config: Mapping[str, Any], event: str) -> None:
                 f"{far}) within lanes_count={config['lanes_count']}; "
                 "e.g. lanes_count 3, ego_lane 2, target_lane 1"
             )
+
+
+def validate_flat_lane_change_config(config: Mapping[str, Any]) -> None:
+    """Check the :data:`FLAT_LANE_CHANGE_KEYS` of a ``flat-lane-change-v0`` config (the other keys
+    are :func:`validate_config`'s).
+
+    :param config: a complete ``flat-lane-change-v0`` config.
+    :raises ValueError: for a non-finite ``target_lane_reward`` or ``time_penalty`` [1/s], or a
+        ``target_speeds`` [m/s] that is not at least two strictly increasing finite speeds.
+    """
+    _number(config, "target_lane_reward")
+    _number(config, "time_penalty")
+    speeds = config["target_speeds"]
+    if (
+        not isinstance(speeds, list | tuple)
+        or len(speeds) < 2
+        or not all(isinstance(v, int | float) and math.isfinite(v) for v in speeds)
+        or any(b <= a for a, b in itertools.pairwise(speeds))
+    ):
+        raise ValueError(f"config 'target_speeds' must be >= 2 increasing speeds [m/s], got {speeds!r}")

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -40,21 +39,10 @@ from highway_lc_hrl.control.pure_pursuit import (
 )
 from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
 from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step
+from highway_lc_hrl.vehicle.manoeuvre import LANE_CHANGE_STATES, LaneChangeState, ManoeuvreState
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 
-
-class LaneChangeState(StrEnum):
-    """Values of :attr:`PurePursuitEgo.lane_change_state` (equal to their strings)."""
-
-    IDLE = "idle"
-    ACTIVE = "active"
-    COMPLETED = "completed"
-    ABORTING = "aborting"
-    ABORTED = "aborted"
-
-
-#: Values of :attr:`PurePursuitEgo.lane_change_state`.
-LANE_CHANGE_STATES: tuple[str, ...] = tuple(s.value for s in LaneChangeState)
+__all__ = ["LANE_CHANGE_STATES", "LaneChangeState", "PurePursuitEgo"]
 
 _ACTION_KEYS = frozenset({"acceleration"})
 
@@ -66,7 +54,7 @@ def _positive(name: str, value: float) -> float:
     return v
 
 
-class PurePursuitEgo(Vehicle):
+class PurePursuitEgo(ManoeuvreState, Vehicle):
     """highway-env vehicle steered by Pure Pursuit on a quintic lane-change reference.
 
     :param road: the road the vehicle drives on.
@@ -206,17 +194,8 @@ class PurePursuitEgo(Vehicle):
         self.target_lane_index: LaneIndex | None = target_lane_index or self.lane_index
         if self.target_lane_index is not None and self.road is not None:
             self._lane_of(self.target_lane_index)  # validates the index
-        #: Lane the current (or last) manoeuvre started from.
-        self.origin_lane_index: LaneIndex | None = None
-        #: Lane requested by the last :meth:`start_lane_change`.
-        self.requested_lane_index: LaneIndex | None = None
-        self._state = LaneChangeState.IDLE
+        self.init_manoeuvre_state()  # the state API of ManoeuvreState; the time [s] advanced by step
         self._reference: QuinticTrajectory | None = None
-        #: Simulated time of this vehicle [s], advanced by :meth:`step`.
-        self.time = 0.0
-        #: Start / settle time of the current or last manoeuvre [s] (aborts included).
-        self.lane_change_start_time: float | None = None
-        self.lane_change_end_time: float | None = None
         self.acceleration_command = 0.0
         self.target_point: tuple[float, float] = (float(self.position[0]), float(self.position[1]))
         self.action = {"steering": 0.0, "acceleration": 0.0}
@@ -229,28 +208,6 @@ class PurePursuitEgo(Vehicle):
         self._geom_lane: AbstractLane | None = None
 
     # ------------------------------------------------------------------------------------- state API
-    @property
-    def lane_change_state(self) -> str:
-        """One of ``"idle"`` (lane keeping, no manoeuvre yet), ``"active"`` (changing lanes),
-        ``"completed"`` (settled in the requested lane; lane keeping there), ``"aborting"``
-        (returning to the lane of origin) and ``"aborted"`` (settled back in it)."""
-        return self._state
-
-    @property
-    def lane_change_active(self) -> bool:
-        """Whether a lane change or an abort is being executed."""
-        return self._state in ("active", "aborting")
-
-    @property
-    def lane_change_completed(self) -> bool:
-        """Whether the last lane change ended settled in the requested lane (until the next one)."""
-        return self._state == "completed"
-
-    @property
-    def lane_change_aborted(self) -> bool:
-        """Whether the last lane change was aborted and the ego settled back (until the next one)."""
-        return self._state == "aborted"
-
     @property
     def reference(self) -> QuinticTrajectory | None:
         """The quintic being tracked, or ``None`` when lane keeping."""
@@ -471,13 +428,9 @@ class PurePursuitEgo(Vehicle):
         if target_lane_index == self.target_lane_index:
             raise ValueError(f"the ego already keeps lane {target_lane_index!r}")
         reference = self._plan(self._lane_centre_y(target_lane_index), abort=False)
-        self.origin_lane_index = self.target_lane_index
-        self.requested_lane_index = target_lane_index
+        self.begin_manoeuvre(self.target_lane_index, target_lane_index)
         self.target_lane_index = target_lane_index
         self._reference = reference
-        self._state = LaneChangeState.ACTIVE
-        self.lane_change_start_time = self.time
-        self.lane_change_end_time = None
         return reference
 
     def abort_lane_change(self, emergency: bool = False) -> QuinticTrajectory:
@@ -489,12 +442,12 @@ class PurePursuitEgo(Vehicle):
         :return: the new reference.
         :raises RuntimeError: if no lane change is active.
         """
-        if self._state != "active" or self.origin_lane_index is None:
+        if self._state != LaneChangeState.ACTIVE or self.origin_lane_index is None:
             raise RuntimeError(f"no active lane change to abort (state {self._state!r})")
         reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True, emergency=emergency)
         self.target_lane_index = self.origin_lane_index
         self._reference = reference
-        self._state = LaneChangeState.ABORTING
+        self.begin_abort()
         return reference
 
     def _update_lane_change_state(self) -> None:
@@ -508,13 +461,8 @@ class PurePursuitEgo(Vehicle):
         if abs(r) <= self.settle_lateral_error and (
             abs(wrap_angle(float(self.heading) - lane_heading)) <= self.settle_heading_error
         ):
-            self._state = (
-                LaneChangeState.COMPLETED
-                if self._state == LaneChangeState.ACTIVE
-                else LaneChangeState.ABORTED
-            )
+            self.settle_manoeuvre()
             self._reference = None
-            self.lane_change_end_time = self.time
 
     def reference_point(self) -> tuple[float, float]:
         """The point of the tracked path at the centre's longitudinal position.
