@@ -19,13 +19,31 @@ from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 from highway_lc_hrl.safety.executor import Phase
 
-__all__ = ["GapAcceptancePolicy", "critical_lag_gap", "critical_lead_gap"]
+__all__ = ["GapAcceptancePolicy", "critical_gap", "critical_lag_gap", "critical_lead_gap"]
+
+
+def critical_gap(
+    v_rear: float, v_front: float, time_gap: float, min_gap: float, safe_deceleration: float
+) -> float:
+    """Critical gap [m] between a rear and a front vehicle:
+    ``s0 + T v_rear + max(0, v_rear - v_front)^2 / (2 b)`` (the rear one must be able to brake to
+    the front one's speed within the gap beyond ``s0 + T v_rear``).
+
+    :param v_rear: speed of the rear vehicle [m/s].
+    :param v_front: speed of the front vehicle [m/s].
+    :param time_gap: T [s].
+    :param min_gap: s0 [m].
+    :param safe_deceleration: b [m/s^2], > 0.
+    """
+    closing = max(0.0, v_rear - v_front)
+    return min_gap + time_gap * v_rear + closing * closing / (2.0 * safe_deceleration)
 
 
 def critical_lead_gap(
     v_ego: float, v_lead: float, time_gap: float, min_gap: float, safe_deceleration: float
 ) -> float:
-    """Critical lead gap [m]: ``s0 + T_lead v_ego + max(0, v_ego - v_lead)^2 / (2 b)``.
+    """Critical lead gap [m]: :func:`critical_gap` with the ego behind the target lane's leader,
+    ``s0 + T_lead v_ego + max(0, v_ego - v_lead)^2 / (2 b)``.
 
     :param v_ego: ego speed [m/s].
     :param v_lead: speed of the target lane's leader [m/s].
@@ -33,14 +51,14 @@ def critical_lead_gap(
     :param min_gap: s0 [m].
     :param safe_deceleration: b [m/s^2], > 0.
     """
-    closing = max(0.0, v_ego - v_lead)
-    return min_gap + time_gap * v_ego + closing * closing / (2.0 * safe_deceleration)
+    return critical_gap(v_ego, v_lead, time_gap, min_gap, safe_deceleration)
 
 
 def critical_lag_gap(
     v_ego: float, v_lag: float, time_gap: float, min_gap: float, safe_deceleration: float
 ) -> float:
-    """Critical lag gap [m]: ``s0 + T_lag v_lag + max(0, v_lag - v_ego)^2 / (2 b)``.
+    """Critical lag gap [m]: :func:`critical_gap` with the target lane's follower behind the ego,
+    ``s0 + T_lag v_lag + max(0, v_lag - v_ego)^2 / (2 b)``.
 
     :param v_ego: ego speed [m/s].
     :param v_lag: speed of the target lane's follower [m/s].
@@ -48,8 +66,7 @@ def critical_lag_gap(
     :param min_gap: s0 [m].
     :param safe_deceleration: b [m/s^2], > 0.
     """
-    closing = max(0.0, v_lag - v_ego)
-    return min_gap + time_gap * v_lag + closing * closing / (2.0 * safe_deceleration)
+    return critical_gap(v_lag, v_ego, time_gap, min_gap, safe_deceleration)
 
 
 class GapAcceptancePolicy:
