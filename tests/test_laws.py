@@ -88,7 +88,7 @@ def test_bicycle_step_is_highway_envs_vehicle_step(steering: float) -> None:
     ours = bicycle_step(3.0, -1.0, 0.2, 25.0, steering, 1.5, vehicle.LENGTH, 0.1)
     vehicle.step(0.1)
     np.testing.assert_allclose(
-        [ours.x, ours.y, ours.heading, ours.speed],
+        ours[:4],
         [*vehicle.position, vehicle.heading, vehicle.speed],
         atol=1e-12,
     )
@@ -96,12 +96,12 @@ def test_bicycle_step_is_highway_envs_vehicle_step(steering: float) -> None:
 
 def test_bicycle_by_hand_and_array_twin() -> None:
     # Straight ahead: no slip, no yaw, v along the heading.
-    r = bicycle_rates(10.0, math.pi / 2, 0.0, 5.0)
-    assert (r.slip, r.yaw_rate) == (0.0, 0.0)
-    assert r.vx == pytest.approx(0.0, abs=1e-12) and r.vy == pytest.approx(10.0)
+    slip, vx, vy, yaw_rate = bicycle_rates(10.0, math.pi / 2, 0.0, 5.0)
+    assert (slip, yaw_rate) == (0.0, 0.0)
+    assert vx == pytest.approx(0.0, abs=1e-12) and vy == pytest.approx(10.0)
     # tan(delta) = 2: beta = atan(1) = pi/4, yaw rate = v sin(pi/4) / 2.5.
-    r = bicycle_rates(10.0, 0.0, math.atan(2.0), 5.0)
-    assert r.slip == pytest.approx(math.pi / 4) and r.yaw_rate == pytest.approx(10.0 * math.sqrt(0.5) / 2.5)
+    slip, _, _, yaw_rate = bicycle_rates(10.0, 0.0, math.atan(2.0), 5.0)
+    assert slip == pytest.approx(math.pi / 4) and yaw_rate == pytest.approx(10.0 * math.sqrt(0.5) / 2.5)
     rng = np.random.default_rng(1)
     n = 200
     x, y, h, v = (
@@ -114,9 +114,7 @@ def test_bicycle_by_hand_and_array_twin() -> None:
     ax, ay, ah, av = bicycle_step_array(x, y, h, v, st, acc, length, 0.1)
     for i in range(n):
         s = bicycle_step(x[i], y[i], h[i], v[i], st[i], acc[i], 5.0, 0.1)
-        np.testing.assert_allclose(
-            [s.x, s.y, s.heading, s.speed], [ax[i], ay[i], ah[i], av[i]], rtol=1e-14, atol=1e-12
-        )
+        np.testing.assert_allclose(s[:4], [ax[i], ay[i], ah[i], av[i]], rtol=1e-14, atol=1e-12)
 
 
 def test_eq18_sin_form_is_the_angle_form() -> None:

@@ -185,7 +185,7 @@ class TrackedEgo(ManoeuvreState, Vehicle):
         look = lane.position(s + float(self.speed) * ControlledVehicle.TAU_PURSUIT, 0.0)
         self.target_point = (float(look[0]), float(look[1]))
         if self.telemetry is not None:
-            rates = bicycle_rates(speed0, heading0, delta, float(self.LENGTH))
+            _, vx, vy, yaw_rate = bicycle_rates(speed0, heading0, delta, float(self.LENGTH))
             self.telemetry.record(
                 t=self.time,
                 x=float(self.position[0]),
@@ -193,11 +193,11 @@ class TrackedEgo(ManoeuvreState, Vehicle):
                 heading=float(self.heading),
                 speed=float(self.speed),
                 frame_heading=heading0,
-                vx=rates.vx,
-                vy=rates.vy,
+                vx=vx,
+                vy=vy,
                 steering=delta,
                 acceleration=acceleration,
-                yaw_rate=rates.yaw_rate,
+                yaw_rate=yaw_rate,
                 dt=dt,
                 ref_x=float(reference[0]),
                 ref_y=float(reference[1]),

@@ -344,10 +344,10 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         h = float(self.heading)
         delta = float(self.action.get("steering", 0.0))
         acc = float(self.action.get("acceleration", 0.0))
-        rates = bicycle_rates(float(self.speed), h, delta, self.LENGTH)
+        beta, vx, vy, yaw_rate = bicycle_rates(float(self.speed), h, delta, self.LENGTH)
         # d/dt of v sin(h + beta) with beta held: a sin(h + beta) + v cos(h + beta) * yaw_rate.
-        ay = acc * math.sin(h + rates.slip) + rates.vx * rates.yaw_rate
-        return float(self.position[0]), float(self.position[1]), rates.vx, rates.vy, ay
+        ay = acc * math.sin(h + beta) + vx * yaw_rate
+        return float(self.position[0]), float(self.position[1]), vx, vy, ay
 
     def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
         x, y, vx, vy, ay = self._current_lateral_state()
@@ -491,18 +491,17 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         acc = self.action["acceleration"]
         heading0 = float(self.heading)
         position = self.position
-        state = bicycle_step(
+        x, y, heading, speed, vx, vy, yaw_rate = bicycle_step(
             float(position[0]), float(position[1]), heading0, float(self.speed), delta_f, acc, self.LENGTH, dt
         )
-        vx, vy, yaw_rate = state.rates.vx, state.rates.vy, state.rates.yaw_rate
-        position[0] = state.x
-        position[1] = state.y
+        position[0] = x
+        position[1] = y
         if self.impact is not None:
             self.position += self.impact
             self.crashed = True
             self.impact = None
-        self.heading = state.heading
-        self.speed = state.speed
+        self.heading = heading
+        self.speed = speed
         self.on_state_update()
         self.time += dt
         self._update_lane_change_state()

@@ -22,13 +22,10 @@ an ulp; ``tests/test_laws.py``). Pure math: no highway-env import.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 __all__ = [
-    "BicycleRates",
-    "BicycleState",
     "bicycle_rates",
     "bicycle_step",
     "bicycle_step_array",
@@ -136,41 +133,23 @@ def idm_acceleration_array(
 # ============================================================================ kinematic bicycle
 
 
-class BicycleRates(NamedTuple):
-    """Rates of the kinematic bicycle at one state."""
-
-    #: Slip angle beta of the centre's velocity to the heading [rad].
-    slip: float
-    #: World velocity of the centre [m/s].
-    vx: float
-    vy: float
-    #: Heading rate [rad/s].
-    yaw_rate: float
-
-
-class BicycleState(NamedTuple):
-    """The state after one step of the kinematic bicycle, with the rates used for it."""
-
-    x: float  #: [m]
-    y: float  #: [m]
-    heading: float  #: [rad]
-    speed: float  #: [m/s]
-    rates: BicycleRates
-
-
-def bicycle_rates(speed: float, heading: float, steering: float, length: float) -> BicycleRates:
+def bicycle_rates(
+    speed: float, heading: float, steering: float, length: float
+) -> tuple[float, float, float, float]:
     """highway-env's kinematic bicycle about the centre (``l_f = l_r = length / 2``).
 
     ``beta = atan(tan(delta) / 2)``, ``(vx, vy) = v (cos(h + beta), sin(h + beta))``,
-    ``yaw_rate = v sin(beta) / (length / 2)``.
+    ``yaw_rate = v sin(beta) / (length / 2)``. Plain tuples, not named ones: this runs per vehicle
+    and per frame, and a named tuple costs as much as the law.
 
     :param speed: v [m/s].
     :param heading: h [rad].
     :param steering: front steering angle delta [rad].
     :param length: vehicle length [m] (twice the centre-to-axle distance).
+    :return: (slip angle beta [rad], vx [m/s], vy [m/s], yaw rate [rad/s]).
     """
     beta = math.atan(1 / 2 * math.tan(steering))
-    return BicycleRates(
+    return (
         beta,
         speed * math.cos(heading + beta),
         speed * math.sin(heading + beta),
@@ -187,7 +166,7 @@ def bicycle_step(
     acceleration: float,
     length: float,
     dt: float,
-) -> BicycleState:
+) -> tuple[float, float, float, float, float, float, float]:
     """One explicit Euler step of :func:`bicycle_rates`, in ``Vehicle.step``'s order.
 
     :param x: centre x [m].
@@ -198,15 +177,11 @@ def bicycle_step(
     :param acceleration: longitudinal acceleration [m/s^2].
     :param length: vehicle length [m].
     :param dt: step [s].
+    :return: (x [m], y [m], heading [rad], speed [m/s]) after the step, then the rates used for it:
+        (vx [m/s], vy [m/s], yaw rate [rad/s]).
     """
-    rates = bicycle_rates(speed, heading, steering, length)
-    return BicycleState(
-        x + rates.vx * dt,
-        y + rates.vy * dt,
-        heading + rates.yaw_rate * dt,
-        speed + acceleration * dt,
-        rates,
-    )
+    _, vx, vy, yaw_rate = bicycle_rates(speed, heading, steering, length)
+    return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt, vx, vy, yaw_rate
 
 
 def bicycle_step_array(

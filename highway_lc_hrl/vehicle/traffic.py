@@ -221,7 +221,7 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         self.clip_actions()
         position = self.position
         x, y = position.tolist()
-        state = bicycle_step(
+        x, y, heading, speed, _, _, _ = bicycle_step(
             x,
             y,
             float(self.heading),
@@ -231,14 +231,14 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             self.LENGTH,
             dt,
         )
-        position[0] = state.x
-        position[1] = state.y
+        position[0] = x
+        position[1] = y
         if self.impact is not None:
             position += self.impact
             self.crashed = True
             self.impact = None
-        self.heading = state.heading
-        self.speed = state.speed
+        self.heading = heading
+        self.speed = speed
         self.on_state_update()
 
     def on_state_update(self) -> None:
