@@ -72,6 +72,7 @@ def test_guard_config_is_merged_and_validated() -> None:
         "time_headway": 0.5,
         "minimum_gap": 2.0,
         "comfort_deceleration": 3.0,
+        "emergency_deceleration": 8.0,
     }
     with pytest.raises(ValueError, match=r"safety_guard\.time_headway"):
         CarFollowingEnv(config={"safety_guard": {"time_headway": -1.0}})

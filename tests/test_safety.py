@@ -287,3 +287,39 @@ def test_env_attributes_a_rear_end_of_the_leader_to_the_ego() -> None:
             break
     assert info["crashed"] and info["at_fault_collision"]
     assert info["collision"]["role"] == "leader" and info["collision"]["kind"] == "front"
+
+
+def test_rear_end_long_after_the_ego_entered_the_lane_is_the_followers_fault() -> None:
+    corridor = Corridor(_road(), lane(2))
+    e, o = object(), object()
+    ego = _state(e, 0.0, -W, 20.0, {1})  # in lane 1 since its lane change started at 1 s
+    follower = _state(o, -4.9, -W, 25.0, {1})
+    # 1.5 s after the ego's entry: the follower had no time to respond, the ego cut in
+    c = classify_collision(ego, follower, {1: 1.0}, {1: 0.0}, corridor, 2.5)
+    assert (c.kind, c.at_fault) == ("rear", True)
+    # 4 s after: the follower had time to respond and did not keep its distance
+    c = classify_collision(ego, follower, {1: 1.0}, {1: 0.0}, corridor, 5.0)
+    assert (c.kind, c.at_fault) == ("rear", False)
+
+
+def test_required_deceleration_worked_by_hand() -> None:
+    from highway_lc_hrl.safety.rss import required_deceleration
+
+    # a stopped car 40 m ahead at 20 m/s: 400 / 80 = 5 m/s^2
+    assert required_deceleration(40.0, 20.0, 0.0, 0.0) == pytest.approx(5.0)
+    # a front car braking at 10 m/s^2 from 10 m/s stops in 5 m: 400 / (2 * 45) = 4.44
+    assert required_deceleration(40.0, 20.0, 10.0, 10.0) == pytest.approx(max(400 / 90, 10 + 100 / 80))
+    # a faster front car that does not brake needs nothing; touching and closing needs everything
+    assert required_deceleration(10.0, 20.0, 25.0, 0.0) == 0.0
+    assert required_deceleration(0.0, 20.0, 10.0, 0.0) == math.inf
+
+
+def test_emergency_brake_beyond_the_action_box_for_a_hard_braking_car_ahead() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    ahead = _car(road, 2, 30.0, speed=20.0)
+    executor = _executor(road, ego)
+    executor.phase = Phase.FOLLOWING
+    assert executor.guard_bound() >= -5.0 and executor.emergency_brakes == 0
+    ahead.action = {"steering": 0.0, "acceleration": -9.0}  # a crash ahead: it stops within 2.2 m
+    assert executor.guard_bound() == pytest.approx(-8.0) and executor.emergency_brakes == 1

@@ -591,6 +591,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             "guard_active": self.guard_active,
             "guard_interventions": self.guard_interventions,
             "proper_responses": self._executor().proper_responses,
+            "emergency_brakes": self._executor().emergency_brakes,
             "collision": None if self.collision is None else self.collision.as_dict(),
             "at_fault_collision": self.collision is not None and self.collision.at_fault,
             "events": self.events.summary(),

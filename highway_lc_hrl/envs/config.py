@@ -80,7 +80,12 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
-    "safety_guard": {"time_headway": 1.0, "minimum_gap": 2.0, "comfort_deceleration": 3.0},  # cap on a_E
+    "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
+        "time_headway": 1.0,
+        "minimum_gap": 2.0,
+        "comfort_deceleration": 3.0,
+        "emergency_deceleration": 8.0,
+    },
     # --- safety layer (highway_lc_hrl.safety): RSS parameters (None: the paper's rules only)
     "rss": {
         "response_time": 0.5,  # [s] rho
@@ -159,6 +164,7 @@ EVENT_KEYS: dict[str, dict[str, str]] = {
         "time_headway": "desired time headway T of the guard's IDM bound [s], > 0",
         "minimum_gap": "jam distance s_0 of the guard's IDM bound, bumper to bumper [m], > 0",
         "comfort_deceleration": "comfortable deceleration b of the guard's IDM bound [m/s^2], > 0",
+        "emergency_deceleration": "deceleration of the guard's emergency brake [m/s^2], >= rss.min_braking",
     },
 }
 
@@ -356,6 +362,14 @@ def validate_config(config: Mapping[str, Any]) -> None:
         raise ValueError(
             f"config 'acceleration_range' must contain 0 strictly inside, got {[acc_low, acc_high]}"
         )
+    guard, rss_config = config["safety_guard"], config["rss"]
+    if guard is not None and rss_config is not None:
+        if float(guard["emergency_deceleration"]) < float(rss_config["min_braking"]):
+            raise ValueError(
+                "config 'safety_guard.emergency_deceleration' "
+                f"{guard['emergency_deceleration']!r} m/s^2 must be >= 'rss.min_braking' "
+                f"{rss_config['min_braking']!r} m/s^2"
+            )
     if config["rss"] is not None and float(config["rss"]["min_braking"]) > -acc_low:
         raise ValueError(
             f"config 'rss.min_braking' {config['rss']['min_braking']!r} m/s^2 exceeds the ego's braking "

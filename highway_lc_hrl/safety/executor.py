@@ -64,11 +64,15 @@ class GuardParameters:
     :param time_headway: desired time headway T [s].
     :param minimum_gap: jam distance s_0, bumper to bumper [m].
     :param comfort_deceleration: comfortable deceleration b [m/s^2].
+    :param emergency_deceleration: the automatic emergency brake [m/s^2]: the guard commands
+        ``-emergency_deceleration`` (beyond the action box) while braking at the proper response's
+        ``b_min`` would not avoid a vehicle ahead that keeps its present deceleration.
     """
 
     time_headway: float = 1.0
     minimum_gap: float = 2.0
     comfort_deceleration: float = 3.0
+    emergency_deceleration: float = 8.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,6 +123,13 @@ class ExecutorSettings:
             policy_frequency=float(config["policy_frequency"]),
             far_lane_caution=bool(config["far_lane_caution"]),
         )
+
+
+def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
+    """Whether the bumper-to-bumper clearance of a rear-front pair, now and predicted at constant
+    speeds ``horizon`` [s] ahead, is at least ``required`` [m] (the eq. (5) clearance test)."""
+    c = front.s - rear.s - 0.5 * (rear.length + front.length)
+    return min(c, c + (front.v_lon - rear.v_lon) * horizon) >= required
 
 
 class LaneChangeExecutor:
@@ -180,6 +191,8 @@ class LaneChangeExecutor:
         #: Whether the RSS proper response brakes the ego now, and on how many control steps it did.
         self.proper_response = False
         self.proper_responses = 0
+        #: Guard evaluations that engaged the emergency brake.
+        self.emergency_brakes = 0
         self.lane_change_start_step: int | None = None
         self.lane_change_end_step: int | None = None
         self.time = 0.0
@@ -305,31 +318,20 @@ class LaneChangeExecutor:
         t = self.manoeuvre_duration
         front, rear = (self._perceived(v) for v in self.neighbours(self.target))
         leader = self._perceived(self.neighbours(self.leader_lane)[0])
-
-        def clear(c: float, v_rear: float, v_front: float, horizon: float, required: float) -> bool:
-            return min(c, c + (v_front - v_rear) * horizon) >= required
-
-        half = 0.5 * ego.length
-        if front is not None:
-            c = front.s - ego.s - half - 0.5 * front.length
-            if front.s - ego.s <= 0 or not clear(
-                c, ego.v_lon, front.v_lon, t, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
-            ):
-                return False
-            if not self.lon_safe(front):
-                return False
-        if rear is not None:
-            c = ego.s - rear.s - half - 0.5 * rear.length
-            if ego.s - rear.s <= 0 or not clear(
-                c, rear.v_lon, ego.v_lon, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon
-            ):
-                return False
-            if not self.lon_safe(rear):
-                return False
-        if leader is not None:
-            c = leader.s - ego.s - half - 0.5 * leader.length
-            if not clear(c, ego.v_lon, leader.v_lon, t / 2, s.minimum_distance):
-                return False
+        if front is not None and (
+            front.s - ego.s <= 0
+            or not _clearance_holds(ego, front, t, s.minimum_distance + s.lane_change_time_gap * ego.v_lon)
+            or not self.lon_safe(front)
+        ):
+            return False
+        if rear is not None and (
+            ego.s - rear.s <= 0
+            or not _clearance_holds(rear, ego, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon)
+            or not self.lon_safe(rear)
+        ):
+            return False
+        if leader is not None and not _clearance_holds(ego, leader, t / 2, s.minimum_distance):
+            return False
         if s.rss is not None and s.far_lane_caution and self.far_number is not None:
             for other in self.tracked:
                 if self.far_number in other.lanes and not self.lon_safe(other):
@@ -346,15 +348,9 @@ class LaneChangeExecutor:
         ego = self.ego_state
         d0 = self.settings.minimum_distance
         front, rear = (self._perceived(v) for v in self.neighbours(self.target))
-        if rear is not None:
-            c = ego.s - rear.s - 0.5 * (ego.length + rear.length)
-            if min(c, c + (ego.v_lon - rear.v_lon) * remaining) < d0:
-                return True
-        if front is not None:
-            c = front.s - ego.s - 0.5 * (ego.length + front.length)
-            if min(c, c + (front.v_lon - ego.v_lon) * remaining) < d0:
-                return True
-        return False
+        if rear is not None and not _clearance_holds(rear, ego, remaining, d0):
+            return True
+        return front is not None and not _clearance_holds(ego, front, remaining, d0)
 
     def intruders(self, lane_number: int) -> list[TrackedVehicle]:
         """Vehicles moving into lane ``lane_number`` (claiming it while changing lane) that are not
@@ -407,14 +403,18 @@ class LaneChangeExecutor:
         the closing speed, ``a_max`` the action box's upper bound) towards the nearest claimer ahead
         in each lane the ego occupies (both lanes while a manoeuvre runs); with ``rss``, at most the
         proper response ``-b_min`` while one of them is in a dangerous situation with the ego or
-        while :attr:`proper_response` is set. Never below the action box's lower bound; the box's
-        upper bound when nothing constrains it.
+        while :attr:`proper_response` is set, and the emergency brake ``-emergency_deceleration``
+        (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
+        vehicle ahead that keeps its present deceleration
+        (:func:`~highway_lc_hrl.safety.rss.required_deceleration`). Otherwise never below the
+        action box's lower bound; the box's upper bound when nothing constrains it.
         """
         low, high = self.settings.acceleration_range
         guard = self.settings.guard
         p = self.settings.rss if guard is not None else None
         ego = self.ego_state
         bound = high
+        emergency = False
         v = ego.v_lon
         lanes = set(ego.lanes)
         if self.phase in (Phase.EXECUTING, Phase.ABORTING):
@@ -435,8 +435,17 @@ class LaneChangeExecutor:
                 bound = min(bound, max(a, low))
             if p is not None and self.dangerous(front):
                 self.proper_response = True
+                gap = front.s - ego.s - 0.5 * (ego.length + front.length)
+                action = getattr(front.vehicle, "action", None)
+                a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
+                if rss.required_deceleration(gap, v, front.v_lon, -a_front) > p.min_braking:
+                    emergency = True
         if p is not None and self.proper_response:
             bound = min(bound, rss.proper_response_acceleration(p, low))
+        if emergency:
+            assert guard is not None
+            bound = min(bound, -guard.emergency_deceleration)
+            self.emergency_brakes += 1
         return bound
 
     def command(self, acceleration: float) -> float:

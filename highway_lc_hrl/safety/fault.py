@@ -12,9 +12,11 @@ The rule (written in ``docs/paper-mapping.md``, "Fault attribution"), in order:
 3. **same claim time** (both in the lane all along, or entering at the same control step): the
    rear vehicle is at fault (it must keep its distance): the ego is not at fault when hit from
    behind, at fault when it hits a vehicle ahead or side by side.
-4. **time to respond**: rule 2 does not excuse an ego that hits a vehicle ahead more than
-   ``response_window`` (3 s) after that vehicle entered the lane: the ego had time to respond
-   (RSS: a cut-in at a safe distance leaves the rear car responsible).
+4. **time to respond**: rule 2 is reversed when the contact comes more than ``response_window``
+   (3 s) after the later vehicle entered the lane and the earlier one is the rear vehicle: it had
+   time to respond (RSS: a cut-in at a safe distance leaves the rear car responsible). So an ego
+   that hits a vehicle ahead long after it cut in is at fault, and an ego rear-ended long after it
+   changed lane is not.
 
 The kind of contact follows nuPlan's categories: ``front`` (the other is ahead of the ego),
 ``rear`` (behind), ``lateral`` (side by side: the footprints overlap more along the lane than
@@ -116,6 +118,10 @@ def classify_collision(
             )
         return Collision(role, kind, False, "the other vehicle entered the ego's lane last", time, lane)
     if t_ego > t_other:
+        if kind == "rear" and time - t_ego > response_window:
+            return Collision(
+                role, kind, False, "the vehicle behind hit the ego long after it entered the lane", time, lane
+            )
         return Collision(role, kind, True, "the ego entered the other vehicle's lane last", time, lane)
     if kind == "rear":
         return Collision(role, kind, False, "the ego was hit from behind in its lane", time, lane)

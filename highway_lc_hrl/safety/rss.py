@@ -15,6 +15,7 @@ side), not between centres.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -128,6 +129,34 @@ def is_dangerous(lon_gap: float, d_lon: float, lat_gap: float, d_lat: float) -> 
     :param d_lat: lateral safe distance [m].
     """
     return lon_gap < d_lon and lat_gap < d_lat
+
+
+def required_deceleration(gap: float, v_rear: float, v_front: float, front_deceleration: float) -> float:
+    """The constant deceleration [m/s^2] the rear car needs to avoid a front car that keeps its
+    present deceleration (no response time: what an automatic emergency brake compares with).
+
+    The larger of: stopping behind the front car once both stopped,
+    ``v_r^2 / (2 (gap + v_f^2 / (2 d_f)))`` (when the front car brakes, ``d_f > 0``), and not
+    touching it while both still move, ``d_f + (v_r - v_f)^2 / (2 gap)`` (when closing in). ``inf``
+    when the cars already touch (``gap <= 0``) and the rear car is closing in.
+
+    :param gap: bumper-to-bumper gap [m].
+    :param v_rear: rear car speed [m/s], >= 0.
+    :param v_front: front car speed [m/s], >= 0.
+    :param front_deceleration: the front car's present deceleration d_f [m/s^2] (negative when it
+        accelerates).
+    """
+    v_r, v_f = max(0.0, v_rear), max(0.0, v_front)
+    closing = v_r - v_f
+    if gap <= 0.0:
+        return math.inf if closing > 0.0 or v_r > 0.0 else 0.0
+    needed = 0.0
+    d_f = front_deceleration
+    if d_f > 0.0:
+        needed = v_r * v_r / (2.0 * (gap + v_f * v_f / (2.0 * d_f)))
+    if closing > 0.0:
+        needed = max(needed, max(d_f, 0.0) + closing * closing / (2.0 * gap))
+    return needed
 
 
 def proper_response_acceleration(p: RSSParameters, lowest: float) -> float:
