@@ -51,6 +51,8 @@ class LaneChangeState(StrEnum):
 LANE_CHANGE_STATES: tuple[str, ...] = tuple(s.value for s in LaneChangeState)
 
 _ACTION_KEYS = frozenset({"acceleration"})
+#: Peak of the second derivative of a rest-to-rest quintic of height W over a length L, in W / L^2.
+_QUINTIC_PEAK = 10.0 / math.sqrt(3.0)
 
 
 def _positive(name: str, value: float) -> float:
@@ -89,6 +91,12 @@ class PurePursuitEgo(Vehicle):
         does not bind an evasive manoeuvre).
     :param emergency_lateral_jerk: planning bound for emergency aborts [m/s^3].
     :param min_emergency_duration: shortest emergency abort duration [s].
+    :param design_speed: a lane change is at least as long (in x) as one whose path keeps the
+        lateral acceleration within ``design_lateral_acceleration`` at this speed [m/s] (15 m/s:
+        57 m for a 3.75 m lane), so that a lane change started slowly stays gentle when the ego
+        speeds up on it (the path is tracked whatever the speed); ``None`` for no such bound. It
+        binds below about 12.7 m/s (the default 4.5 s at 57 m) and never beyond
+        ``max_lane_change_duration``.
     :param lookahead_gain: look-ahead time ``k`` of ``l_d = clip(k v, lookahead_min, lookahead_max)`` [s].
     :param lookahead_min: smallest look-ahead [m], > ``LENGTH / 2``.
     :param lookahead_max: largest look-ahead [m].
@@ -140,6 +148,7 @@ class PurePursuitEgo(Vehicle):
         emergency_lateral_acceleration: float = 4.0,
         emergency_lateral_jerk: float = 10.0,
         min_emergency_duration: float = 1.0,
+        design_speed: float | None = 15.0,
         lookahead_gain: float = 0.5,
         lookahead_min: float = 6.0,
         lookahead_max: float = 40.0,
@@ -168,6 +177,9 @@ class PurePursuitEgo(Vehicle):
         )
         self.emergency_lateral_jerk = _positive("emergency_lateral_jerk", emergency_lateral_jerk)
         self.min_emergency_duration = _positive("min_emergency_duration", min_emergency_duration)
+        self.design_speed: float | None = (
+            None if design_speed is None else _positive("design_speed", design_speed)
+        )
         if self.max_lane_change_duration < max(self.min_lane_change_duration, self.min_abort_duration):
             raise ValueError(
                 "max_lane_change_duration must be >= min_lane_change_duration and min_abort_duration"
@@ -396,14 +408,22 @@ class PurePursuitEgo(Vehicle):
                 f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
                 f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
             )
-        duration = self._duration((y, vy, ay), target_y, abort=abort, emergency=emergency)
+        duration = self._duration(
+            (y, vy, ay), target_y, abort=abort, emergency=emergency, longitudinal_speed=vx
+        )
         t0 = self.time
         return QuinticTrajectory(
             t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), (y, vy, ay), (target_y, 0.0, 0.0)
         )
 
     def _duration(
-        self, start: tuple[float, float, float], target_y: float, *, abort: bool, emergency: bool = False
+        self,
+        start: tuple[float, float, float],
+        target_y: float,
+        *,
+        abort: bool,
+        emergency: bool = False,
+        longitudinal_speed: float = 0.0,
     ) -> float:
         if self.fixed_duration is not None:
             return self.fixed_duration
@@ -425,7 +445,7 @@ class PurePursuitEgo(Vehicle):
                 min_duration=self.min_abort_duration,
                 max_duration=self.max_lane_change_duration,
             )
-        return comfortable_duration(
+        duration = comfortable_duration(
             start,
             target_y,
             max_acceleration=self.design_lateral_acceleration,
@@ -433,6 +453,13 @@ class PurePursuitEgo(Vehicle):
             min_duration=self.min_lane_change_duration,
             max_duration=self.max_lane_change_duration,
         )
+        if self.design_speed is not None and longitudinal_speed > 0.0:
+            # The path y(x) is tracked whatever the speed: a lane change started slowly must stay
+            # gentle if the ego speeds up. The quintic's peak y''(x) is 5.77 W / L^2 over a length L.
+            width = abs(target_y - start[0])
+            length = self.design_speed * math.sqrt(_QUINTIC_PEAK * width / self.design_lateral_acceleration)
+            duration = min(max(duration, length / longitudinal_speed), self.max_lane_change_duration)
+        return duration
 
     def _lane_centre_y(self, index: LaneIndex) -> float:
         _, g = self._lane_geometry(index)
@@ -449,8 +476,10 @@ class PurePursuitEgo(Vehicle):
         :param target_lane_index: a lane of the road network, straight along +x.
         :return: the manoeuvre duration [s] (``t`` of the paper's eq. 5).
         """
-        _, y, _, vy, ay = self._current_lateral_state()
-        return self._duration((y, vy, ay), self._lane_centre_y(target_lane_index), abort=False)
+        _, y, vx, vy, ay = self._current_lateral_state()
+        return self._duration(
+            (y, vy, ay), self._lane_centre_y(target_lane_index), abort=False, longitudinal_speed=vx
+        )
 
     def start_lane_change(self, target_lane_index: LaneIndex) -> QuinticTrajectory:
         """Plan a quintic from the current state to the centre of ``target_lane_index`` and track it.
