@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import highway_lc_hrl
-from highway_lc_hrl.envs import LaneChangeEnv
+from highway_lc_hrl.envs import LaneChangeBaseEnv, LaneChangeEnv
 from highway_lc_hrl.hierarchy import LaneChangeDecisionEnv
 
 IDS = list(highway_lc_hrl.ENV_IDS)
@@ -129,6 +129,30 @@ def test_simulation_frequency_is_configurable() -> None:
     env.reset(seed=0)
     env.step(np.array([0.0], dtype=np.float32))
     assert env.unwrapped.steps == 3  # simulation frames per control step
+
+
+def test_frame_callbacks_run_after_every_frame_in_order_until_removed() -> None:
+    env = gym.make("highway_lc_hrl:car-following-v0", config={"simulation_frequency": 30})
+    base = env.unwrapped
+    assert isinstance(base, LaneChangeBaseEnv)
+    seen: list[tuple[str, int, float]] = []
+    first = base.add_frame_callback(lambda e: seen.append(("first", e.steps, e.vehicle.time)))
+    second = base.add_frame_callback(lambda e: seen.append(("second", e.steps, e.vehicle.time)))
+    env.reset(seed=0)  # registered callbacks stay across resets; a reset simulates no frame
+    assert seen == []
+    env.step(np.array([0.0], dtype=np.float32))
+    # After each of the 3 frames, with the frame counted and the ego moved by it.
+    assert [(name, steps) for name, steps, _ in seen] == [
+        (name, steps) for steps in (1, 2, 3) for name in ("first", "second")
+    ]
+    np.testing.assert_allclose([t for _, _, t in seen[::2]], [1 / 30, 2 / 30, 3 / 30])
+    base.remove_frame_callback(first)
+    seen.clear()
+    env.step(np.array([0.0], dtype=np.float32))
+    assert [(name, steps) for name, steps, _ in seen] == [("second", 4), ("second", 5), ("second", 6)]
+    base.remove_frame_callback(second)
+    with pytest.raises(KeyError, match="no frame callback"):
+        base.remove_frame_callback(second)
 
 
 @pytest.mark.parametrize(

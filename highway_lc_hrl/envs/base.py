@@ -28,7 +28,8 @@ read it.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+import itertools
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -59,7 +60,11 @@ from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle, StalledCar
 
-__all__ = ["PHASES", "LaneChangeBaseEnv"]
+__all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
+
+#: A per-frame callback: called with the env after every simulation frame (see
+#: :meth:`LaneChangeBaseEnv.add_frame_callback`).
+FrameCallback = Callable[["LaneChangeBaseEnv"], None]
 
 
 class LaneChangeBaseEnv(AbstractEnv):
@@ -98,7 +103,35 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.control_steps = 0
         self.executor = None
         self.collision: Collision | None = None
+        self._frame_callbacks: dict[int, FrameCallback] = {}
+        self._frame_callback_ids = itertools.count()
         super().__init__(config, render_mode)
+
+    # ------------------------------------------------------------------ per-frame callbacks
+    def add_frame_callback(self, callback: FrameCallback) -> int:
+        """Call ``callback(env)`` after every simulation frame, from now on (across resets).
+
+        A frame is one ``road.step(dt)`` of ``dt = 1 / simulation_frequency`` s inside a control step;
+        the callback runs right after it, with ``env.steps`` already counting the frame and before the
+        end-of-step bookkeeping (executor, measurements, events) of the frame that ends a control step.
+        Callbacks run in the order they were added; one may remove itself.
+
+        :param callback: the function to call, with this env as its argument.
+        :return: a handle for :meth:`remove_frame_callback`.
+        """
+        handle = next(self._frame_callback_ids)
+        self._frame_callbacks[handle] = callback
+        return handle
+
+    def remove_frame_callback(self, handle: int) -> None:
+        """Stop calling the callback that :meth:`add_frame_callback` returned ``handle`` for.
+
+        :param handle: the handle.
+        :raises KeyError: for a handle that is not (or no longer) registered.
+        """
+        if handle not in self._frame_callbacks:
+            raise KeyError(f"no frame callback with handle {handle!r}")
+        del self._frame_callbacks[handle]
 
     # ------------------------------------------------------------------ configuration
     @classmethod
@@ -442,6 +475,8 @@ class LaneChangeBaseEnv(AbstractEnv):
             self.road.act()
             self.road.step(dt)
             self.steps += 1
+            for callback in tuple(self._frame_callbacks.values()):
+                callback(self)
             if frame < frames - 1:
                 self._automatic_rendering()
         self.enable_auto_render = False
