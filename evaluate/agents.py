@@ -27,10 +27,8 @@ defaults, for instance).
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 from collections.abc import Callable, Mapping
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +39,7 @@ import highway_lc_hrl  # noqa: F401  (registers the envs)
 from highway_lc_hrl.baselines import FlatLaneChangeEnv, GapAcceptancePolicy, IDMMobilLaneChangeEnv
 from highway_lc_hrl.envs.config import default_config, merge_config
 from highway_lc_hrl.envs.scenarios import scenario_config
+from highway_lc_hrl.files import pretrained_dir, sha256
 
 AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil", "flat-dqn")
 
@@ -95,11 +94,6 @@ class ModelNotFoundError(FileNotFoundError):
     """The model an agent needs is missing; the message says how to make it."""
 
 
-def pretrained_dir() -> Path:
-    """``highway_lc_hrl/pretrained`` (where the shipped models live)."""
-    return Path(str(resources.files("highway_lc_hrl") / "pretrained"))
-
-
 def default_model_path(agent: str) -> Path | None:
     """The shipped model of an agent (a bundle directory or a zip), ``None`` for the rule-based ones."""
     if agent in PRETRAINED_BUNDLES:
@@ -107,17 +101,6 @@ def default_model_path(agent: str) -> Path | None:
     if agent == "flat-dqn":
         return pretrained_dir() / f"{FLAT_MODEL_NAME}.zip"
     return None
-
-
-def sha256(path: Path) -> str:
-    """SHA-256 of a file, or of a directory's files (names and contents, sorted)."""
-    digest = hashlib.sha256()
-    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
-    for file in files:
-        if path.is_dir():
-            digest.update(str(file.relative_to(path)).encode())
-        digest.update(file.read_bytes())
-    return digest.hexdigest()
 
 
 def merged_config(base: Mapping[str, Any], *updates: Mapping[str, Any] | None) -> dict[str, Any]:

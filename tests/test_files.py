@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 import highway_lc_hrl
-from evaluate.agents import sha256 as evaluate_sha256
 from highway_lc_hrl.files import pretrained_dir, pretrained_path, sha256
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 
@@ -26,7 +25,6 @@ def test_directory_hash_sees_names_and_contents(tmp_path: Path) -> None:
     (bundle / "a.zip").write_bytes(b"a")
     (bundle / "logs" / "episodes.csv").write_bytes(b"t,r\n")
     first = sha256(bundle)
-    assert first == evaluate_sha256(bundle)  # the twin evaluate/agents.py still carries
     (bundle / "a.zip").rename(bundle / "b.zip")
     renamed = sha256(bundle)
     (bundle / "b.zip").write_bytes(b"b")
@@ -43,7 +41,7 @@ def test_pretrained_lookup_is_the_package_directory() -> None:
     assert pretrained_dir() == Path(highway_lc_hrl.__file__).resolve().parent / "pretrained"
     assert (pretrained_path("hrl-v0") / "manifest.json").is_file()
     assert pretrained_path("flat-dqn-v0.zip").is_file()
-    assert pretrained_path("hrl-v0") == HierarchicalAgent.pretrained_path("hrl-v0")  # its twin
+    assert HierarchicalAgent.pretrained_path("hrl-v0") == pretrained_path("hrl-v0")  # delegates here
 
 
 @pytest.mark.parametrize("bad", ["", "..", "../x", "a/b", "a\\b"])

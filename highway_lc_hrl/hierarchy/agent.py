@@ -27,14 +27,12 @@ without one).
 from __future__ import annotations
 
 import copy
-import hashlib
 import importlib.metadata
 import json
 import platform
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +47,7 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
+from highway_lc_hrl.files import pretrained_path, sha256
 
 BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
 BUNDLE_VERSION = 1
@@ -102,14 +101,6 @@ class LongitudinalModule:
     def __call__(self, observation: np.ndarray) -> float:
         action, _ = self.model.predict(np.asarray(observation, dtype=np.float32), deterministic=True)
         return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 16), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def package_versions() -> dict[str, str]:
@@ -343,7 +334,7 @@ class HierarchicalAgent:
             finally:
                 for optimizer, state in zip(optimizers, saved, strict=True):
                     optimizer.load_state_dict(state)
-            parts[part] = {"file": file.name, "algorithm": _algorithm_name(model), "sha256": _sha256(file)}
+            parts[part] = {"file": file.name, "algorithm": _algorithm_name(model), "sha256": sha256(file)}
         manifest = {
             "format": BUNDLE_FORMAT,
             "format_version": BUNDLE_VERSION,
@@ -445,7 +436,7 @@ class HierarchicalAgent:
                     f"bundle {str(path)!r}: part {part!r} ({file.name}) resolves outside the bundle "
                     f"directory, to {str(file.resolve())!r}"
                 )
-            if _sha256(file) != entry["sha256"]:
+            if sha256(file) != entry["sha256"]:
                 raise BundleError(
                     f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)"
                 )
@@ -479,8 +470,12 @@ class HierarchicalAgent:
 
     @classmethod
     def pretrained_path(cls, name: str = PRETRAINED_NAME) -> Path:
-        """Directory of a bundle shipped with the package."""
-        return Path(str(resources.files("highway_lc_hrl") / "pretrained" / name))
+        """Directory of a bundle shipped with the package (:func:`highway_lc_hrl.files.pretrained_path`).
+
+        :param name: the bundle's directory name inside ``highway_lc_hrl/pretrained``.
+        :raises ValueError: for an empty name or one with a path separator or ``..``.
+        """
+        return pretrained_path(name)
 
     @classmethod
     def pretrained(cls, name: str = PRETRAINED_NAME, device: str = "cpu") -> HierarchicalAgent:
