@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
-from highway_lc_hrl import metrics as M
+from highway_lc_hrl.evaluation import stats as S
 from highway_lc_hrl.metrics import (
     CSV_FIELDS,
     EpisodeMetrics,
@@ -234,7 +234,7 @@ def test_student_t_closed_form_and_branch_switch(monkeypatch: pytest.MonkeyPatch
         assert student_t_central_probability(t, 2) == pytest.approx(t / math.sqrt(2.0 + t * t), rel=1e-12)
     assert student_t_quantile(0.5, 7) == 0.0
     expansion = student_t_quantile(0.975, 301)
-    monkeypatch.setattr(M, "_T_EXPANSION_DF", 10**6)
+    monkeypatch.setattr(S, "_T_EXPANSION_DF", 10**6)
     assert student_t_quantile(0.975, 301) == pytest.approx(expansion, abs=1e-9)
     with pytest.raises(ValueError):
         student_t_quantile(1.0, 3)

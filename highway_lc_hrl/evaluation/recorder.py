@@ -1,0 +1,417 @@
+"""Recording one episode: :class:`EpisodeRecorder` reads a lane-change env's state while the episode
+runs and produces an :class:`~highway_lc_hrl.evaluation.episode.EpisodeMetrics`; :func:`run_episode`
+drives a whole episode with a policy.
+
+- Safety is sampled after every env step (control steps; macro-step boundaries in the decision env)
+  or, with ``per_frame=True``, after every simulation frame (a per-instance hook on the road's
+  ``step``).
+- Comfort peaks come from the ego telemetry (per simulation frame, any env) when the env config has
+  ``record_trajectory=True``, else from the recorder's own samples of the ego's centre (identical at
+  frame resolution, smoothed at macro-step spacing).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, SupportsFloat
+
+import numpy as np
+
+from highway_lc_hrl.evaluation.episode import EpisodeMetrics
+from highway_lc_hrl.evaluation.kinematics import (
+    JERK_WINDOW,
+    FloatArray,
+    lateral_acceleration_from_positions,
+    moving_average_jerk,
+    peak_abs,
+    peak_deceleration,
+    time_average,
+)
+from highway_lc_hrl.evaluation.safety_measures import VehicleState, instant_safety
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+
+_NAN = float("nan")
+
+
+class EpisodeRecorder:
+    """Collects what :class:`EpisodeMetrics` needs while an episode of a lane-change env runs.
+
+    Usage::
+
+        recorder = EpisodeRecorder(env)
+        obs, info = env.reset(seed=seed)
+        recorder.reset(obs, info)
+        while not recorder.done:
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            recorder.step(obs, reward, terminated, truncated, info)
+        metrics = recorder.metrics()
+
+    It reads ``env.unwrapped`` (any registered id, through any wrappers, the decision env's macro
+    step included). A *sample* (time, ego centre and speed, TTC / gap / centre distance) is taken
+    after ``reset`` and after every ``step``: at control rate in the control-rate envs, at
+    macro-step boundaries (every ``decision_period`` control steps) in ``lane-change-decision-v0``.
+    With ``per_frame=True`` a sample is taken after every simulation frame instead, through a
+    per-instance hook on ``env.unwrapped.road.step`` (installed at :meth:`reset`, removed when the
+    episode ends or by :meth:`detach`; the class is not modified).
+
+    Lane-change times are read from the ego (``lane_change_start_time`` / ``lane_change_end_time``,
+    frame resolution) and the env (``lane_change_start_step``), so they are exact at any sampling.
+
+    :param env: a lane-change env, possibly wrapped.
+    :param per_frame: sample after every simulation frame.
+    :param jerk_window: moving-average window of the lateral jerk [s].
+    :param seed: stored in the metrics.
+    :raises TypeError: if ``env.unwrapped`` is not a lane-change env of this package.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        per_frame: bool = False,
+        jerk_window: float = JERK_WINDOW,
+        seed: int | None = None,
+    ) -> None:
+        from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+
+        base = env.unwrapped
+        if not isinstance(base, LaneChangeBaseEnv):
+            raise TypeError(
+                f"EpisodeRecorder needs a highway_lc_hrl lane-change env, got {type(base).__name__}"
+            )
+        if not jerk_window > 0.0:
+            raise ValueError(f"jerk_window must be > 0, got {jerk_window!r}")
+        self.env = env
+        self.base: Any = base
+        self.per_frame = bool(per_frame)
+        self.jerk_window = float(jerk_window)
+        self.seed = seed
+        spec = getattr(env, "spec", None) or getattr(base, "spec", None)
+        self.env_id: str | None = spec.id if spec is not None else None
+        self._hooked_road: Any = None
+        self._started = False
+        self._clear()
+
+    # ----------------------------------------------------------------------------------- recording
+    def _clear(self) -> None:
+        self.times: list[float] = []
+        self.xs: list[float] = []
+        self.ys: list[float] = []
+        self.headings: list[float] = []
+        self.speeds: list[float] = []
+        self.ttcs: list[float] = []
+        self.gaps: list[float] = []
+        self.centre_distances: list[float] = []
+        self._crash_sample: int | None = None
+        self._ego: Any = None
+        self._road: Any = None
+        self.steps = 0
+        self.episode_return = 0.0
+        self.terminated = False
+        self.truncated = False
+        self._completion: tuple[float, float] | None = None  # (attempt start, end) [s]
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode ended (terminated or truncated)."""
+        return self.terminated or self.truncated
+
+    def reset(self, obs: Any = None, info: Mapping[str, Any] | None = None) -> None:
+        """Start a new episode; call it right after ``env.reset``.
+
+        :param obs: the reset observation (unused; for symmetry with ``env.reset``).
+        :param info: the reset info (unused).
+        """
+        self.detach()
+        self._clear()
+        self._started = True
+        self._ego = self.base.vehicle
+        self._road = self.base.road
+        self._sample()
+        if self.per_frame:
+            self._install_hook(self._road)
+
+    def step(
+        self,
+        obs: Any = None,
+        reward: SupportsFloat = 0.0,
+        terminated: bool = False,
+        truncated: bool = False,
+        info: Mapping[str, Any] | None = None,
+    ) -> None:
+        """Record one env step; call it right after ``env.step`` with what it returned.
+
+        :param obs: the observation (unused).
+        :param reward: the reward (summed into ``episode_return``).
+        :param terminated: the step's ``terminated``.
+        :param truncated: the step's ``truncated``.
+        :param info: the step's info (unused: the recorder reads the env).
+        :raises RuntimeError: before :meth:`reset`, after the episode ended, or if the env was reset
+            without calling :meth:`reset`.
+        """
+        if not self._started:
+            raise RuntimeError("call EpisodeRecorder.reset() after env.reset() first")
+        if self.done:
+            raise RuntimeError("the episode already ended; call EpisodeRecorder.reset() for a new one")
+        if self.base.vehicle is not self._ego or self.base.road is not self._road:
+            raise RuntimeError("the env was reset without EpisodeRecorder.reset()")
+        self.steps += 1
+        self.episode_return += float(reward)
+        self.terminated, self.truncated = bool(terminated), bool(truncated)
+        if not self.per_frame:
+            self._sample()
+        if self._completion is None and self.base.lane_change_completed:
+            ego = self._ego
+            end = ego.lane_change_end_time
+            start = ego.lane_change_start_time
+            self._completion = (
+                self._snap(float(start)) if start is not None else _NAN,
+                self._snap(float(end)) if end is not None else _NAN,
+            )
+        if self.done:
+            self.detach()
+
+    def _sample(self) -> None:
+        ego = self._ego
+        state = VehicleState(
+            float(ego.position[0]),
+            float(ego.position[1]),
+            float(ego.speed),
+            float(ego.heading),
+            float(ego.LENGTH),
+            float(ego.WIDTH),
+        )
+        others = [
+            VehicleState(
+                float(v.position[0]),
+                float(v.position[1]),
+                float(v.speed),
+                float(v.heading),
+                float(v.LENGTH),
+                float(v.WIDTH),
+            )
+            for v in self._road.vehicles
+            if v is not ego
+        ]
+        safety = instant_safety(state, others)
+        self.times.append(self._snap(float(ego.time)))
+        self.xs.append(state.x)
+        self.ys.append(state.y)
+        self.headings.append(state.heading)
+        self.speeds.append(state.speed)
+        self.ttcs.append(safety.ttc)
+        self.gaps.append(safety.gap)
+        self.centre_distances.append(safety.centre_distance)
+        if self._crash_sample is None and bool(ego.crashed):
+            self._crash_sample = len(self.times) - 1
+
+    def _snap(self, t: float) -> float:
+        """A time on the simulation-frame grid (removes the rounding of the ego's summed ``dt``)."""
+        frequency = float(self.base.config["simulation_frequency"])
+        return round(t * frequency) / frequency
+
+    def _install_hook(self, road: Any) -> None:
+        original = road.step
+
+        def step_then_sample(dt: float) -> None:
+            original(dt)
+            self._sample()
+
+        road.step = step_then_sample  # instance attribute: shadows the class method on this road only
+        self._hooked_road = road
+
+    def detach(self) -> None:
+        """Remove the per-frame hook, if installed (idempotent)."""
+        if self._hooked_road is not None:
+            vars(self._hooked_road).pop("step", None)
+            self._hooked_road = None
+
+    def samples(self) -> dict[str, FloatArray]:
+        """The recorder's samples, one entry per sample: ``t`` [s], ``x``, ``y`` [m], ``heading``
+        [rad], ``speed`` [m/s], ``ttc`` [s], ``gap`` and ``centre_distance`` [m]."""
+        return {
+            "t": np.asarray(self.times, dtype=np.float64),
+            "x": np.asarray(self.xs, dtype=np.float64),
+            "y": np.asarray(self.ys, dtype=np.float64),
+            "heading": np.asarray(self.headings, dtype=np.float64),
+            "speed": np.asarray(self.speeds, dtype=np.float64),
+            "ttc": np.asarray(self.ttcs, dtype=np.float64),
+            "gap": np.asarray(self.gaps, dtype=np.float64),
+            "centre_distance": np.asarray(self.centre_distances, dtype=np.float64),
+        }
+
+    # ------------------------------------------------------------------------------------- results
+    def _comfort(self, collision: bool) -> tuple[float, float, float, float, str]:
+        """(peak lateral acceleration, peak averaged lateral jerk, peak deceleration, mean speed,
+        source)."""
+        telemetry = getattr(self._ego, "telemetry", None)
+        if telemetry is not None and len(telemetry) > 0:
+            a = telemetry.as_arrays()
+            t, lat, acc, speed = a["t"], a["lateral_acceleration"], a["acceleration"], a["speed"]
+            end = len(t)
+            if collision:
+                end = _pre_crash_frames(acc, speed, a["steering"])
+            jerk = moving_average_jerk(t[:end], lat[:end], self.jerk_window)
+            frame = 1.0 / float(self.base.config["simulation_frequency"])
+            if abs(t[0] - self.times[0] - frame) < 0.5 * frame:  # the reset state, then frame 1
+                mean_speed = time_average(
+                    np.concatenate([[self.times[0]], t]), np.concatenate([[self.speeds[0]], speed])
+                )
+            else:
+                mean_speed = time_average(t, speed)
+            return (
+                peak_abs(lat[:end]),
+                peak_abs(jerk),
+                peak_deceleration(acc[:end]),
+                mean_speed,
+                "telemetry",
+            )
+        s = self.samples()
+        t, y, v = s["t"], s["y"], s["speed"]
+        mean_speed = time_average(t, v)
+        end_pos = end_speed = len(t)
+        if self._crash_sample is not None:
+            c = self._crash_sample
+            # The crash sample's position holds highway-env's impact displacement: not a motion.
+            end_pos = c
+            # Its speed is a real motion if the last interval is one frame; later frames brake a
+            # crashed vehicle at -speed.
+            frames = int(self.base.config["simulation_frequency"])
+            one_frame = c >= 1 and round((t[c] - t[c - 1]) * frames) <= 1
+            end_speed = c + 1 if one_frame else c
+        lat = lateral_acceleration_from_positions(
+            t[:end_pos], s["x"][:end_pos], y[:end_pos], s["heading"][:end_pos]
+        )
+        jerk = moving_average_jerk(t[:end_pos], lat, self.jerk_window)
+        tv, vv = t[:end_speed], v[:end_speed]
+        acc = np.diff(vv) / np.diff(tv) if tv.size >= 2 else np.empty(0)
+        return (
+            peak_abs(lat),
+            peak_abs(jerk),
+            peak_deceleration(acc),
+            mean_speed,
+            "frames" if self.per_frame else "steps",
+        )
+
+    def metrics(self) -> EpisodeMetrics:
+        """The episode's metrics (of the part recorded so far if it has not ended).
+
+        :raises RuntimeError: before :meth:`reset`.
+        """
+        if not self._started or not self.times:
+            raise RuntimeError("call EpisodeRecorder.reset() after env.reset() first")
+        base = self.base
+        ego = self._ego
+        policy_frequency = float(base.config["policy_frequency"])
+        collision = bool(ego.crashed)
+        completed = bool(base.lane_change_completed)
+        start_step = base.lane_change_start_step
+        first_start = float(start_step) / policy_frequency if start_step is not None else _NAN
+        if self._completion is not None:
+            attempt_start, end = self._completion
+            duration = self._snap(end - attempt_start)
+            total = self._snap(end - first_start)
+            to_complete = end
+        else:
+            duration = total = to_complete = _NAN
+        peak_lat, peak_jerk, peak_dec, mean_speed, source = self._comfort(collision)
+        record = getattr(base, "collision", None) if collision else None
+        ttc = np.asarray(self.ttcs, dtype=np.float64)
+        interval = float(np.median(np.diff(self.times))) if len(self.times) >= 2 else _NAN
+        return EpisodeMetrics(
+            seed=self.seed,
+            env_id=self.env_id,
+            steps=self.steps,
+            control_steps=int(base.control_steps),
+            episode_length=float(base.time),
+            episode_return=self.episode_return,
+            terminated=self.terminated,
+            truncated=self.truncated,
+            collision=collision,
+            reached_end=bool(base.reached_end),
+            lane_change_started=bool(base.lane_change_started),
+            lane_change_completed=completed,
+            lane_change_success=completed and not collision,
+            aborts=int(base.lane_change_aborts),
+            lane_change_start_time=first_start,
+            lane_change_duration=duration,
+            lane_change_total_duration=total,
+            time_to_complete=to_complete,
+            peak_lateral_acceleration=peak_lat,
+            peak_lateral_jerk=peak_jerk,
+            peak_longitudinal_deceleration=peak_dec,
+            min_ttc=float(np.min(ttc)),
+            min_gap=_nanmin(self.gaps),
+            min_centre_distance=_nanmin(self.centre_distances),
+            mean_speed=mean_speed,
+            comfort_source=source,
+            safety_interval=interval,
+            at_fault_collision=bool(collision and record is not None and record.at_fault),
+            collision_role="" if record is None else record.role,
+            collision_kind="" if record is None else record.kind,
+        )
+
+
+def _nanmin(values: Sequence[float]) -> float:
+    v = np.asarray(values, dtype=np.float64)
+    v = v[~np.isnan(v)]
+    return float(np.min(v)) if v.size else _NAN
+
+
+def _pre_crash_frames(acceleration: FloatArray, speed: FloatArray, steering: FloatArray) -> int:
+    """Number of telemetry frames before the trailing frames of a crashed vehicle.
+
+    highway-env brakes a crashed vehicle with ``acceleration = -speed`` and zero steering
+    (``Vehicle.clip_actions``); those frames (after the crash frame, within its control step) are
+    dropped from the comfort peaks. Frame ``k`` is such a frame when ``a_k == -v_{k-1}`` exactly
+    and ``steering_k == 0``.
+    """
+    end = len(acceleration)
+    while end >= 2 and steering[end - 1] == 0.0 and acceleration[end - 1] == -speed[end - 2]:
+        end -= 1
+    return end
+
+
+#: A policy: a callable ``observation -> action`` or an object with SB3-style ``predict``.
+Policy = Any
+
+
+def _act(policy: Policy, obs: Any) -> Any:
+    predict = getattr(policy, "predict", None)
+    if callable(predict):
+        action, _ = predict(obs, deterministic=True)
+        return action
+    if callable(policy):
+        return policy(obs)
+    raise TypeError(f"policy must be callable or have predict(obs, deterministic=True), got {policy!r}")
+
+
+def run_episode(
+    env: gym.Env,
+    policy: Policy,
+    seed: int | None = None,
+    *,
+    per_frame: bool = False,
+    options: dict[str, Any] | None = None,
+) -> EpisodeMetrics:
+    """Run one episode with ``policy`` and return its metrics.
+
+    :param env: a lane-change env, possibly wrapped (left open).
+    :param policy: a callable ``observation -> action``, or an object with SB3's
+        ``predict(observation, deterministic=True) -> (action, state)`` (preferred when both exist).
+    :param seed: the reset seed.
+    :param per_frame: sample the safety measures every simulation frame (see :class:`EpisodeRecorder`).
+    :param options: reset options.
+    """
+    recorder = EpisodeRecorder(env, per_frame=per_frame, seed=seed)
+    obs, info = env.reset(seed=seed, options=options)
+    recorder.reset(obs, info)
+    try:
+        while not recorder.done:
+            obs, reward, terminated, truncated, info = env.step(_act(policy, obs))
+            recorder.step(obs, float(reward), bool(terminated), bool(truncated), info)
+    finally:
+        recorder.detach()
+    return recorder.metrics()
