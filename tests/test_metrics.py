@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
-from highway_lc_hrl.evaluation import stats as S
 from highway_lc_hrl.metrics import (
     CSV_FIELDS,
     EpisodeMetrics,
@@ -34,7 +33,6 @@ from highway_lc_hrl.metrics import (
     peak_abs,
     peak_deceleration,
     run_episode,
-    student_t_central_probability,
     student_t_quantile,
     time_average,
     time_to_collision,
@@ -221,7 +219,7 @@ def test_peaks_and_time_average() -> None:
         (0.975, 120, 1.980),
         (0.995, 10, 3.169),
         (0.95, 5, 2.015),
-        (0.975, 1000, 1.962),  # the Cornish-Fisher branch
+        (0.975, 1000, 1.962),
     ],
 )
 def test_student_t_quantile_textbook_values(p: float, df: int, table: float) -> None:
@@ -229,17 +227,86 @@ def test_student_t_quantile_textbook_values(p: float, df: int, table: float) -> 
     assert student_t_quantile(1.0 - p, df) == pytest.approx(-student_t_quantile(p, df))
 
 
-def test_student_t_closed_form_and_branch_switch(monkeypatch: pytest.MonkeyPatch) -> None:
-    for t in (0.3, 1.0, 4.0):  # df = 2: P(|T| <= t) = t / sqrt(2 + t^2)
-        assert student_t_central_probability(t, 2) == pytest.approx(t / math.sqrt(2.0 + t * t), rel=1e-12)
+#: The hand-written Student t quantile (A&S 26.7.3-4 bisection, Cornish-Fisher above df 300) and
+#: Wilson interval that scipy.stats replaced, evaluated before the switch: (p, df) -> t_p and
+#: (successes, n, confidence) -> (low, high).
+_OLD_T_QUANTILES: dict[tuple[float, int], float] = {
+    (0.9, 1): 3.0776835371752895,
+    (0.9, 2): 1.8856180831635356,
+    (0.9, 3): 1.6377443536962346,
+    (0.9, 5): 1.475884048824355,
+    (0.9, 10): 1.3721836411100412,
+    (0.9, 29): 1.3114336473013282,
+    (0.9, 100): 1.2900747613462045,
+    (0.9, 300): 1.2843798675789913,
+    (0.9, 301): 1.284370450159505,
+    (0.9, 1000): 1.282398721460925,
+    (0.95, 1): 6.3137515146754595,
+    (0.95, 2): 2.9199855803535684,
+    (0.95, 3): 2.3533634348013948,
+    (0.95, 5): 2.0150483733332294,
+    (0.95, 10): 1.8124611228117828,
+    (0.95, 29): 1.6991270265339153,
+    (0.95, 100): 1.660234326085174,
+    (0.95, 300): 1.64994867393807,
+    (0.95, 301): 1.6499316943787292,
+    (0.95, 1000): 1.6463788172854632,
+    (0.975, 1): 12.706204736172367,
+    (0.975, 2): 4.302652729749752,
+    (0.975, 3): 3.1824463052844294,
+    (0.975, 5): 2.570581835635494,
+    (0.975, 10): 2.2281388519868415,
+    (0.975, 29): 2.0452296421326537,
+    (0.975, 100): 1.9839715185235036,
+    (0.975, 300): 1.9679030112611144,
+    (0.975, 301): 1.9678765312853972,
+    (0.975, 1000): 1.9623390808264072,
+    (0.995, 1): 63.65674116284936,
+    (0.995, 2): 9.924843200915348,
+    (0.995, 3): 5.840909309734343,
+    (0.995, 5): 4.032142983554877,
+    (0.995, 10): 3.1692726726168985,
+    (0.995, 29): 2.7563859036699796,
+    (0.995, 100): 2.6258905214372135,
+    (0.995, 300): 2.592316410847161,
+    (0.995, 301): 2.5922613083701287,
+    (0.995, 1000): 2.5807546980659417,
+}
+_OLD_WILSON: dict[tuple[int, int, float], tuple[float, float]] = {
+    (0, 1, 0.95): (0.0, 0.7934506856227626),
+    (1, 1, 0.95): (0.20654931437723745, 1.0),
+    (0, 10, 0.95): (2.7755575615628914e-17, 0.27753279986288915),
+    (3, 10, 0.95): (0.10779126740630104, 0.6032218525388545),
+    (10, 10, 0.95): (0.7224672001371109, 1.0),
+    (1, 3, 0.9): (0.07826572633372841, 0.7464661317187757),
+    (27, 30, 0.99): (0.6807647387170973, 0.9743483427084142),
+    (0, 500, 0.95): (4.336808689942018e-19, 0.007624340461552238),
+    (250, 500, 0.95): (0.4563412653024843, 0.5436587346975157),
+    (499, 500, 0.99): (0.9831912267084774, 0.9997651455056117),
+}
+
+
+@pytest.mark.parametrize(("p", "df"), sorted(_OLD_T_QUANTILES))
+def test_student_t_quantile_agrees_with_the_hand_written_one(p: float, df: int) -> None:
+    assert student_t_quantile(p, df) == pytest.approx(_OLD_T_QUANTILES[(p, df)], rel=1e-9)
+
+
+@pytest.mark.parametrize(("successes", "n", "confidence"), sorted(_OLD_WILSON))
+def test_wilson_interval_agrees_with_the_hand_written_one(successes: int, n: int, confidence: float) -> None:
+    low, high = wilson_interval(successes, n, confidence)
+    old_low, old_high = _OLD_WILSON[(successes, n, confidence)]
+    assert low == pytest.approx(old_low, abs=1e-9) and high == pytest.approx(old_high, abs=1e-9)
+    assert 0.0 <= low <= successes / n <= high <= 1.0
+
+
+def test_student_t_quantile_edges() -> None:
     assert student_t_quantile(0.5, 7) == 0.0
-    expansion = student_t_quantile(0.975, 301)
-    monkeypatch.setattr(S, "_T_EXPANSION_DF", 10**6)
-    assert student_t_quantile(0.975, 301) == pytest.approx(expansion, abs=1e-9)
     with pytest.raises(ValueError):
         student_t_quantile(1.0, 3)
     with pytest.raises(ValueError):
         student_t_quantile(0.9, 0)
+    with pytest.raises(ValueError):
+        student_t_quantile(0.9, 2.5)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(
@@ -516,6 +583,11 @@ def test_decision_env_resolution_and_frame_hook() -> None:
     assert fine.lane_change_duration == coarse.lane_change_duration
     assert fine.peak_lateral_acceleration == coarse.peak_lateral_acceleration
     assert fine.steps == coarse.steps < fine.control_steps
+    # The frame callback was removed at the end of the episode: later frames are not sampled.
+    samples = len(recorder.times)
+    env.reset(seed=1)
+    env.step(1)
+    assert len(recorder.times) == samples
 
 
 def test_run_episode_prefers_predict() -> None:

@@ -6,7 +6,7 @@ One module per layer, each usable on its own:
    :mod:`~highway_lc_hrl.evaluation.safety_measures` (TTC, footprints, gaps, :func:`instant_safety`),
    :mod:`~highway_lc_hrl.evaluation.kinematics` (finite differences, the 0.5 s moving-average
    lateral jerk, peaks, time averages) and :mod:`~highway_lc_hrl.evaluation.stats` (Student t and
-   Wilson intervals).
+   Wilson intervals, from ``scipy.stats``).
 2. **Recording one episode**: :mod:`~highway_lc_hrl.evaluation.recorder` (:class:`EpisodeRecorder`,
    :func:`run_episode`) produces an :class:`EpisodeMetrics` (:mod:`~highway_lc_hrl.evaluation.episode`,
    with its CSV and strict-JSON output).
@@ -45,8 +45,6 @@ from highway_lc_hrl.evaluation.safety_measures import (
 from highway_lc_hrl.evaluation.stats import (
     MeanEstimate,
     mean_confidence_interval,
-    normal_quantile,
-    student_t_central_probability,
     student_t_quantile,
     wilson_interval,
 )
@@ -75,11 +73,9 @@ __all__ = [
     "longitudinal_gap",
     "mean_confidence_interval",
     "moving_average_jerk",
-    "normal_quantile",
     "peak_abs",
     "peak_deceleration",
     "run_episode",
-    "student_t_central_probability",
     "student_t_quantile",
     "time_average",
     "time_to_collision",

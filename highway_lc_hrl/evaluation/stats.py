@@ -1,67 +1,26 @@
-"""Confidence intervals of the aggregated metrics: Student t quantiles and intervals of a mean, the
-Wilson score interval of a proportion (no scipy).
+"""Confidence intervals of the aggregated metrics, from ``scipy.stats``.
+
+- :func:`mean_confidence_interval`: the Student t interval of a mean (``scipy.stats.t``);
+- :func:`wilson_interval`: the Wilson score interval of a proportion
+  (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``).
+
+Both leave out what marks "undefined" (NaN values, no trials) and say so in their result.
 """
 
 from __future__ import annotations
 
 import math
-import statistics
 from collections.abc import Iterable
 from typing import NamedTuple
 
 import numpy as np
+from scipy import stats
 
 _NAN = float("nan")
 
 
-def normal_quantile(p: float) -> float:
-    """Quantile of the standard normal distribution (``statistics.NormalDist``).
-
-    :param p: probability in (0, 1).
-    """
-    return statistics.NormalDist().inv_cdf(p)
-
-
-def student_t_central_probability(t: float, df: int) -> float:
-    """``P(|T| <= t)`` for Student's t with an integer number of degrees of freedom.
-
-    The closed forms of Abramowitz & Stegun 26.7.3-26.7.4, with ``theta = atan(t / sqrt(df))``,
-    ``c = cos(theta)``: for even df, ``sin(theta) (1 + 1/2 c^2 + 1*3/(2*4) c^4 + ... )`` (up to
-    ``c^(df-2)``); for odd df, ``2/pi (theta + sin(theta) c (1 + 2/3 c^2 + 2*4/(3*5) c^4 + ...))``
-    (up to ``c^(df-3)`` inside the bracket; just ``2 theta / pi`` for df = 1).
-
-    :param t: the bound, >= 0.
-    :param df: degrees of freedom, >= 1.
-    """
-    theta = math.atan(abs(t) / math.sqrt(df))
-    s, c = math.sin(theta), math.cos(theta)
-    c2 = c * c
-    if df % 2 == 0:
-        term = total = 1.0
-        for k in range(1, (df - 2) // 2 + 1):
-            term *= (2 * k - 1) / (2 * k) * c2
-            total += term
-        return s * total
-    if df == 1:
-        return 2.0 * theta / math.pi
-    term = total = 1.0
-    for k in range(1, (df - 3) // 2 + 1):
-        term *= (2 * k) / (2 * k + 1) * c2
-        total += term
-    return 2.0 / math.pi * (theta + s * c * total)
-
-
-#: Above this many degrees of freedom :func:`student_t_quantile` uses the Cornish-Fisher expansion.
-_T_EXPANSION_DF = 300
-
-
 def student_t_quantile(p: float, df: int) -> float:
-    """Quantile of Student's t distribution (no scipy).
-
-    For ``df <= 300``: bisection (to 1e-12 relative) on the exact closed form
-    :func:`student_t_central_probability`. Above: the Cornish-Fisher expansion in ``1/df`` around the
-    normal quantile z (Abramowitz & Stegun 26.7.5, four terms), whose error there is below 1e-10
-    for ``p <= 0.9995``.
+    """Quantile of Student's t distribution (``scipy.stats.t.ppf``).
 
     :param p: probability in (0, 1).
     :param df: degrees of freedom, an integer >= 1.
@@ -71,31 +30,7 @@ def student_t_quantile(p: float, df: int) -> float:
         raise ValueError(f"p must be in (0, 1), got {p!r}")
     if isinstance(df, bool) or int(df) != df or df < 1:
         raise ValueError(f"df must be an integer >= 1, got {df!r}")
-    df = int(df)
-    if p == 0.5:
-        return 0.0
-    if p < 0.5:
-        return -student_t_quantile(1.0 - p, df)
-    if df > _T_EXPANSION_DF:
-        z = normal_quantile(p)
-        g1 = (z**3 + z) / 4.0
-        g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96.0
-        g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384.0
-        g4 = (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160.0
-        return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
-    target = 2.0 * p - 1.0
-    low, high = 0.0, 1.0
-    while student_t_central_probability(high, df) < target:
-        low, high = high, 2.0 * high
-    for _ in range(200):
-        mid = 0.5 * (low + high)
-        if student_t_central_probability(mid, df) < target:
-            low = mid
-        else:
-            high = mid
-        if high - low <= 1e-12 * high:
-            break
-    return 0.5 * (low + high)
+    return float(stats.t.ppf(p, int(df)))
 
 
 class MeanEstimate(NamedTuple):
@@ -140,7 +75,8 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     """Wilson score interval of a binomial proportion.
 
     ``(p + z^2/(2n) -+ z sqrt(p (1-p)/n + z^2/(4 n^2))) / (1 + z^2/n)`` with ``p = successes / n`` and
-    z the normal quantile of ``(1 + c) / 2``.
+    z the normal quantile of ``(1 + c) / 2``, as ``scipy.stats.binomtest`` computes it, clipped to
+    [0, 1] (rounding can leave the bound a hair outside at 0 or n successes).
 
     :param successes: number of successes, ``0 <= successes <= n``.
     :param n: number of trials.
@@ -152,9 +88,7 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         raise ValueError(f"need 0 <= successes <= n, got successes={successes!r}, n={n!r}")
     if n == 0:
         return _NAN, _NAN
-    z = normal_quantile(0.5 + confidence / 2.0)
-    p = successes / n
-    z2n = z * z / n
-    centre = (p + z2n / 2.0) / (1.0 + z2n)
-    half = z / (1.0 + z2n) * math.sqrt(p * (1.0 - p) / n + z2n / (4.0 * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    interval = stats.binomtest(int(successes), int(n)).proportion_ci(
+        confidence_level=confidence, method="wilson"
+    )
+    return max(0.0, float(interval.low)), min(1.0, float(interval.high))
