@@ -561,8 +561,6 @@ def test_decision_env_resolution_and_frame_hook() -> None:
     recorder = EpisodeRecorder(env, per_frame=True, seed=0)
     obs, info = env.reset(seed=0)
     recorder.reset(obs, info)
-    road = _base(env).road
-    assert "step" in vars(road)  # the per-instance hook
     rewards = []
     while not recorder.done:
         result = env.step(1)
@@ -570,7 +568,6 @@ def test_decision_env_resolution_and_frame_hook() -> None:
         recorder.step(*result)
     fine = recorder.metrics()
     assert fine.episode_return == pytest.approx(sum(rewards)) and fine.steps == len(rewards)
-    assert "step" not in vars(road)  # removed at the end of the episode
     period = _base(env).config["decision_period"] / _base(env).config["policy_frequency"]
     assert coarse.safety_interval == pytest.approx(period)
     assert fine.safety_interval == pytest.approx(1.0 / _base(env).config["simulation_frequency"])

@@ -3,8 +3,8 @@ runs and produces an :class:`~highway_lc_hrl.evaluation.episode.EpisodeMetrics`;
 drives a whole episode with a policy.
 
 - Safety is sampled after every env step (control steps; macro-step boundaries in the decision env)
-  or, with ``per_frame=True``, after every simulation frame (a per-instance hook on the road's
-  ``step``).
+  or, with ``per_frame=True``, after every simulation frame (the env's frame callback,
+  :meth:`~highway_lc_hrl.envs.base.LaneChangeBaseEnv.add_frame_callback`).
 - Comfort peaks come from the ego telemetry (per simulation frame, any env) when the env config has
   ``record_trajectory=True``, else from the recorder's own samples of the ego's centre (identical at
   frame resolution, smoothed at macro-step spacing).
@@ -52,9 +52,9 @@ class EpisodeRecorder:
     step included). A *sample* (time, ego centre and speed, TTC / gap / centre distance) is taken
     after ``reset`` and after every ``step``: at control rate in the control-rate envs, at
     macro-step boundaries (every ``decision_period`` control steps) in ``lane-change-decision-v0``.
-    With ``per_frame=True`` a sample is taken after every simulation frame instead, through a
-    per-instance hook on ``env.unwrapped.road.step`` (installed at :meth:`reset`, removed when the
-    episode ends or by :meth:`detach`; the class is not modified).
+    With ``per_frame=True`` a sample is taken after every simulation frame instead, through the env's
+    frame callback (:meth:`~highway_lc_hrl.envs.base.LaneChangeBaseEnv.add_frame_callback`, added at
+    :meth:`reset`, removed when the episode ends or by :meth:`detach`).
 
     Lane-change times are read from the ego (``lane_change_start_time`` / ``lane_change_end_time``,
     frame resolution) and the env (``lane_change_start_step``), so they are exact at any sampling.
@@ -90,7 +90,7 @@ class EpisodeRecorder:
         self.seed = seed
         spec = getattr(env, "spec", None) or getattr(base, "spec", None)
         self.env_id: str | None = spec.id if spec is not None else None
-        self._hooked_road: Any = None
+        self._frame_callback: int | None = None
         self._started = False
         self._clear()
 
@@ -131,7 +131,7 @@ class EpisodeRecorder:
         self._road = self.base.road
         self._sample()
         if self.per_frame:
-            self._install_hook(self._road)
+            self._frame_callback = self.base.add_frame_callback(self._on_frame)
 
     def step(
         self,
@@ -212,21 +212,18 @@ class EpisodeRecorder:
         frequency = float(self.base.config["simulation_frequency"])
         return round(t * frequency) / frequency
 
-    def _install_hook(self, road: Any) -> None:
-        original = road.step
+    def _on_frame(self, env: Any) -> None:
+        """The frame callback: one sample right after the simulation frame.
 
-        def step_then_sample(dt: float) -> None:
-            original(dt)
-            self._sample()
-
-        road.step = step_then_sample  # instance attribute: shadows the class method on this road only
-        self._hooked_road = road
+        :param env: the env that simulated the frame (``self.base``).
+        """
+        self._sample()
 
     def detach(self) -> None:
-        """Remove the per-frame hook, if installed (idempotent)."""
-        if self._hooked_road is not None:
-            vars(self._hooked_road).pop("step", None)
-            self._hooked_road = None
+        """Remove the per-frame callback, if added (idempotent)."""
+        if self._frame_callback is not None:
+            self.base.remove_frame_callback(self._frame_callback)
+            self._frame_callback = None
 
     def samples(self) -> dict[str, FloatArray]:
         """The recorder's samples, one entry per sample: ``t`` [s], ``x``, ``y`` [m], ``heading``
