@@ -175,26 +175,8 @@ class EpisodeRecorder:
 
     def _sample(self) -> None:
         ego = self._ego
-        state = VehicleState(
-            float(ego.position[0]),
-            float(ego.position[1]),
-            float(ego.speed),
-            float(ego.heading),
-            float(ego.LENGTH),
-            float(ego.WIDTH),
-        )
-        others = [
-            VehicleState(
-                float(v.position[0]),
-                float(v.position[1]),
-                float(v.speed),
-                float(v.heading),
-                float(v.LENGTH),
-                float(v.WIDTH),
-            )
-            for v in self._road.vehicles
-            if v is not ego
-        ]
+        state = _vehicle_state(ego)
+        others = [_vehicle_state(v) for v in self._road.vehicles if v is not ego]
         safety = instant_safety(state, others)
         self.times.append(self._snap(float(ego.time)))
         self.xs.append(state.x)
@@ -349,6 +331,19 @@ class EpisodeRecorder:
             collision_role="" if record is None else record.role,
             collision_kind="" if record is None else record.kind,
         )
+
+
+def _vehicle_state(vehicle: Any) -> VehicleState:
+    """What the safety measures need of a highway-env vehicle (position [m], speed [m/s], heading
+    [rad], size [m])."""
+    return VehicleState(
+        float(vehicle.position[0]),
+        float(vehicle.position[1]),
+        float(vehicle.speed),
+        float(vehicle.heading),
+        float(vehicle.LENGTH),
+        float(vehicle.WIDTH),
+    )
 
 
 def _nanmin(values: Sequence[float]) -> float:
