@@ -31,10 +31,21 @@ same frames at ``2 * simulation_frequency`` fps (twice real time) and, in the de
 the last frame of every control step but the last of a macro step and every intermediate frame
 after the first control step (``_control_step`` ends with ``enable_auto_render = False``).
 :class:`RealTimeRecordVideo` fixes both: it sets the wrapper's own ``frames_per_sec`` (no
-class-level state of highway-env or gymnasium is modified), captures the end of every control step
-through a per-instance hook on the env, and captures each simulation frame at most once (frames are
-keyed by the env's simulation-frame counter ``steps``), counting any frame it could not capture in
-``missing_frames``.
+class-level state of highway-env or gymnasium is modified) and captures each simulation frame at
+most once (frames are keyed by the env's simulation-frame counter ``steps``), counting any frame it
+could not capture in ``missing_frames``. How it sees the frames:
+
+- **this package's envs**: through the env's public frame callback
+  (:meth:`~highway_lc_hrl.envs.base.LaneChangeBaseEnv.add_frame_callback`). A frame that ends a
+  control step is captured at the end of ``env.step`` (after the step's executor, measurements and
+  events, so the overlays show the new gap and reference) when one env step is one control step,
+  and by the callback, right after the frame, inside a macro step (wrap the recorder around the
+  :class:`~highway_lc_hrl.hierarchy.macro_step.MacroStepWrapper`, as :func:`record_episodes` does);
+- **other highway-env envs** (fallback): highway-env's own hook for intermediate frames,
+  ``set_record_video_wrapper``, which calls the wrapper's ``_capture_frame`` from
+  ``_automatic_rendering``; highway-env has no public way to unset it, so :meth:`detach
+  <RealTimeRecordVideo.detach>` writes ``_record_video_wrapper = None`` (and refreshes the metadata)
+  for these envs only.
 """
 
 from __future__ import annotations
@@ -42,6 +53,7 @@ from __future__ import annotations
 import gc
 import os
 import tempfile
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +66,9 @@ from highway_env.envs.common.abstract import AbstractEnv
 
 #: A policy: ``observation -> action``, or an object with SB3's ``predict(obs, deterministic=True)``.
 Policy = Any
+
+#: This package's envs that a :class:`RealTimeRecordVideo` is attached to (through their frame callback).
+_ATTACHED: weakref.WeakSet[AbstractEnv] = weakref.WeakSet()
 
 
 @dataclass(frozen=True)
@@ -207,7 +222,8 @@ class RealTimeRecordVideo(RecordVideo):
                 f"records; the env's render modes are {list(unwrapped.metadata.get('render_modes', []))}), "
                 f"got {env.render_mode!r}"
             )
-        if getattr(unwrapped, "_record_video_wrapper", None) is not None:
+        add_frame_callback = getattr(unwrapped, "add_frame_callback", None)
+        if getattr(unwrapped, "_record_video_wrapper", None) is not None or unwrapped in _ATTACHED:
             raise ValueError("this env is already attached to a video recorder; detach or close it first")
         folder = prepare_output_dir(video_folder)
         super().__init__(
@@ -223,25 +239,22 @@ class RealTimeRecordVideo(RecordVideo):
         self.missing_frames = 0
         #: ``(path, frames)`` of every video written, in order.
         self.videos: list[tuple[Path, int]] = []
-        # highway-env's update_metadata writes env.metadata["render_fps"]; an env class that did not
-        # give its instances their own dict would have its class-level dict edited: copy it.
-        if "metadata" not in vars(unwrapped):
-            unwrapped.metadata = dict(type(unwrapped).metadata)
-        # Intermediate frames of a control step: highway-env's hook calls our _capture_frame.
-        unwrapped.set_record_video_wrapper(self)
+        #: Handle of the frame callback (this package's envs), ``None`` with highway-env's hook.
+        self._frame_callback: int | None = None
+        if callable(add_frame_callback):
+            # One env step is one control step unless a macro step runs inside this wrapper: then the
+            # frame that ends a control step is left to the end of env.step (see the module docstring).
+            self._boundaries_at_step_end = not is_macro_step_env(env)
+            self._frame_callback = add_frame_callback(self._on_frame)
+            _ATTACHED.add(unwrapped)
+        else:
+            # Fallback for other highway-env envs: highway-env's hook calls our _capture_frame. Its
+            # update_metadata writes env.metadata["render_fps"]; an env class that did not give its
+            # instances their own dict would have its class-level dict edited: copy it.
+            if "metadata" not in vars(unwrapped):
+                unwrapped.metadata = dict(type(unwrapped).metadata)
+            unwrapped.set_record_video_wrapper(self)
         self.frames_per_sec = self.real_time_fps()
-        # The last frame of every control step (lane-change envs): a per-instance hook.
-        self._hooked = False
-        original = getattr(unwrapped, "_control_step", None)
-        if callable(original):
-
-            def control_step_then_capture(*args: Any, **kwargs: Any) -> Any:
-                result = original(*args, **kwargs)
-                self._capture_frame()
-                return result
-
-            unwrapped._control_step = control_step_then_capture
-            self._hooked = True
         self._attached = True
 
     def real_time_fps(self) -> int:
@@ -269,6 +282,21 @@ class RealTimeRecordVideo(RecordVideo):
         super().start_recording(video_name)
         self._last_frame_index = None
         self.missing_frames = 0
+
+    def _on_frame(self, env: Any) -> None:
+        """The frame callback of this package's envs: capture the frame just simulated.
+
+        :param env: the env that simulated it (the unwrapped env).
+        """
+        if not self.recording:
+            return
+        config = env.config
+        per_control_step = int(config["simulation_frequency"]) // int(config["policy_frequency"])
+        if self._boundaries_at_step_end and int(env.steps) % per_control_step == 0:
+            return  # the last frame of the control step: captured when env.step returns
+        self._capture_frame()
+        # Captured: highway-env's _automatic_rendering would only draw the same frame again.
+        env.enable_auto_render = False
 
     def _capture_frame(self) -> None:
         """Capture the current simulation frame once (frames are keyed by the env's ``steps``)."""
@@ -317,12 +345,13 @@ class RealTimeRecordVideo(RecordVideo):
                 self.stop_recording()
             else:
                 self.discard_recording()
-        env = self._base
-        if self._hooked:
-            vars(env).pop("_control_step", None)
-            self._hooked = False
-        if getattr(env, "_record_video_wrapper", None) is self:
-            env._record_video_wrapper = None
+        env: Any = self._base
+        if self._frame_callback is not None:
+            env.remove_frame_callback(self._frame_callback)
+            self._frame_callback = None
+            _ATTACHED.discard(env)
+        elif getattr(env, "_record_video_wrapper", None) is self:
+            env._record_video_wrapper = None  # the fallback (see the module docstring)
             env.update_metadata()
         self._attached = False
 

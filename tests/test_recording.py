@@ -143,7 +143,7 @@ def test_env_is_detached_and_reusable_and_class_metadata_untouched(tmp_path: Pat
     env = _make("gap-adjustment-v0", simulation_frequency=20, policy_frequency=5)
     record_episodes(env, _accelerate, tmp_path / "a", max_steps=2)
     base: Any = env.unwrapped
-    assert base._record_video_wrapper is None and "_control_step" not in vars(base)
+    assert base._record_video_wrapper is None  # highway-env's hook was never used on our env
     assert AbstractEnv.metadata == abstract and LaneChangeBaseEnv.metadata == base_meta
     env.reset(seed=1)
     env.step(ZERO.copy())  # still an ordinary env
@@ -208,7 +208,8 @@ def test_failing_policy_writes_nothing_and_detaches(tmp_path: Path) -> None:
         record_episodes(env, broken, tmp_path / "v")
     assert not any((tmp_path / "v").glob("*.mp4"))
     base: Any = env.unwrapped
-    assert base._record_video_wrapper is None and "_control_step" not in vars(base)
+    assert base._record_video_wrapper is None
+    RealTimeRecordVideo(env, tmp_path / "again").detach()  # detached: it can be recorded again
     env.close()
 
 
