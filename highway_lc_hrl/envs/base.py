@@ -112,9 +112,10 @@ class LaneChangeBaseEnv(AbstractEnv):
         """Call ``callback(env)`` after every simulation frame, from now on (across resets).
 
         A frame is one ``road.step(dt)`` of ``dt = 1 / simulation_frequency`` s inside a control step;
-        the callback runs right after it, with ``env.steps`` already counting the frame and before the
-        end-of-step bookkeeping (executor, measurements, events) of the frame that ends a control step.
-        Callbacks run in the order they were added; one may remove itself.
+        the callback runs right after it, with ``env.steps`` already counting the frame; for the frame
+        that ends a control step, after that step's bookkeeping (executor, measurements, events), so
+        that what it sees (a rendered frame, the phase) is the state the step returns. Callbacks run
+        in the order they were added; one may remove itself.
 
         :param callback: the function to call, with this env as its argument.
         :return: a handle for :meth:`remove_frame_callback`.
@@ -122,6 +123,10 @@ class LaneChangeBaseEnv(AbstractEnv):
         handle = next(self._frame_callback_ids)
         self._frame_callbacks[handle] = callback
         return handle
+
+    def _run_frame_callbacks(self) -> None:
+        for callback in tuple(self._frame_callbacks.values()):
+            callback(self)
 
     def remove_frame_callback(self, handle: int) -> None:
         """Stop calling the callback that :meth:`add_frame_callback` returned ``handle`` for.
@@ -475,9 +480,8 @@ class LaneChangeBaseEnv(AbstractEnv):
             self.road.act()
             self.road.step(dt)
             self.steps += 1
-            for callback in tuple(self._frame_callbacks.values()):
-                callback(self)
             if frame < frames - 1:
+                self._run_frame_callbacks()
                 self._automatic_rendering()
         self.enable_auto_render = False
         self.control_steps += 1
@@ -489,6 +493,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._measure()
         if self.events:
             self.events.process()
+        self._run_frame_callbacks()  # the control step's last frame, its bookkeeping done
 
     # ------------------------------------------------------------------ the executor's rules
     def gap_is_safe(self) -> bool:
