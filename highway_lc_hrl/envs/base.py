@@ -28,7 +28,8 @@ read it.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+import itertools
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -59,7 +60,11 @@ from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle, StalledCar
 
-__all__ = ["PHASES", "LaneChangeBaseEnv"]
+__all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
+
+#: A per-frame callback: called with the env after every simulation frame (see
+#: :meth:`LaneChangeBaseEnv.add_frame_callback`).
+FrameCallback = Callable[["LaneChangeBaseEnv"], None]
 
 
 class LaneChangeBaseEnv(AbstractEnv):
@@ -98,7 +103,40 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.control_steps = 0
         self.executor = None
         self.collision: Collision | None = None
+        self._frame_callbacks: dict[int, FrameCallback] = {}
+        self._frame_callback_ids = itertools.count()
         super().__init__(config, render_mode)
+
+    # ------------------------------------------------------------------ per-frame callbacks
+    def add_frame_callback(self, callback: FrameCallback) -> int:
+        """Call ``callback(env)`` after every simulation frame, from now on (across resets).
+
+        A frame is one ``road.step(dt)`` of ``dt = 1 / simulation_frequency`` s inside a control step;
+        the callback runs right after it, with ``env.steps`` already counting the frame; for the frame
+        that ends a control step, after that step's bookkeeping (executor, measurements, events), so
+        that what it sees (a rendered frame, the phase) is the state the step returns. Callbacks run
+        in the order they were added; one may remove itself.
+
+        :param callback: the function to call, with this env as its argument.
+        :return: a handle for :meth:`remove_frame_callback`.
+        """
+        handle = next(self._frame_callback_ids)
+        self._frame_callbacks[handle] = callback
+        return handle
+
+    def _run_frame_callbacks(self) -> None:
+        for callback in tuple(self._frame_callbacks.values()):
+            callback(self)
+
+    def remove_frame_callback(self, handle: int) -> None:
+        """Stop calling the callback that :meth:`add_frame_callback` returned ``handle`` for.
+
+        :param handle: the handle.
+        :raises KeyError: for a handle that is not (or no longer) registered.
+        """
+        if handle not in self._frame_callbacks:
+            raise KeyError(f"no frame callback with handle {handle!r}")
+        del self._frame_callbacks[handle]
 
     # ------------------------------------------------------------------ configuration
     @classmethod
@@ -443,6 +481,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             self.road.step(dt)
             self.steps += 1
             if frame < frames - 1:
+                self._run_frame_callbacks()
                 self._automatic_rendering()
         self.enable_auto_render = False
         self.control_steps += 1
@@ -454,6 +493,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._measure()
         if self.events:
             self.events.process()
+        self._run_frame_callbacks()  # the control step's last frame, its bookkeeping done
 
     # ------------------------------------------------------------------ the executor's rules
     def gap_is_safe(self) -> bool:
@@ -591,6 +631,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             "guard_active": self.guard_active,
             "guard_interventions": self.guard_interventions,
             "proper_responses": self._executor().proper_responses,
+            "emergency_brakes": self._executor().emergency_brakes,
             "collision": None if self.collision is None else self.collision.as_dict(),
             "at_fault_collision": self.collision is not None and self.collision.at_fault,
             "events": self.events.summary(),
