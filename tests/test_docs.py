@@ -33,3 +33,15 @@ def test_readme_default_matches_code(key: str) -> None:
         assert np.allclose(documented, actual, atol=0.005), (key, documented, actual)  # type: ignore[arg-type]
     else:
         assert documented == actual, (key, documented, actual)
+
+
+def test_readme_shows_the_bounds_of_every_top_level_key() -> None:
+    from highway_lc_hrl.envs.config import BOUNDS
+
+    text = README.read_text()
+    for key, (low, high, unit) in BOUNDS.items():
+        if "." in key or key not in LANE_CHANGE_KEYS:
+            continue
+        fmt = [f"{v:g}" if isinstance(v, float) else str(v) for v in (low, high)]
+        row = next(line for line in text.splitlines() if line.startswith(f"| `{key}` |"))
+        assert f"Allowed: [{fmt[0]}, {fmt[1]}] {unit}" in row, (key, row)

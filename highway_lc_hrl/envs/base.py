@@ -41,7 +41,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, ParsedAction, _Base
 from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
-from highway_lc_hrl.envs.events import SCRIPTED_EVENTS, STRESS_EVENTS, StressEvents, active_events
+from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents, active_events
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements
 from highway_lc_hrl.envs.scenario import (
     CUT_IN,
@@ -58,7 +58,7 @@ from highway_lc_hrl.safety.executor import PHASES, ExecutorSettings, LaneChangeE
 from highway_lc_hrl.safety.fault import Collision, classify_collision
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
-from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle, StalledCar
+from highway_lc_hrl.vehicle.traffic import StalledCar
 
 __all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
 
@@ -102,6 +102,9 @@ class LaneChangeBaseEnv(AbstractEnv):
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.control_steps = 0
         self.executor = None
+        #: Changes made by :meth:`configure` during an episode, applied at the next reset.
+        self.pending_config: dict[str, Any] | None = None
+        self._resetting = False
         self.collision: Collision | None = None
         self._frame_callbacks: dict[int, FrameCallback] = {}
         self._frame_callback_ids = itertools.count()
@@ -147,16 +150,41 @@ class LaneChangeBaseEnv(AbstractEnv):
     def configure(self, config: dict | None) -> None:
         """Merge ``config`` into the current config and validate it.
 
-        Changes take effect at the next ``reset`` (as in highway-env).
+        Changes take effect at the next ``reset``: during an episode they are validated at once and
+        kept in :attr:`pending_config` until then (``config`` stays the running episode's).
 
         :raises ValueError: for an unknown key or an out-of-range value, naming it.
         """
-        candidate = {**self.config, "observation": dict(self.config["observation"])}
+        base = self.pending_config if self.pending_config is not None else self.config
+        candidate = {**base, "observation": dict(base["observation"])}
         merge_config(candidate, config)
         validate_config(candidate)
-        self.config = candidate
-        if self.config["offscreen_rendering"] is None:
-            self.config["offscreen_rendering"] = self.render_mode != "human"
+        if candidate["offscreen_rendering"] is None:
+            candidate["offscreen_rendering"] = self.render_mode != "human"
+        if self.executor is not None and not self._resetting:
+            self.pending_config = candidate  # an episode runs: it keeps its config to the end
+        else:
+            self.config = candidate
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """highway-env's reset, after applying the changes :meth:`configure` deferred during the
+        last episode (``pending_config``); ``options={"config": ...}`` applies at once.
+
+        :param seed: the episode's seed.
+        :param options: ``{"config": {...}}`` to change the config first.
+        :raises ValueError: for a bad ``options["config"]`` (the config is left as it was).
+        """
+        previous = self.config
+        if self.pending_config is not None:
+            self.config, self.pending_config = self.pending_config, None
+        self._resetting = True
+        try:
+            return super().reset(seed=seed, options=options)
+        except ValueError:
+            self.config = previous
+            raise
+        finally:
+            self._resetting = False
 
     @property
     def max_steps(self) -> int:
@@ -225,18 +253,8 @@ class LaneChangeBaseEnv(AbstractEnv):
         return (SEGMENT_NODES[0], SEGMENT_NODES[1], int(lane))
 
     def _create_vehicles(self, scenario: Scenario) -> None:
+        # validate_config checked that it is an IDMVehicle subclass (LaneKeeping one for scripted events)
         traffic_class = utils.class_from_path(self.config["other_vehicles_type"])
-        if not (isinstance(traffic_class, type) and issubclass(traffic_class, IDMVehicle)):
-            raise ValueError(
-                "config 'other_vehicles_type' must name an IDMVehicle subclass (the paper's traffic is IDM), "
-                f"got {self.config['other_vehicles_type']!r}"
-            )
-        events = [e for e in SCRIPTED_EVENTS if self.config[e] is not None]
-        if events and not issubclass(traffic_class, LaneKeepingIDMVehicle):
-            raise ValueError(
-                f"config {events[0]!r} scripts the traffic and needs 'other_vehicles_type' to be a "
-                f"LaneKeepingIDMVehicle subclass, got {self.config['other_vehicles_type']!r}"
-            )
         self.road.vehicles = []
         self.road.objects = []
         #: The scenario's vehicles by role (the leader and the initially selected gap).

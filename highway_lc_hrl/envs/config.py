@@ -294,11 +294,162 @@ def _weights(config: Mapping[str, Any], key: str, count: int) -> None:
             raise ValueError(f"config {key!r} weights must be finite and >= 0, got {value!r}")
 
 
-def validate_config(config: Mapping[str, Any]) -> None:
-    """Check every value of a complete config.
+#: Allowed range [low, high] and unit of every numeric key (nested keys as ``section.key``; a
+#: ``[min, max]`` pair must lie within it). The upper bounds keep the simulation physical and a step
+#: cheap: 500 vehicles at 200 Hz costs well under 1 s per control step; speeds stay within highway-env's
+#: ``Vehicle.MAX_SPEED`` (40 m/s) so that observations stay inside their box; decelerations,
+#: weights and distances stay where every reward term is finite.
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    "lanes_count": (2, 10, "lanes"),
+    "lane_width": (2.5, 10.0, "m"),  # a car is 2 m wide: narrower lanes put every car on two lanes
+    "segment_length": (1.0, 100_000.0, "m"),
+    "speed_limit": (1.0, 100.0, "m/s"),
+    "vehicles_count": (3, 500, "vehicles"),
+    "initial_speed_range": (0.1, 40.0, "m/s"),
+    "entry_delay_range": (0.01, 60.0, "s"),
+    "gap_length_range": (1.0, 1000.0, "m"),
+    "gap_offset_range": (-500.0, 500.0, "m"),
+    "traffic_headway_range": (0.1, 60.0, "s"),
+    "feasibility_deceleration": (0.5, 20.0, "m/s^2"),
+    "initial_condition.ego_speed": (0.1, 40.0, "m/s"),
+    "initial_condition.leader_speed": (0.1, 40.0, "m/s"),
+    "initial_condition.target_leader_speed": (0.1, 40.0, "m/s"),
+    "initial_condition.target_follower_speed": (0.1, 40.0, "m/s"),
+    "initial_condition.leader_distance": (1.0, 2000.0, "m"),
+    "initial_condition.entry_delay": (0.01, 60.0, "s"),
+    "initial_condition.gap_length": (1.0, 1000.0, "m"),
+    "initial_condition.gap_offset": (-500.0, 500.0, "m"),
+    "leader_brake.deceleration": (0.1, 15.0, "m/s^2"),
+    "leader_brake.time_range": (0.0, 3600.0, "s"),
+    "leader_brake.duration": (0.1, 120.0, "s"),
+    "execution_brake.deceleration": (0.1, 15.0, "m/s^2"),
+    "execution_brake.duration": (0.1, 120.0, "s"),
+    "execution_brake.delay_range": (0.0, 60.0, "s"),
+    "gap_closing.acceleration": (0.1, 10.0, "m/s^2"),
+    "aggressive_follower.acceleration": (0.1, 10.0, "m/s^2"),
+    "aggressive_follower.time_headway": (0.1, 5.0, "s"),
+    "cut_in.time_range": (0.0, 3600.0, "s"),
+    "cut_in.offset_range": (-100.0, 100.0, "m"),
+    "cut_in_front.time_range": (0.0, 3600.0, "s"),
+    "cut_in_front.distance_range": (1.0, 300.0, "m"),
+    "stalled_vehicle.distance_range": (10.0, 2000.0, "m"),
+    "stress_mix.count_range": (1, 7, "events"),
+    "rss.response_time": (0.01, 5.0, "s"),
+    "rss.max_acceleration": (0.1, 15.0, "m/s^2"),
+    "rss.min_braking": (0.1, 15.0, "m/s^2"),
+    "rss.max_braking": (0.1, 15.0, "m/s^2"),
+    "rss.lateral_fluctuation_margin": (0.0, 5.0, "m"),
+    "rss.lateral_max_acceleration": (0.01, 10.0, "m/s^2"),
+    "rss.lateral_min_braking": (0.1, 10.0, "m/s^2"),
+    "safety_guard.time_headway": (0.1, 10.0, "s"),
+    "safety_guard.minimum_gap": (0.1, 50.0, "m"),
+    "safety_guard.comfort_deceleration": (0.1, 15.0, "m/s^2"),
+    "safety_guard.emergency_deceleration": (0.1, 20.0, "m/s^2"),
+    "prediction_horizon": (0.0, 10.0, "s"),
+    "duration": (0.1, 3600.0, "s"),
+    "simulation_frequency": (1, 200, "Hz"),
+    "policy_frequency": (1, 200, "Hz"),
+    "acceleration_range": (-20.0, 20.0, "m/s^2"),
+    "decision_period": (1, 1000, "control steps"),
+    "lane_change_duration": (0.5, 30.0, "s"),
+    "lane_change_time_gap": (0.0, 10.0, "s"),
+    "reaction_time": (0.0, 10.0, "s"),
+    "braking_deceleration": (0.1, 20.0, "m/s^2"),
+    "safety_threshold": (0.0, 100.0, "m"),
+    "minimum_distance": (0.0, 50.0, "m"),
+    "collision_reward": (-1e6, 1e6, "-"),
+    "lane_change_reward": (-1e6, 1e6, "-"),
+    "observation.noise_std": (0.0, 1.0, "feature scales"),
+    "observation.perception_distance": (10.0, 1000.0, "m"),
+    "screen_width": (1, 10_000, "px"),
+    "screen_height": (1, 10_000, "px"),
+    "scaling": (0.01, 100.0, "px/m"),
+}
+#: Upper bound of every reward weight.
+MAX_WEIGHT = 1000.0
 
-    :raises ValueError: naming the first offending key and its value.
+
+def _lookup(config: Mapping[str, Any], key: str) -> Any:
+    section, _, sub = key.partition(".")
+    value = config.get(section)
+    if not sub:
+        return value
+    return value.get(sub) if isinstance(value, Mapping) else None
+
+
+def _check_bounds(config: Mapping[str, Any]) -> None:
+    """Every numeric value (or both ends of a pair) within :data:`BOUNDS`, and every weight within
+    ``[0, MAX_WEIGHT]``; absent or ``None`` entries are left to the structural checks."""
+    for key, (low, high, unit) in BOUNDS.items():
+        value = _lookup(config, key)
+        if value is None:
+            continue
+        items = value if isinstance(value, list | tuple) else [value]
+        for v in items:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ValueError(f"config {key!r} must be a number in [{low}, {high}] {unit}, got {value!r}")
+            if not (math.isfinite(v) and low <= v <= high):
+                raise ValueError(f"config {key!r} must be in [{low}, {high}] {unit}, got {value!r}")
+    for key in (
+        "car_following_reward_weights",
+        "gap_adjustment_reward_weights",
+        "decision_reward_weights",
+        "comfort_reward_weights",
+    ):
+        value = config.get(key)
+        if isinstance(value, list | tuple):
+            for v in value:
+                if (
+                    isinstance(v, int | float)
+                    and not isinstance(v, bool)
+                    and math.isfinite(v)
+                    and v > MAX_WEIGHT
+                ):
+                    raise ValueError(f"config {key!r} weights must be in [0, {MAX_WEIGHT:g}], got {value!r}")
+
+
+def _validate_traffic_class(config: Mapping[str, Any]) -> None:
+    """``other_vehicles_type``: the dotted path of an importable ``IDMVehicle`` subclass (a
+    ``LaneKeepingIDMVehicle`` one when a stress event scripts the traffic)."""
+    import importlib
+
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    path = config["other_vehicles_type"]
+    if not isinstance(path, str) or "." not in path:
+        raise TypeError(
+            "config 'other_vehicles_type' must be a dotted class path such as "
+            f"'highway_lc_hrl.vehicle.traffic.LaneKeepingIDMVehicle', got {path!r}"
+        )
+    module_name, _, name = path.rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(module_name), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ValueError(f"config 'other_vehicles_type' {path!r} cannot be imported: {exc}") from exc
+    if not (isinstance(cls, type) and issubclass(cls, IDMVehicle)):
+        raise ValueError(
+            "config 'other_vehicles_type' must name an IDMVehicle subclass (the paper's traffic is IDM), "
+            f"got {path!r}"
+        )
+    from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+
+    scripted = [
+        e for e in ("leader_brake", "execution_brake", "gap_closing", "aggressive_follower") if config.get(e)
+    ]
+    if scripted and not issubclass(cls, LaneKeepingIDMVehicle):
+        raise ValueError(
+            f"config {scripted[0]!r} scripts the traffic and needs 'other_vehicles_type' to be a "
+            f"LaneKeepingIDMVehicle subclass, got {path!r}"
+        )
+
+
+def validate_config(config: Mapping[str, Any]) -> None:
+    """Check every value of a complete config: types, :data:`BOUNDS`, and the cross-key rules.
+
+    :raises ValueError: (or ``TypeError`` for a value of the wrong kind) naming the first offending
+        key, its value and the allowed range.
     """
+    _check_bounds(config)
     lanes = _integer(config, "lanes_count", 2)
     _positive(config, "lane_width")
     _positive(config, "segment_length")
@@ -422,6 +573,26 @@ def validate_config(config: Mapping[str, Any]) -> None:
     for key in ("screen_width", "screen_height"):
         _integer(config, key, 1)
     _positive(config, "scaling")
+    for key in (
+        "show_trajectories",
+        "render_agent",
+        "manual_control",
+        "real_time_rendering",
+        "neighbour_vehicles_connected_lanes",
+    ):
+        _boolean(config, key)
+    if config["offscreen_rendering"] is not None:
+        _boolean(config, "offscreen_rendering")
+    centering = config["centering_position"]
+    if (
+        not isinstance(centering, list | tuple)
+        or len(centering) != 2
+        or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in centering
+        )
+    ):
+        raise ValueError(f"config 'centering_position' must be a pair of finite numbers, got {centering!r}")
+    _validate_traffic_class(config)
 
 
 def _validate_initial_condition(value: Any) -> None:

@@ -27,6 +27,10 @@ V = 40 m/s (highway-env's ``Vehicle.MAX_SPEED``), A = the largest magnitude in
 A vehicle that is absent or farther than P reads as a vehicle at distance P driving at the ego's
 speed: ``dx = P`` and ``dv = 0`` (for the follower: P behind).
 
+Every observation lies in ``space()`` by construction: features are clipped to its bounds (which
+only bites while the safety guard's emergency brake commands more than ``acceleration_range``
+allows, or when sensor noise exceeds six standard deviations).
+
 ``noise_std`` (default 0) adds Gaussian sensor noise to every feature, with standard deviation
 ``noise_std`` times the feature's scale (so ``noise_std`` is in normalised units), drawn from the
 env's random generator. Rewards and the env's execution rules keep using the true state.
@@ -178,7 +182,9 @@ class LaneChangeObservation(ObservationType):
             row += self.env.np_random.normal(0.0, self.noise_std, size=row.shape) * self.scales
         if self.normalize:
             row /= self.scales
-        return row.astype(np.float32)
+        # Inside the box by construction: a_ego may exceed acceleration_range while the guard's
+        # emergency brake acts, and noise may exceed its 6-sigma margin.
+        return np.clip(row.astype(np.float32), self._low, self._high)
 
     def decode(self, observation: np.ndarray) -> dict[str, float]:
         """Feature name -> SI value of an observation this type produced.
