@@ -54,8 +54,10 @@ from highway_lc_hrl.envs.scenario import (
 )
 from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.road.network import SEGMENT_NODES
+from highway_lc_hrl.safety.corridor import TrackedVehicle
 from highway_lc_hrl.safety.executor import PHASES, ExecutorSettings, LaneChangeExecutor, Phase
 from highway_lc_hrl.safety.fault import Collision, classify_collision
+from highway_lc_hrl.safety.rss import lateral_gap, longitudinal_gap
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 from highway_lc_hrl.vehicle.traffic import StalledCar
@@ -65,6 +67,12 @@ __all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
 #: A per-frame callback: called with the env after every simulation frame (see
 #: :meth:`LaneChangeBaseEnv.add_frame_callback`).
 FrameCallback = Callable[["LaneChangeBaseEnv"], None]
+
+
+def _footprint_separation(a: TrackedVehicle, b: TrackedVehicle) -> float:
+    """The larger of the longitudinal and lateral gaps between two footprints [m]: <= 0 when they
+    overlap (the more negative, the deeper), > 0 apart."""
+    return max(longitudinal_gap(a.s, a.length, b.s, b.length), lateral_gap(a.y, a.width, b.y, b.width))
 
 
 class LaneChangeBaseEnv(AbstractEnv):
@@ -220,7 +228,6 @@ class LaneChangeBaseEnv(AbstractEnv):
         )
         self.collision = None
         self._crashed_before = False
-        self._crashed_others: set[int] = set()
         self._previous_acceleration = 0.0
         self._measure()
         if self.events:
@@ -536,9 +543,9 @@ class LaneChangeBaseEnv(AbstractEnv):
         executor = self._executor()
         ego = executor.ego_state
         crashed = [t for t in executor.tracked if getattr(t.vehicle, "crashed", False)]
-        fresh = [t for t in crashed if id(t.vehicle) not in self._crashed_others] or crashed
-        other = min(fresh, key=lambda t: (t.s - ego.s) ** 2 + (t.y - ego.y) ** 2) if fresh else None
-        self._crashed_others.update(id(t.vehicle) for t in crashed)
+        # the partner is the crashed vehicle whose footprint is nearest to (deepest in) contact with
+        # the ego's: others may be wrecks of an earlier collision nearby
+        other = min(crashed, key=lambda t: _footprint_separation(ego, t)) if crashed else None
         if other is None:  # crashed into something the road does not list: the ego's doing
             return Collision(
                 "other", "front", True, "no other vehicle found", self.time, executor.origin_number
