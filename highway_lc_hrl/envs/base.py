@@ -274,11 +274,8 @@ class LaneChangeBaseEnv(AbstractEnv):
                 # highway-env's IDM with MOBIL off: it changes lane only when told to (the cut-in event).
                 vehicle = self._make_traffic(IDMVehicle, spec)
             elif spec.role == STALLED:
-                lane = self.road.network.get_lane(self.lane_index(spec.lane))
-                s_spec = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
-                vehicle = StalledCar(
-                    self.road, lane.position(s_spec, 0.0), heading=float(lane.heading_at(s_spec))
-                )
+                position, heading = self.spawn_pose(spec)
+                vehicle = StalledCar(self.road, position, heading=heading)
                 self.road.objects.append(vehicle)
                 self.roles.setdefault(spec.role, vehicle)
                 continue
@@ -382,31 +379,37 @@ class LaneChangeBaseEnv(AbstractEnv):
                 config[name] = None
         return config
 
-    def _make_ego(self, spec: VehicleSpec) -> PurePursuitEgo:
-        lane_index = self.lane_index(spec.lane)
-        lane = self.road.network.get_lane(lane_index)
+    def spawn_pose(self, spec: VehicleSpec) -> tuple[np.ndarray, float]:
+        """Where a scenario vehicle starts: its lane's centre at ``spec.x`` and the lane's heading.
+
+        :param spec: the vehicle's initial state.
+        :return: (position [m], heading [rad]).
+        """
+        lane = self.road.network.get_lane(self.lane_index(spec.lane))
         s = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
+        return lane.position(s, 0.0), float(lane.heading_at(s))
+
+    def _make_ego(self, spec: VehicleSpec) -> PurePursuitEgo:
+        position, heading = self.spawn_pose(spec)
         ego_class = self.action_type.vehicle_class
         return ego_class(
             self.road,
-            lane.position(s, 0.0),
-            heading=float(lane.heading_at(s)),
+            position,
+            heading=heading,
             speed=spec.speed,
-            target_lane_index=lane_index,
+            target_lane_index=self.lane_index(spec.lane),
             lane_change_duration=self.config["lane_change_duration"],
             telemetry=bool(self.config["record_trajectory"]),
         )
 
     def _make_traffic(self, traffic_class: type[IDMVehicle], spec: VehicleSpec) -> IDMVehicle:
-        lane_index = self.lane_index(spec.lane)
-        lane = self.road.network.get_lane(lane_index)
-        s = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
+        position, heading = self.spawn_pose(spec)
         return traffic_class(
             self.road,
-            lane.position(s, 0.0),
-            heading=float(lane.heading_at(s)),
+            position,
+            heading=heading,
             speed=spec.speed,
-            target_lane_index=lane_index,
+            target_lane_index=self.lane_index(spec.lane),
             target_speed=spec.speed,
             enable_lane_change=False,
         )

@@ -119,15 +119,13 @@ class ExternalEgoEnv(LaneChangeBaseEnv):
         raise NotImplementedError
 
     def _make_ego(self, spec: VehicleSpec) -> Any:
-        lane_index = self.lane_index(spec.lane)
-        lane = self.road.network.get_lane(lane_index)
-        s = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
+        position, heading = self.spawn_pose(spec)
         return self._ego_class()(
             self.road,
-            lane.position(s, 0.0),
-            heading=float(lane.heading_at(s)),
+            position,
+            heading=heading,
             speed=spec.speed,
-            target_lane_index=lane_index,
+            target_lane_index=self.lane_index(spec.lane),
             acceleration_range=self.config["acceleration_range"],
             telemetry=bool(self.config["record_trajectory"]),
             **self._ego_kwargs(spec),
