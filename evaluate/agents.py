@@ -47,7 +47,7 @@ AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil
 DESCRIPTIONS: dict[str, str] = {
     "hrl": "the paper's hierarchy: DQN decides when, QuadraticQ modules the acceleration, quintic + Pure "
     "Pursuit execute",
-    "hrl-now": "ablation: the hrl bundle's modules and executor, the decision fixed at 1 (change lane now)",
+    "hrl-now": 'ablation: the hrl bundle\'s modules and executor, the decision fixed at "the gap beside, now"',
     "td3": "the same hierarchy with SB3 TD3 modules in place of QuadraticQ (same training pipeline)",
     "gap-acceptance": "critical lead/lag gap rule decides when, IDM / gap-seeking rules the acceleration, "
     "our executor the lane change",
@@ -75,6 +75,9 @@ AGENT_KEYS: tuple[str, ...] = (
     "observation",
     "acceleration_range",
     "decision_period",
+    "decision_space",
+    "withdraw_on_decision",
+    "jerk_limit",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",
@@ -238,17 +241,22 @@ class _HierarchicalEvalAgent(EvalAgent):
 
 
 class _AlwaysNow:
-    """The decision layer replaced by "1: change lane now"; the gap-adjustment module drives."""
+    """The decision layer replaced by "change lane now": 1 in the paper's decision space, "the gap
+    beside" in ``gaps``; the gap-adjustment module drives."""
 
     def __init__(self, agent: Any) -> None:
+        from highway_lc_hrl.safety.gaps import CANDIDATES
+
         self.agent = agent
+        paper = agent.env_config["decision_space"] == "paper"
+        self.decision = 1 if paper else 1 + CANDIDATES.index("beside")
 
     def reset(self) -> None:
         """Nothing to forget (the decision never changes)."""
 
     def __call__(self, observation: Any) -> dict[str, Any]:
         acceleration = np.array([self.agent.gap_adjustment(observation)], dtype=np.float32)
-        return {"decision": 1, "acceleration": acceleration}
+        return {"decision": self.decision, "acceleration": acceleration}
 
 
 class _AlwaysNowEvalAgent(_HierarchicalEvalAgent):

@@ -57,20 +57,41 @@ def parse_acceleration(value: Any, low: float, high: float, name: str = "action"
     return min(max(a, low), high)
 
 
-def parse_decision(value: Any, name: str = "action") -> int:
-    """A validated lane-change decision a_I: 0 (not now) or 1 (now).
+DECISION_MEANINGS: dict[int, str] = {
+    2: "0 (not now) or 1 (now)",
+    4: "0 (keep the lane), 1 (the gap behind), 2 (the gap beside) or 3 (the gap ahead)",
+}
+
+
+def parse_decision(value: Any, name: str = "action", count: int = 2) -> int:
+    """A validated lane-change decision: an integer in ``[0, count)``.
 
     :param value: an integer (or boolean) scalar or array of shape ``(1,)``.
     :param name: what to call the value in an error message.
-    :raises ValueError: for anything but 0 or 1.
+    :param count: the number of decisions (2: the paper's a_I, 0 not now / 1 now; 4: the ``gaps``
+        decision space, 0 keep the lane, 1-3 the gap behind / beside / ahead).
+    :raises ValueError: for anything else.
     """
+    meaning = DECISION_MEANINGS.get(count, f"an integer in [0, {count})")
     array = np.asarray(value)
     if array.shape not in ((), (1,)) or array.dtype.kind not in "iub":
-        raise ValueError(f"{name} must be an integer 0 or 1, got {value!r}")
+        raise ValueError(f"{name} must be an integer {meaning}, got {value!r}")
     d = int(array.reshape(-1)[0])
-    if d not in (0, 1):
-        raise ValueError(f"{name} must be 0 (not now) or 1 (now), got {d}")
+    if not 0 <= d < count:
+        raise ValueError(f"{name} must be {meaning}, got {d}")
     return d
+
+
+def decision_count(decision_space: str) -> int:
+    """The number of decisions of a decision space (config ``decision_space``).
+
+    :raises ValueError: for an unknown decision space.
+    """
+    from highway_lc_hrl.safety.executor import DECISION_SPACES
+
+    if decision_space not in DECISION_SPACES:
+        raise ValueError(f"decision_space must be one of {tuple(DECISION_SPACES)}, got {decision_space!r}")
+    return DECISION_SPACES[decision_space]
 
 
 class LaneChangeActionType(ActionType):
@@ -84,6 +105,8 @@ class LaneChangeActionType(ActionType):
     """
 
     env: LaneChangeBaseEnv
+    #: Whether the action carries a lane-change decision.
+    HAS_DECISION: ClassVar[bool] = False
 
     def __init__(self, env: LaneChangeBaseEnv, **kwargs: Any) -> None:
         super().__init__(env)
@@ -91,6 +114,16 @@ class LaneChangeActionType(ActionType):
         low, high = env.config["acceleration_range"]
         #: Bounds of the longitudinal action [m/s^2] (config ``acceleration_range``).
         self.low, self.high = float(low), float(high)
+        #: Number of decisions of the config's ``decision_space`` (2 ``paper``, 4 ``gaps``).
+        self.decision_count = decision_count(env.config["decision_space"])
+
+    def parse_decision(self, value: Any, name: str = "action") -> int:
+        """:func:`parse_decision` in this env's decision space.
+
+        :param value: an integer scalar or array of shape ``(1,)``.
+        :param name: what to call the value in an error message.
+        """
+        return parse_decision(value, name, self.decision_count)
 
     @property
     def vehicle_class(self) -> Any:
@@ -134,26 +167,32 @@ class AccelerationAction(LaneChangeActionType):
 
 
 class DecisionAction(LaneChangeActionType):
-    """``Discrete(2)``: the decision a_I of eq. (2), 0 = not now, 1 = now."""
+    """``Discrete(n)``: the decision, ``n`` = 2 for the paper's a_I of eq. (2) (0 not now, 1 now),
+    4 for the ``gaps`` decision space (0 keep the lane, 1-3 the gap behind / beside / ahead)."""
+
+    HAS_DECISION: ClassVar[bool] = True
 
     def space(self) -> spaces.Discrete:
-        return spaces.Discrete(2)
+        return spaces.Discrete(self.decision_count)
 
     def parse(self, action: Any) -> ParsedAction:
-        return ParsedAction(parse_decision(action), None)
+        return ParsedAction(self.parse_decision(action), None)
 
 
 class LaneChangeAction(LaneChangeActionType):
-    """``Dict(decision=Discrete(2), acceleration=Box(1))``: both layers' outputs at control rate."""
+    """``Dict(decision=Discrete(n), acceleration=Box(1))``: both layers' outputs at control rate
+    (``n`` as for :class:`DecisionAction`)."""
+
+    HAS_DECISION: ClassVar[bool] = True
 
     def space(self) -> spaces.Dict:
-        return spaces.Dict({"decision": spaces.Discrete(2), "acceleration": self._box()})
+        return spaces.Dict({"decision": spaces.Discrete(self.decision_count), "acceleration": self._box()})
 
     def parse(self, action: Any) -> ParsedAction:
         if not isinstance(action, dict) or set(action) != {"decision", "acceleration"}:
             raise ValueError(f"action must be a dict with keys 'decision' and 'acceleration', got {action!r}")
         return ParsedAction(
-            parse_decision(action["decision"], "action['decision']"),
+            self.parse_decision(action["decision"], "action['decision']"),
             self.parse_acceleration(action["acceleration"], "action['acceleration']"),
         )
 

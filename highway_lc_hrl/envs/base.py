@@ -42,7 +42,7 @@ from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
 from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents, active_events
-from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements
+from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements, candidate_gap_features
 from highway_lc_hrl.envs.scenario import (
     CUT_IN,
     EGO,
@@ -195,13 +195,21 @@ class LaneChangeBaseEnv(AbstractEnv):
             self._resetting = False
 
     @property
+    def observes_candidate_gaps(self) -> bool:
+        """Whether the observation describes the candidate gaps: for an action with a decision in
+        the ``gaps`` decision space (the decision layer's view; the modules' envs observe eq. (1))."""
+        return bool(self.ACTION_TYPE.HAS_DECISION and self.config["decision_space"] == "gaps")
+
+    @property
     def max_steps(self) -> int:
         """Episode length limit [control steps]: ``duration * policy_frequency``."""
         return round(float(self.config["duration"]) * int(self.config["policy_frequency"]))
 
     def define_spaces(self) -> None:
         """Install :class:`LaneChangeObservation` and this task's action type."""
-        self.observation_type = LaneChangeObservation(self, **self.config["observation"])
+        self.observation_type = LaneChangeObservation(
+            self, **self.config["observation"], candidate_gaps=self.observes_candidate_gaps
+        )
         self.action_type = self.ACTION_TYPE(self)
         self.observation_space = self.observation_type.space()
         self.action_space = self.action_type.space()
@@ -223,6 +231,8 @@ class LaneChangeBaseEnv(AbstractEnv):
             ExecutorSettings.from_config(self.config),
             initial_phase=self.INITIAL_PHASE,
         )
+        if self.executor.phase == Phase.ADJUSTING and self.config["decision_space"] == "gaps":
+            self._choose_initial_gap()
         self.events = StressEvents(
             self, {n: self.episode_config[n] for n in STRESS_EVENTS if self.episode_config[n] is not None}
         )
@@ -232,6 +242,18 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._measure()
         if self.events:
             self.events.process()
+
+    def _choose_initial_gap(self) -> None:
+        """An episode that starts adjusting (``gap-adjustment-v0``) adjusts to the candidate gap of
+        config ``initial_gap``: one of those that exist, drawn uniformly, for ``random``; the gap
+        beside when the one named does not exist."""
+        executor = self._executor()
+        choice = str(self.config["initial_gap"])
+        if choice == "random":
+            existing = [name for name, gap in executor.candidates().items() if gap is not None]
+            choice = existing[int(self.np_random.integers(len(existing)))]
+        if not executor.select_gap(choice):
+            executor.select_gap("beside")
 
     def _create_road(self, scenario: Scenario) -> None:
         perception = float(self.config["observation"]["perception_distance"])
@@ -450,15 +472,18 @@ class LaneChangeBaseEnv(AbstractEnv):
         if front is not None and abs(front.s - s_ego) <= perception:
             dx_leader, v_leader, leader_present = front.s - s_ego, float(front.vehicle.speed), True
 
-        gap_front, gap_rear = executor.neighbours(self.target_lane_index)
-        self.gap_front = None if gap_front is None else gap_front.vehicle
-        self.gap_rear = None if gap_rear is None else gap_rear.vehicle
+        gap = executor.observed_gap()
+        self.gap_front = None if gap.front is None else gap.front.vehicle
+        self.gap_rear = None if gap.rear is None else gap.rear.vehicle
         dx_target, v_target, target_present = perception, v_ego, False
-        if gap_front is not None and abs(gap_front.s - s_ego) <= perception:
-            dx_target, v_target, target_present = gap_front.s - s_ego, float(gap_front.vehicle.speed), True
+        if gap.front is not None:
+            dx_target, v_target, target_present = gap.front.s - s_ego, float(gap.front.vehicle.speed), True
         dx_follow, v_follow, follower_present = perception, v_ego, False
-        if gap_rear is not None and abs(s_ego - gap_rear.s) <= perception:
-            dx_follow, v_follow, follower_present = s_ego - gap_rear.s, float(gap_rear.vehicle.speed), True
+        if gap.rear is not None:
+            dx_follow, v_follow, follower_present = s_ego - gap.rear.s, float(gap.rear.vehicle.speed), True
+        candidates: tuple[float, ...] = ()
+        if self.observation_type.candidate_gaps:
+            candidates = candidate_gap_features(executor.candidates(), s_ego, v_ego, perception)
         self.measurements = Measurements(
             dx_leader=dx_leader,
             dx_target=dx_target,
@@ -471,6 +496,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             leader_present=leader_present,
             target_present=target_present,
             follower_present=follower_present,
+            candidates=candidates,
         )
 
     # ------------------------------------------------------------------ the control step
@@ -499,9 +525,12 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._crashed_before = bool(self.vehicle.crashed)
         self._previous_acceleration = float(self.vehicle.acceleration_command)
         if parsed.decision is not None:
-            executor.apply_decision(parsed.decision)
+            # a decision time every decision_period control steps (the decision layer's clock)
+            new = self.control_steps % int(self.config["decision_period"]) == 0
+            executor.apply_decision(parsed.decision, new=new)
         if parsed.acceleration is not None:
-            self.vehicle.act({"acceleration": executor.command(parsed.acceleration)})
+            requested = self.rate_limited(parsed.acceleration)
+            self.vehicle.act({"acceleration": executor.command(requested)})
         frames = int(self.config["simulation_frequency"]) // int(self.config["policy_frequency"])
         dt = 1.0 / float(self.config["simulation_frequency"])
         for frame in range(frames):
@@ -522,6 +551,23 @@ class LaneChangeBaseEnv(AbstractEnv):
         if self.events:
             self.events.process()
         self._run_frame_callbacks()  # the control step's last frame, its bookkeeping done
+
+    def rate_limited(self, acceleration: float) -> float:
+        """The commanded acceleration after the actuator's rate limit (config ``jerk_limit`` J).
+
+        ``a`` is kept within ``a_prev +- J / policy_frequency`` of the previous applied command
+        (ISO 15622's ACC jerk bound; the guard, which may brake harder at once, acts after it).
+        Without ``jerk_limit`` the command is returned unchanged.
+
+        :param acceleration: the policy's command [m/s^2], already validated.
+        :return: the rate-limited command [m/s^2].
+        """
+        limit = self.config["jerk_limit"]
+        if limit is None:
+            return acceleration
+        step = float(limit) / float(self.config["policy_frequency"])
+        previous = self._previous_acceleration
+        return min(max(acceleration, previous - step), previous + step)
 
     # ------------------------------------------------------------------ the executor's rules
     def gap_is_safe(self) -> bool:

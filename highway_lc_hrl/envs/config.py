@@ -78,6 +78,10 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # --- control
     "acceleration_range": [-5.0, 5.0],  # [m/s^2] bounds of the longitudinal action a_E, eq. (3)
     "decision_period": 10,  # [control steps] between two decisions of the decision layer
+    "decision_space": "gaps",  # "gaps": keep lane or a candidate gap (behind/beside/ahead); "paper": a_I 0/1
+    "withdraw_on_decision": False,  # a decision 0 withdraws a started lane change (the paper's reading)
+    "initial_gap": "random",  # gaps, adjusting start: "random" candidate, or "behind"/"beside"/"ahead"
+    "jerk_limit": 2.5,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
@@ -296,6 +300,13 @@ def _range(config: Mapping[str, Any], key: str, positive: bool = False) -> tuple
     return float(low), float(high)
 
 
+def _choice(config: Mapping[str, Any], key: str, allowed: tuple[str, ...]) -> str:
+    value = config[key]
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"config {key!r} must be one of {allowed}, got {value!r}")
+    return value
+
+
 def _boolean(config: Mapping[str, Any], key: str) -> bool:
     value = config[key]
     if not isinstance(value, bool):
@@ -369,6 +380,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "policy_frequency": (1, 200, "Hz"),
     "acceleration_range": (-20.0, 20.0, "m/s^2"),
     "decision_period": (1, 1000, "control steps"),
+    "jerk_limit": (0.1, 1000.0, "m/s^3"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),
@@ -545,6 +557,11 @@ def validate_config(config: Mapping[str, Any]) -> None:
             f"-acceleration_range[0] = {-acc_low!r} m/s^2: the proper response would be unachievable"
         )
     _integer(config, "decision_period", 1)
+    _choice(config, "decision_space", ("gaps", "paper"))
+    _boolean(config, "withdraw_on_decision")
+    _choice(config, "initial_gap", ("random", "behind", "beside", "ahead"))
+    if config["jerk_limit"] is not None:
+        _positive(config, "jerk_limit")
     if config["lane_change_duration"] is not None:
         _positive(config, "lane_change_duration")
     _boolean(config, "abort_unsafe_lane_change")

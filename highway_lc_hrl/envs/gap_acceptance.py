@@ -1,10 +1,12 @@
 """A rule-based ``lane-change-v0`` policy: classic critical-gap acceptance for *when*.
 
 :class:`GapAcceptancePolicy` (the ``gap-acceptance`` agent of ``python -m evaluate``) decides
-decision 1 while the target gap's lead and lag gaps exceed their critical values
-(:func:`critical_lead_gap`, :func:`critical_lag_gap`); the default longitudinal policies of
-:mod:`highway_lc_hrl.envs.policies` drive, and the env's executor (quintic + Pure Pursuit, the
-start and abort rules) does *how*. It reads the observation and the env's public ``phase``.
+from the target gap's lead and lag gaps against their critical values (:func:`critical_lead_gap`,
+:func:`critical_lag_gap`): in the paper's decision space decision 1 while the gap beside passes; in
+``gaps`` the nearest candidate gap that passes (:meth:`GapAcceptancePolicy.choose`). The default
+longitudinal policies of :mod:`highway_lc_hrl.envs.policies` drive, and the env's executor (quintic
++ Pure Pursuit, the start and abort rules) does *how*. It reads the observation and the env's
+public ``phase``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 from highway_lc_hrl.safety.executor import Phase
+from highway_lc_hrl.safety.gaps import CANDIDATES
 
 __all__ = ["GapAcceptancePolicy", "critical_gap", "critical_lag_gap", "critical_lead_gap"]
 
@@ -86,9 +89,11 @@ class GapAcceptancePolicy:
     estimated: ``T_lead`` = 1.0 s, ``T_lag`` = 1.5 s, ``s0`` = 2 m (IDM's s0), ``b`` = 4 m/s^2
     (MOBIL's b_safe). An absent (or unperceived) vehicle leaves an infinite gap.
 
-    Decision 1 while the gap is accepted, with :class:`GapSeekingPolicy` driving; decision 0
-    otherwise, with :class:`IDMFollowingPolicy`. Once the execution has started (``env.phase`` is
-    ``executing``) the rule commits (decision 1) and only the env's own abort rule can withdraw it.
+    Paper decision space: decision 1 while the gap beside is accepted, with
+    :class:`GapSeekingPolicy` driving; decision 0 otherwise, with :class:`IDMFollowingPolicy`.
+    ``gaps``: the nearest accepted candidate (:meth:`choose`), the gap-seeking law moving the ego
+    there; 0 (keep the lane) when none is. Once the execution has started (``env.phase`` is
+    ``executing``) the rule commits (the gap beside) and only the env's own abort rule can withdraw it.
     The env's start rule (``gap_is_safe``) still gates the start, as for every ``lane-change-v0``
     agent.
 
@@ -164,14 +169,74 @@ class GapAcceptancePolicy:
                 return False
         return True
 
+    def accepts_candidate(self, features: Mapping[str, float], candidate: str) -> bool:
+        """Whether a candidate gap (not the one beside) could take the ego: its bumper-to-bumper
+        length, less the ego's, holds both critical gaps at the ego's present speed.
+
+        :param features: :meth:`LaneChangeObservation.decode` output with the candidate features.
+        :param candidate: ``behind`` or ``ahead``.
+        """
+        if features[f"{candidate}_exists"] < 0.5:
+            return False
+        length = float(self.base.vehicle.LENGTH)
+        perception = float(self.base.config["observation"]["perception_distance"])
+        v = features["v_ego"]
+        dx_front, dx_rear = features[f"{candidate}_dx_front"], features[f"{candidate}_dx_rear"]
+        room = dx_front + dx_rear - 2.0 * length  # front's rear bumper to rear's front bumper, less the ego
+        need = 0.0
+        if dx_front < perception:
+            need += critical_lead_gap(
+                v,
+                v + features[f"{candidate}_dv_front"],
+                self.lead_time_gap,
+                self.min_gap,
+                self.safe_deceleration,
+            )
+        if dx_rear < perception:
+            need += critical_lag_gap(
+                v,
+                v - features[f"{candidate}_dv_rear"],
+                self.lag_time_gap,
+                self.min_gap,
+                self.safe_deceleration,
+            )
+        return room >= need
+
+    def choose(self, features: Mapping[str, float]) -> int:
+        """The ``gaps`` decision: the gap beside if :meth:`accepts` it (read from its candidate
+        features: eq. (1)'s target gap is the chosen one while adjusting), else the nearer (by the
+        distance of its centre) of the gaps behind and ahead that :meth:`accepts_candidate`, else 0.
+
+        :param features: :meth:`LaneChangeObservation.decode` output with the candidate features.
+        """
+        beside = {
+            "v_ego": features["v_ego"],
+            "dx_target": features["beside_dx_front"],
+            "dv_target": features["beside_dv_front"],
+            "dx_follow": features["beside_dx_rear"],
+            "dv_follow": features["beside_dv_rear"],
+        }
+        if self.accepts(beside):
+            return 1 + CANDIDATES.index("beside")
+        options = []
+        for candidate in ("behind", "ahead"):
+            if self.accepts_candidate(features, candidate):
+                offset = (features[f"{candidate}_dx_front"] - features[f"{candidate}_dx_rear"]) / 2.0
+                options.append((abs(offset), 1 + CANDIDATES.index(candidate)))
+        return min(options)[1] if options else 0
+
     def __call__(self, observation: Any) -> dict[str, Any]:
         """The ``lane-change-v0`` action for one observation.
 
         :param observation: a ``lane-change-v0`` observation (with ``dv_follow``).
-        :return: ``{"decision": 0 | 1, "acceleration": array([m/s^2])}``.
+        :return: ``{"decision": int, "acceleration": array([m/s^2])}``.
         """
         features = self.base.observation_type.decode(observation)
         committed = self.commit and self.base.phase in (Phase.EXECUTING, Phase.COMPLETED)
-        decision = 1 if committed or self.accepts(features) else 0
-        policy = self.seeking if decision == 1 else self.following
+        if self.base.config["decision_space"] == "gaps":
+            beside = 1 + CANDIDATES.index("beside")
+            decision = beside if committed else self.choose(features)
+        else:
+            decision = 1 if committed or self.accepts(features) else 0
+        policy = self.following if decision == 0 else self.seeking
         return {"decision": decision, "acceleration": np.array([policy(observation)], dtype=np.float32)}

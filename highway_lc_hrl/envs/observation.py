@@ -16,10 +16,33 @@ name            meaning                                                    unit 
                 ``observe_follower_speed``; not in the paper)
 ==============  =========================================================  ==========  =========
 
-The target gap is the one beside the ego: its front (rear) vehicle is the nearest target-lane
-vehicle ahead of (behind) the ego, found again every step, so that a vehicle cutting in, or the ego
-moving past a vehicle, changes the gap observed. At reset it is the scenario's selected gap when
-the ego starts alongside it. Distances are centre to centre along the lane. With ``normalize`` (the
+The target gap is the gap the ego adjusts to while it adjusts (the chosen gap of the ``gaps``
+decision space, held by its two vehicles: ``dx_follow`` is negative for a gap ahead of the ego,
+``dx_target`` for a gap behind), and otherwise the gap beside the ego: its front (rear) vehicle is
+the nearest target-lane vehicle ahead of (behind) the ego, found again every step, so that a
+vehicle cutting in, or the ego moving past a vehicle, changes the gap observed
+(:meth:`LaneChangeExecutor.observed_gap <highway_lc_hrl.safety.executor.LaneChangeExecutor.observed_gap>`).
+In the ``paper`` decision space that is always the gap beside. At reset it is the scenario's
+selected gap when the ego starts alongside it.
+
+**Candidate gaps** (the decision layer's view in the ``gaps`` decision space: envs whose action has
+a decision, ``candidate_gaps=True``): after the features above, five per candidate gap of the target
+lane (:data:`~highway_lc_hrl.safety.gaps.CANDIDATES`, behind, beside, ahead;
+:mod:`highway_lc_hrl.safety.gaps`), named ``<candidate>_<feature>``:
+
+==============  =========================================================  ==========  =========
+feature         meaning                                                    unit        scale
+==============  =========================================================  ==========  =========
+``exists``      1 if the candidate exists, else 0 (and its other features  -           1
+                are 0)
+``dx_front``    ``x_front - x_ego`` (P without a front vehicle)             m           P
+``dx_rear``     ``x_ego - x_rear`` (P without a rear vehicle)               m           P
+``dv_front``    ``v_front - v_ego`` (0 without a front vehicle)             m/s         V
+``dv_rear``     ``v_ego - v_rear`` (0 without a rear vehicle)               m/s         V
+==============  =========================================================  ==========  =========
+
+The gap's length is ``dx_front + dx_rear`` and its centre's offset from the ego
+``(dx_front - dx_rear) / 2``: both are linear in these two, so the network sees them. Distances are centre to centre along the lane. With ``normalize`` (the
 default) each feature is divided by its scale: P = ``perception_distance`` (300 m by default),
 V = 40 m/s (highway-env's ``Vehicle.MAX_SPEED``), A = the largest magnitude in
 ``acceleration_range``.
@@ -46,6 +69,8 @@ from gymnasium import spaces
 from highway_env.envs.common.observation import ObservationType
 from highway_env.vehicle.kinematics import Vehicle
 
+from highway_lc_hrl.safety.gaps import CANDIDATES, Gap
+
 if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 
@@ -63,6 +88,40 @@ BASE_FEATURES: tuple[str, ...] = (
     "v_ego",
     "a_ego",
 )
+
+
+#: The features of each candidate gap (see the module docstring).
+GAP_FEATURES: tuple[str, ...] = ("exists", "dx_front", "dx_rear", "dv_front", "dv_rear")
+#: The candidate-gap features, in observation order.
+CANDIDATE_FEATURES: tuple[str, ...] = tuple(f"{c}_{f}" for c in CANDIDATES for f in GAP_FEATURES)
+
+
+def candidate_gap_features(
+    candidates: dict[str, Gap | None], s_ego: float, v_ego: float, perception_distance: float
+) -> tuple[float, ...]:
+    """The SI values of :data:`CANDIDATE_FEATURES` for the candidates of
+    :func:`~highway_lc_hrl.safety.gaps.candidate_gaps`.
+
+    :param candidates: candidate name -> gap (or ``None``).
+    :param s_ego: the ego's longitudinal position [m].
+    :param v_ego: the ego's speed [m/s].
+    :param perception_distance: P [m], the distance read for an absent bounding vehicle.
+    """
+    values: list[float] = []
+    for name in CANDIDATES:
+        gap = candidates.get(name)
+        if gap is None:
+            values += [0.0] * len(GAP_FEATURES)
+            continue
+        front, rear = gap.front, gap.rear
+        values += [
+            1.0,
+            perception_distance if front is None else front.s - s_ego,
+            perception_distance if rear is None else s_ego - rear.s,
+            0.0 if front is None else float(front.vehicle.speed) - v_ego,
+            0.0 if rear is None else v_ego - float(rear.vehicle.speed),
+        ]
+    return tuple(values)
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,6 +143,8 @@ class Measurements:
     leader_present: bool
     target_present: bool
     follower_present: bool
+    #: SI values of :data:`CANDIDATE_FEATURES` (empty when the observation does not describe them).
+    candidates: tuple[float, ...] = ()
 
     @property
     def dv_leader(self) -> float:
@@ -114,6 +175,7 @@ class LaneChangeObservation(ObservationType):
     :param perception_distance: P [m], the sensing range and the distance scale.
     :param observe_follower_speed: append ``dv_follow``.
     :param noise_std: sensor noise standard deviation, in units of each feature's scale.
+    :param candidate_gaps: append the candidate-gap features (:data:`CANDIDATE_FEATURES`).
     """
 
     env: LaneChangeBaseEnv
@@ -125,6 +187,7 @@ class LaneChangeObservation(ObservationType):
         perception_distance: float = 300.0,
         observe_follower_speed: bool = False,
         noise_std: float = 0.0,
+        candidate_gaps: bool = False,
         **kwargs: Any,
     ) -> None:
         super().__init__(env)
@@ -132,7 +195,12 @@ class LaneChangeObservation(ObservationType):
         self.perception_distance = float(perception_distance)
         self.observe_follower_speed = observe_follower_speed
         self.noise_std = float(noise_std)
-        self.features = BASE_FEATURES + (("dv_follow",) if observe_follower_speed else ())
+        self.candidate_gaps = bool(candidate_gaps)
+        self.features = (
+            BASE_FEATURES
+            + (("dv_follow",) if observe_follower_speed else ())
+            + (CANDIDATE_FEATURES if candidate_gaps else ())
+        )
         low, high = env.config["acceleration_range"]
         self.acceleration_scale = max(abs(float(low)), abs(float(high)))
         p, v = self.perception_distance, SPEED_BOUND
@@ -146,6 +214,9 @@ class LaneChangeObservation(ObservationType):
             "a_ego": (float(low), float(high)),
             "dv_follow": (-2 * v, 2 * v),
         }
+        for name in CANDIDATE_FEATURES:
+            feature = name.split("_", 1)[1]  # exists, dx_front, dx_rear, dv_front, dv_rear
+            bounds[name] = (0.0, 1.0) if feature == "exists" else bounds[f"{feature[:2]}_leader"]
         self.scales = np.array([self._scale(name) for name in self.features], dtype=np.float64)
         raw_low = np.array([bounds[name][0] for name in self.features], dtype=np.float64)
         raw_high = np.array([bounds[name][1] for name in self.features], dtype=np.float64)
@@ -158,6 +229,10 @@ class LaneChangeObservation(ObservationType):
         self._high = raw_high.astype(np.float32)
 
     def _scale(self, name: str) -> float:
+        if name.endswith("_exists"):
+            return 1.0
+        if name.startswith(CANDIDATES):
+            name = name.split("_", 1)[1]
         if name.startswith("dx"):
             return self.perception_distance
         if name == "a_ego":
@@ -165,7 +240,8 @@ class LaneChangeObservation(ObservationType):
         return SPEED_SCALE
 
     def space(self) -> spaces.Box:
-        """A ``Box`` of shape (7,) (or (8,) with ``observe_follower_speed``), float32."""
+        """A ``Box`` of shape (7,) (+1 with ``observe_follower_speed``, +15 with ``candidate_gaps``),
+        float32."""
         return spaces.Box(low=self._low, high=self._high, dtype=np.float32)
 
     def values(self, m: Measurements) -> list[float]:
@@ -173,6 +249,8 @@ class LaneChangeObservation(ObservationType):
         row = [m.dx_leader, m.dx_target, m.dx_follow, m.dv_leader, m.dv_target, m.v_ego, m.a_ego]
         if self.observe_follower_speed:
             row.append(m.dv_follow)
+        if self.candidate_gaps:
+            row.extend(m.candidates)
         return row
 
     def observe(self) -> np.ndarray:

@@ -2,7 +2,9 @@
 
 ``HierarchicalAgent.predict(obs)`` returns a ``lane-change-v0`` action: the decision a_I, asked of
 the DQN every ``decision_period`` control steps and held in between, and the acceleration a_E of
-the module the decision selects (0: car following, 1: gap adjustment). The lane change itself is
+the module the decision selects (0: car following, any other: gap adjustment). In the ``gaps``
+decision space the DQN observes the candidate gaps too (``lane-change-v0``'s observation), the
+modules only eq. (1): the leading features of the same observation. The lane change itself is
 executed by the env's ego (quintic reference + Pure Pursuit). This is the same closed loop the
 decision layer was trained in (:class:`~highway_lc_hrl.hierarchy.MacroStepWrapper`).
 
@@ -18,7 +20,8 @@ each part an entry with a ``file`` that is a bare file name inside the bundle (n
 :data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or torch raise is
 caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused); the
 models' spaces against the env the ``env_config`` builds (observation space, the ``Box``
-acceleration range, ``Discrete(2)`` decisions). ``decision_period`` is not recorded by the models
+acceleration range, ``Discrete(n)`` decisions of the config's ``decision_space``). A bundle
+written before a config key existed gets the behaviour of that time (:data:`LEGACY_DEFAULTS`). ``decision_period`` is not recorded by the models
 and so cannot be checked against them. The manifest's ``packages`` are compared with the installed
 versions: a difference gives a :class:`BundleVersionWarning` (a manifest without ``packages`` loads
 without one).
@@ -47,12 +50,20 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
+from highway_lc_hrl.envs.observation import CANDIDATE_FEATURES
 from highway_lc_hrl.files import pretrained_path, sha256
 
 BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
 BUNDLE_VERSION = 1
 MANIFEST = "manifest.json"
 PARTS = ("decision", "car_following", "gap_adjustment")
+#: Config keys added after bundles were first shipped, with the behaviour bundles had before them
+#: (a bundle's ``env_config`` holds every key of its time).
+LEGACY_DEFAULTS: dict[str, Any] = {
+    "decision_space": "paper",
+    "withdraw_on_decision": True,
+    "jerk_limit": None,
+}
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
 #: The policy base class each algorithm's zip must hold.
@@ -97,9 +108,13 @@ class LongitudinalModule:
 
     def __init__(self, model: BaseAlgorithm) -> None:
         self.model = model
+        shape = model.observation_space.shape
+        #: How many leading features of an observation the model reads (eq. (1)'s).
+        self.features = int(shape[0]) if shape else 0
 
     def __call__(self, observation: np.ndarray) -> float:
-        action, _ = self.model.predict(np.asarray(observation, dtype=np.float32), deterministic=True)
+        obs = np.asarray(observation, dtype=np.float32)[..., : self.features]
+        action, _ = self.model.predict(obs, deterministic=True)
         return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
 
 
@@ -160,14 +175,19 @@ class HierarchicalAgent:
     def _check_spaces(self) -> None:
         from gymnasium import spaces
 
+        from highway_lc_hrl.envs.action import decision_count
+
+        space = str(self.env_config["decision_space"])
+        n = decision_count(space)
         if (
             not isinstance(self.decision_model.action_space, spaces.Discrete)
-            or self.decision_model.action_space.n != 2
+            or self.decision_model.action_space.n != n
         ):
             raise ValueError(
-                f"the decision model must act in Discrete(2), got {self.decision_model.action_space}"
+                f"the decision model must act in Discrete({n}) (env_config 'decision_space' {space!r}), "
+                f"got {self.decision_model.action_space}"
             )
-        shapes = {self.decision_model.observation_space.shape}
+        module_shapes = set()
         for name, model in (
             ("car_following", self.car_following_model),
             ("gap_adjustment", self.gap_adjustment_model),
@@ -176,10 +196,10 @@ class HierarchicalAgent:
                 raise ValueError(
                     f"the {name} model must act in a Box of shape (1,), got {model.action_space}"
                 )
-            shapes.add(model.observation_space.shape)
-        if len(shapes) != 1:
+            module_shapes.add(model.observation_space.shape)
+        if len(module_shapes) != 1:
             raise ValueError(
-                f"the three models must share one observation shape, got {sorted(map(str, shapes))}"
+                f"the two modules must share one observation shape, got {sorted(map(str, module_shapes))}"
             )
         self._check_against_env_config()
 
@@ -200,22 +220,27 @@ class HierarchicalAgent:
         probe, _ = self._env_spaces(probe_noise)
         widening = (probe.high - core.high) / probe_noise  # per unit of noise_std, >= 0
         observation = self.env_config.get("observation", {})
+        # the decision model observes the whole observation, the modules eq. (1)'s leading features
+        eq1 = core.shape[0] - (len(CANDIDATE_FEATURES) if self.observes_candidate_gaps else 0)
         for name, model in zip(PARTS, self._models(), strict=True):
             space = model.observation_space
-            consistent = isinstance(space, spaces.Box) and space.shape == core.shape
+            k = core.shape[0] if name == "decision" else eq1
+            consistent = isinstance(space, spaces.Box) and space.shape == (k,)
             if consistent:
                 assert isinstance(space, spaces.Box)
                 low, high = space.low.astype(np.float64), space.high.astype(np.float64)
-                noise = float(np.mean((high - core.high) / widening))
+                core_low, core_high, wide = core.low[:k], core.high[:k], widening[:k]
+                noise = float(np.mean((high - core_high) / wide))
                 consistent = (
                     noise >= -1e-6
-                    and np.allclose(high, core.high + noise * widening, rtol=1e-4, atol=1e-4)
-                    and np.allclose(low, core.low - noise * widening, rtol=1e-4, atol=1e-4)
+                    and np.allclose(high, core_high + noise * wide, rtol=1e-4, atol=1e-4)
+                    and np.allclose(low, core_low - noise * wide, rtol=1e-4, atol=1e-4)
                 )
             if not consistent:
                 raise ValueError(
-                    f"the {name} model observes {space}, but env_config builds observations in "
-                    f"{core} (at noise_std 0; env_config 'observation': {observation!r})"
+                    f"the {name} model observes {space}, but env_config builds observations whose "
+                    f"first {k} features lie in {core} (at noise_std 0; env_config 'observation': "
+                    f"{observation!r}, 'decision_space': {self.env_config['decision_space']!r})"
                 )
         for name, model in (
             ("car_following", self.car_following_model),
@@ -242,6 +267,11 @@ class HierarchicalAgent:
             return env.observation_space, env.action_space["acceleration"]
         finally:
             env.close()
+
+    @property
+    def observes_candidate_gaps(self) -> bool:
+        """Whether the decision layer observes the candidate gaps (``decision_space`` ``gaps``)."""
+        return self.env_config["decision_space"] == "gaps"
 
     @property
     def observation_shape(self) -> tuple[int, ...]:
@@ -287,7 +317,7 @@ class HierarchicalAgent:
             decision = int(np.asarray(action).reshape(-1)[0])
         else:
             decision = current.decision
-        module = self.gap_adjustment if decision == 1 else self.car_following
+        module = self.car_following if decision == 0 else self.gap_adjustment
         acceleration = np.array([module(obs)], dtype=np.float32)
         new_state = AgentState(
             decision=decision, steps_since_decision=(current.steps_since_decision + 1) % self.decision_period
@@ -460,7 +490,7 @@ class HierarchicalAgent:
                 decision,
                 car_following,
                 gap_adjustment,
-                env_config=manifest["env_config"],
+                env_config={**LEGACY_DEFAULTS, **manifest["env_config"]},
                 metadata=manifest.get("metadata"),
             )
         except Exception as exc:  # config validation and env construction: ValueError, TypeError, ...

@@ -1,10 +1,13 @@
 """The decision layer's semi-Markov view: one decision a_I held for up to ``decision_period`` steps.
 
 :class:`MacroStepWrapper` wraps a control-rate ``lane-change-v0`` env. Each of its steps takes a
-decision (``Discrete(2)``: 0 not now, 1 now) and drives the inner env for up to ``decision_period``
-control steps with frozen longitudinal policies choosing the acceleration: the one the decision
-selects, as in the paper (0: the car-following module, 1: the gap-adjustment module; the lane
-change itself is started, executed and, on a later 0, withdrawn by the env). The macro step stops
+decision (``Discrete(2)`` in the paper's decision space: 0 not now, 1 now; ``Discrete(4)`` in
+``gaps``: 0 keep the lane, 1-3 the gap behind / beside / ahead) and drives the inner env for up to
+``decision_period`` control steps with frozen longitudinal policies choosing the acceleration: the
+one the decision selects, as in the paper (0: the car-following module, any other: the
+gap-adjustment module; the lane change itself is started, executed and aborted by the env's
+executor). Macro steps start on the env's decision clock (every ``decision_period`` control steps),
+so a gap decision is resolved at its first control step and held for the rest. The macro step stops
 early on termination or truncation. :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent` applies
 the same rule at control rate, so training and evaluation see the same closed loop.
 
@@ -40,7 +43,6 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from highway_lc_hrl.envs.action import parse_decision
 from highway_lc_hrl.envs.lane_change import LaneChangeEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 
@@ -107,7 +109,7 @@ class MacroStepWrapper(gym.Wrapper):
         self.base: LaneChangeEnv = base
         self.car_following_policy: LongitudinalPolicy = car_following_policy or IDMFollowingPolicy(base)
         self.gap_adjustment_policy: LongitudinalPolicy = gap_adjustment_policy or GapSeekingPolicy(base)
-        self.action_space = gym.spaces.Discrete(2)
+        self.action_space = gym.spaces.Discrete(base.action_type.decision_count)
         self._obs: np.ndarray | None = None
         #: why the episode cannot go on (a macro step failed part-way), or None.
         self._failed: str | None = None
@@ -116,18 +118,19 @@ class MacroStepWrapper(gym.Wrapper):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict]:
         obs, info = self.env.reset(seed=seed, options=options)
+        self.action_space = gym.spaces.Discrete(self.base.action_type.decision_count)
         self._obs = obs
         self._failed = None
         return obs, info
 
     def policy_for(self, decision: int) -> LongitudinalPolicy:
-        """The module a decision selects: 0 the car-following policy, 1 the gap-adjustment policy."""
-        return self.gap_adjustment_policy if decision == 1 else self.car_following_policy
+        """The module a decision selects: 0 the car-following policy, any other the gap-adjustment policy."""
+        return self.car_following_policy if decision == 0 else self.gap_adjustment_policy
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """One decision: up to ``decision_period`` control steps (see the module docstring).
 
-        :param action: the decision, 0 or 1.
+        :param action: the decision, an integer in ``[0, action_space.n)``.
         :raises ValueError: for an invalid decision, or a policy output outside ``acceleration_range``
             on the first control step (nothing has moved; see the module docstring).
         :raises MacroStepError: when a policy or the inner env fails after the inner env has started
@@ -138,7 +141,7 @@ class MacroStepWrapper(gym.Wrapper):
             raise RuntimeError("call reset() before step()")
         if self._failed is not None:
             raise RuntimeError(f"{self._failed}; call reset() before step()")
-        decision = parse_decision(action)
+        decision = self.base.action_type.parse_decision(action)
         config = self.base.config
         gamma = float(config["gamma"])
         period = int(config["decision_period"])
@@ -147,7 +150,7 @@ class MacroStepWrapper(gym.Wrapper):
         step_rewards: list[float] = []
         terminated = truncated = False
         info: dict[str, Any] = {}
-        role = "gap-adjustment" if decision == 1 else "car-following"
+        role = "car-following" if decision == 0 else "gap-adjustment"
         for _ in range(period):
             policy = self.policy_for(decision)
             stage = f"{type(policy).__name__} (the {role} policy)"

@@ -5,9 +5,23 @@ road). It sees every vehicle that can enter the ego's corridor (:mod:`highway_lc
 and applies the rules below each control step; the env only feeds it decisions and accelerations
 and reads its state.
 
-Phases (:class:`Phase`): ``following`` (car following in the ego lane), ``adjusting`` (decision
-1: the ego adjusts to the target gap and waits for it to be safe), ``executing`` (the quintic lane
-change runs), ``aborting`` (returning to the lane of origin), ``completed``.
+Phases (:class:`Phase`): ``following`` (car following in the ego lane), ``adjusting`` (a
+decision named a gap: the ego adjusts to it and waits for it to be safe), ``executing`` (the
+quintic lane change runs), ``aborting`` (returning to the lane of origin), ``completed``.
+
+Decisions (:data:`DECISION_SPACES`, config ``decision_space``):
+
+- ``paper``: eq. (2)'s a_I, 0 "not now" or 1 "now"; "now" means the gap beside the ego, found
+  again every step;
+- ``gaps`` (the default): 0 keeps the lane, 1, 2, 3 name a candidate gap of the target lane
+  (:data:`~highway_lc_hrl.safety.gaps.CANDIDATES`: behind, beside, ahead;
+  :mod:`highway_lc_hrl.safety.gaps`). The gap is resolved when the decision is made and then held
+  by its two vehicles (``chosen_gap``), so that "the gap behind" stays the same gap while the ego
+  drops back into it; the lane change starts only with the ego inside the chosen gap. A candidate
+  that does not exist (no vehicle behind the ego: no gap behind) keeps the lane for that decision.
+
+In both, a decision 0 withdraws a running lane change only with ``withdraw_on_decision`` (the
+paper's reading, off by default): otherwise only the safety rules below abort.
 
 The rules, with O the lane of origin, T the target lane, and "the T-front / T-rear" the nearest
 vehicles ahead of / behind the ego among those *claiming* T (in T, or moving into it):
@@ -41,6 +55,7 @@ from highway_env.road.road import LaneIndex, Road
 
 from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
+from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
 from highway_lc_hrl.vehicle.ego import LaneChangeState
 
 
@@ -55,6 +70,9 @@ class Phase(StrEnum):
 
 
 PHASES: tuple[str, ...] = tuple(p.value for p in Phase)
+
+#: Decision spaces: their number of decisions (see the module docstring).
+DECISION_SPACES: dict[str, int] = {"paper": 2, "gaps": 1 + len(CANDIDATES)}
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,6 +110,9 @@ class ExecutorSettings:
     :param far_lane_caution: with ``rss``, the start also needs every vehicle of the lane beyond
         the target lane at the RSS longitudinal distance (it could merge into the target lane at the
         same time as the ego).
+    :param decision_space: ``paper`` or ``gaps`` (:data:`DECISION_SPACES`).
+    :param withdraw_on_decision: a decision 0 withdraws a lane change that runs (before the lane
+        line), as the paper's decision layer could; else only the safety rules abort.
     """
 
     minimum_distance: float = 5.0
@@ -104,6 +125,14 @@ class ExecutorSettings:
     prediction_horizon: float = 2.0
     policy_frequency: float = 10.0
     far_lane_caution: bool = True
+    decision_space: str = "gaps"
+    withdraw_on_decision: bool = False
+
+    def __post_init__(self) -> None:
+        if self.decision_space not in DECISION_SPACES:
+            raise ValueError(
+                f"decision_space must be one of {tuple(DECISION_SPACES)}, got {self.decision_space!r}"
+            )
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:
@@ -122,6 +151,8 @@ class ExecutorSettings:
             prediction_horizon=float(config["prediction_horizon"]),
             policy_frequency=float(config["policy_frequency"]),
             far_lane_caution=bool(config["far_lane_caution"]),
+            decision_space=str(config["decision_space"]),
+            withdraw_on_decision=bool(config["withdraw_on_decision"]),
         )
 
 
@@ -177,7 +208,14 @@ class LaneChangeExecutor:
         if phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
             raise ValueError(f"initial_phase must be 'following' or 'adjusting', got {initial_phase!r}")
         self.phase: Phase = phase
-        self.decision = 1 if phase == Phase.ADJUSTING else 0
+        #: The number of decisions of the decision space (2 for ``paper``, 4 for ``gaps``).
+        self.decision_count = DECISION_SPACES[self.settings.decision_space]
+        #: The last decision (an adjusting start counts as "the gap beside").
+        self.decision = 0 if phase == Phase.FOLLOWING else self._beside_decision
+        #: The candidate the last decision named (``gaps``), or ``None``.
+        self.gap_choice: str | None = None
+        #: The (rear, front) vehicles of the chosen gap (``gaps``), or ``None``.
+        self._gap_bounds: tuple[Any, Any] | None = None
         #: Lane whose front vehicle is "the leader": the lane of origin, the target lane once changed.
         self.leader_lane: LaneIndex = self.origin
         self.lane_change_started = False
@@ -202,6 +240,8 @@ class LaneChangeExecutor:
         self.tracked: list[TrackedVehicle] = []
         self.ego_state: TrackedVehicle
         self.refresh(0.0)
+        if phase == Phase.ADJUSTING and self.settings.decision_space == "gaps":
+            self.select_gap("beside")
 
     # ------------------------------------------------------------------ perception
     def refresh(self, time: float) -> None:
@@ -241,6 +281,61 @@ class LaneChangeExecutor:
         if t is None or abs(t.s - self.ego_state.s) > self.settings.perception_distance:
             return None
         return t
+
+    # ------------------------------------------------------------------ gaps
+    @property
+    def _beside_decision(self) -> int:
+        """The decision that names the gap beside the ego (1 in ``paper``: "now")."""
+        return 1 if self.settings.decision_space == "paper" else 1 + CANDIDATES.index("beside")
+
+    def candidates(self) -> dict[str, Gap | None]:
+        """The candidate gaps of the target lane now (:func:`~highway_lc_hrl.safety.gaps.candidate_gaps`)."""
+        return candidate_gaps(
+            self.tracked, self.target_number, self.ego_state.s, self.settings.perception_distance
+        )
+
+    def select_gap(self, candidate: str) -> bool:
+        """Choose a candidate gap of the target lane now and hold it by its vehicles (``gaps``).
+
+        :param candidate: one of :data:`~highway_lc_hrl.safety.gaps.CANDIDATES`.
+        :return: whether it exists (else nothing is chosen and the lane is kept).
+        :raises ValueError: for an unknown candidate.
+        """
+        if candidate not in CANDIDATES:
+            raise ValueError(f"candidate must be one of {CANDIDATES}, got {candidate!r}")
+        gap = self.candidates()[candidate]
+        if gap is None:
+            self.gap_choice, self._gap_bounds = None, None
+            return False
+        self.gap_choice = candidate
+        self.decision = 1 + CANDIDATES.index(candidate)
+        self._gap_bounds = (
+            None if gap.rear is None else gap.rear.vehicle,
+            None if gap.front is None else gap.front.vehicle,
+        )
+        return True
+
+    def chosen_gap(self) -> Gap:
+        """The gap the ego adjusts to: the chosen one (``gaps``, held by its vehicles), else the gap
+        beside the ego now."""
+        s = self.ego_state.s
+        if self._gap_bounds is not None:
+            rear, front = self._gap_bounds
+            return find_gap(
+                self.tracked, self.target_number, rear, front, s, self.settings.perception_distance
+            )
+        return self.candidates()["beside"] or Gap(self.target_number, None, None)
+
+    def observed_gap(self) -> Gap:
+        """The target gap of eq. (1)'s ``dx_target``, ``dx_follow``, ``dv_target``: the chosen gap
+        while adjusting, else the gap beside the ego (the vehicles the safety rules watch)."""
+        if self.phase == Phase.ADJUSTING:
+            return self.chosen_gap()
+        return self.candidates()["beside"] or Gap(self.target_number, None, None)
+
+    def in_chosen_gap(self) -> bool:
+        """Whether the ego is inside the chosen gap (always, in ``paper``)."""
+        return self._gap_bounds is None or self.chosen_gap().contains(self.ego_state.s)
 
     # ------------------------------------------------------------------ manoeuvre geometry
     @property
@@ -374,21 +469,40 @@ class LaneChangeExecutor:
         return not self.intruders(self.origin_number)
 
     # ------------------------------------------------------------------ the control step
-    def apply_decision(self, decision: int) -> None:
-        """Move the phase with the decision layer's output.
+    def apply_decision(self, decision: int, new: bool = True) -> None:
+        """Move the phase with the decision layer's output (see the module docstring).
 
-        ``following`` -> ``adjusting`` on 1; ``adjusting`` -> ``following`` on 0; ``executing`` ->
-        ``aborting`` on 0 while the ego's centre is still in its lane of origin (the decision layer
-        withdraws the lane change; once across the lane line the manoeuvre is committed). An abort
-        that settles returns to ``adjusting`` if the decision is 1 then, else to ``following``.
+        A decision other than 0 moves ``following`` to ``adjusting``; 0 moves ``adjusting`` to
+        ``following`` and, with ``withdraw_on_decision``, ``executing`` to ``aborting`` while the
+        ego's centre is still in its lane of origin (once across the lane line the manoeuvre is
+        committed). An abort that settles returns to ``adjusting`` if the decision is not 0 then,
+        else to ``following``. In ``gaps`` a decision naming a gap chooses it again when ``new`` (a
+        decision time) or when it differs from the last one; in between the chosen gap is held.
+
+        :param decision: an integer in ``[0, decision_count)``.
+        :param new: whether this is a new decision (the decision layer was asked at this step).
+        :raises ValueError: for a decision outside the decision space.
         """
-        self.decision = int(decision)
-        if decision == 1 and self.phase == Phase.FOLLOWING:
+        decision = int(decision)
+        if not 0 <= decision < self.decision_count:
+            raise ValueError(
+                f"decision must be in [0, {self.decision_count}) for decision_space "
+                f"{self.settings.decision_space!r}, got {decision}"
+            )
+        changed = decision != self.decision
+        self.decision = decision
+        if decision != 0 and self.settings.decision_space == "gaps" and (new or changed):
+            if not self.select_gap(CANDIDATES[decision - 1]):
+                decision = 0  # no such gap: keep the lane for this decision
+        elif decision == 0:
+            self.gap_choice, self._gap_bounds = None, None
+        if decision != 0 and self.phase == Phase.FOLLOWING:
             self.phase = Phase.ADJUSTING
         elif decision == 0 and self.phase == Phase.ADJUSTING:
             self.phase = Phase.FOLLOWING
         elif (
             decision == 0
+            and self.settings.withdraw_on_decision
             and self.phase == Phase.EXECUTING
             and self.can_plan()
             and not self.crossed_into_target_lane()
@@ -485,7 +599,7 @@ class LaneChangeExecutor:
         if ego.crashed:
             return
         state = ego.lane_change_state
-        if self.phase == Phase.ADJUSTING and self.can_plan() and self.gap_is_safe():
+        if self.phase == Phase.ADJUSTING and self.can_plan() and self.in_chosen_gap() and self.gap_is_safe():
             ego.start_lane_change(self.target)
             self.phase = Phase.EXECUTING
             if not self.lane_change_started:
@@ -502,7 +616,10 @@ class LaneChangeExecutor:
                 self._respond()
         elif self.phase == Phase.ABORTING:
             if state == LaneChangeState.ABORTED:
-                self.phase = Phase.ADJUSTING if self.decision == 1 else Phase.FOLLOWING
+                keeps = self.decision == 0 or (
+                    self.settings.decision_space == "gaps" and self._gap_bounds is None
+                )
+                self.phase = Phase.FOLLOWING if keeps else Phase.ADJUSTING
             elif self.settings.rss is not None and not self.return_is_safe():
                 self.proper_response = True
 
