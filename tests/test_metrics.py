@@ -24,6 +24,7 @@ from highway_lc_hrl.metrics import (
     finite_difference_acceleration,
     footprint_half_extents,
     format_markdown_table,
+    hard_braking_demanded,
     instant_safety,
     json_safe,
     lateral_acceleration_from_positions,
@@ -32,11 +33,13 @@ from highway_lc_hrl.metrics import (
     moving_average_jerk,
     peak_abs,
     peak_deceleration,
+    peak_windowed_deceleration,
     run_episode,
     student_t_quantile,
     time_average,
     time_to_collision,
     wilson_interval,
+    windowed_mean_deceleration,
     write_csv,
 )
 from highway_lc_hrl.vehicle.telemetry import moving_average_jerk as telemetry_moving_average_jerk
@@ -203,6 +206,100 @@ def test_peaks_and_time_average() -> None:
     assert time_average([0.0, 1.0, 3.0], [0.0, 2.0, 2.0]) == pytest.approx(5.0 / 3.0)
     assert time_average([2.0], [7.0]) == 7.0
     assert math.isnan(time_average([], []))
+
+
+# ====================================================================== longitudinal comfort
+
+#: 10 Hz boundaries of 5 s: the acceleration ``a[i]`` holds on ``(B[i], B[i + 1]]``.
+B = np.round(np.arange(0.0, 5.0 + 1e-9, 0.1), 10)
+
+
+def _held(until: float, value: float, boundaries: np.ndarray = B) -> np.ndarray:
+    """``value`` up to ``until`` [s], then 0 (on the pieces of ``boundaries``)."""
+    return np.where(boundaries[1:] <= until + 1e-9, value, 0.0)
+
+
+def test_constant_jerk_ramp_gives_its_jerk() -> None:
+    # a = j t sampled at the end of each piece: the 0.5 s averaged jerk is j once 0.5 s are recorded.
+    jerk = 1.5
+    a = -jerk * B[1:]
+    averaged = moving_average_jerk(B[1:], a)
+    assert np.all(np.isnan(averaged[B[1:] < 0.6 - 1e-9]))
+    np.testing.assert_allclose(averaged[B[1:] >= 0.6 - 1e-9], -jerk, rtol=1e-9)
+    assert peak_abs(averaged) == pytest.approx(jerk, rel=1e-9)
+    # A step of 4 m/s^2 shows as 4 / 0.5 = 8 m/s^3 for 0.5 s.
+    assert peak_abs(moving_average_jerk(B[1:], _held(3.0, -4.0))) == pytest.approx(8.0)
+
+
+def test_deceleration_over_two_seconds_hand_values() -> None:
+    assert peak_windowed_deceleration(B, _held(3.0, -4.0)) == pytest.approx(4.0)  # 3 s at 4 m/s^2
+    assert peak_windowed_deceleration(B, _held(1.0, -4.0)) == pytest.approx(2.0)  # 1 s at 4, then 0
+    assert peak_windowed_deceleration(B, np.full(50, 1.0)) == 0.0  # never braking
+    assert peak_windowed_deceleration(B, _held(5.0, -1.0) + _held(0.5, -3.0)) == pytest.approx(1.75)
+    # Shorter than the window: undefined; exactly the window: one window.
+    assert math.isnan(peak_windowed_deceleration(B[:20], np.full(19, -5.0)))
+    assert peak_windowed_deceleration(B[:21], np.full(20, -5.0)) == pytest.approx(5.0)
+    # An undefined piece leaves out the windows that overlap it.
+    a = _held(3.0, -4.0)
+    a[0] = math.nan
+    starts, deceleration = windowed_mean_deceleration(B, a)
+    assert np.all(np.isnan(deceleration[starts < 0.1 - 1e-9])) and np.all(np.isfinite(deceleration[1:]))
+    assert peak_windowed_deceleration(B, a) == pytest.approx(4.0)
+    with pytest.raises(ValueError, match="one more boundary"):
+        peak_windowed_deceleration(B, np.zeros(B.size))
+    with pytest.raises(ValueError, match="increasing"):
+        peak_windowed_deceleration([0.0, 1.0, 1.0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="window"):
+        peak_windowed_deceleration(B, np.zeros(50), window=0.0)
+
+
+def test_deceleration_over_two_seconds_is_the_maximum_over_every_window_position() -> None:
+    # Uneven pieces: the maximum sits where a window starts or ends on a boundary; check it
+    # against a dense scan of the window positions.
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        b = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 1.3, size=12))])
+        a = rng.uniform(-6.0, 3.0, size=12)
+        scan = np.linspace(b[0], b[-1] - 2.0, 20001)
+        integral = np.concatenate([[0.0], np.cumsum(a * np.diff(b))])
+        dense = -(np.interp(scan + 2.0, b, integral) - np.interp(scan, b, integral)) / 2.0
+        peak = peak_windowed_deceleration(b, a)
+        assert peak >= max(0.0, float(np.max(dense))) - 1e-12
+        assert peak == pytest.approx(max(0.0, float(np.max(dense))), abs=2e-3)
+
+
+def test_hard_braking_demanded_or_not() -> None:
+    a = _held(3.0, -4.0)  # windows above 3.5 m/s^2 start in [0, 1.25): all of them hold [1.25, 2]
+    assert not hard_braking_demanded(B, a, [])  # nothing acted: undemanded
+    assert hard_braking_demanded(B, a, [(0.0, 5.0)])
+    assert hard_braking_demanded(B, a, [(1.3, 1.4)])  # inside every hard window
+    assert hard_braking_demanded(B, a, [(1.2, 1.3)])
+    # The safety layer acted early only: the window [1.2, 3.2] is hard and saw nothing.
+    assert not hard_braking_demanded(B, a, [(0.0, 0.1)])
+    assert not hard_braking_demanded(B, a, [(0.0, 0.1), (2.9, 3.0)])
+    assert not hard_braking_demanded(B, a, [(2.0, 2.1)])  # touches the window [0, 2] at its end only
+    # Without hard braking nothing is demanded, whatever the safety layer did.
+    assert not hard_braking_demanded(B, _held(1.0, -4.0), [(0.0, 5.0)])
+    assert not hard_braking_demanded(B[:15], np.full(14, -5.0), [(0.0, 1.4)])  # shorter than 2 s
+
+
+def test_hard_braking_demanded_against_a_dense_scan_of_the_windows() -> None:
+    rng = np.random.default_rng(2)
+    outcomes = set()
+    for _ in range(40):
+        b = np.concatenate([[0.0], np.cumsum(rng.uniform(0.1, 0.8, size=15))])
+        a = rng.uniform(-7.0, 1.0, size=15)
+        picked = rng.choice(15, size=rng.integers(0, 4), replace=False)
+        spans = np.array([(b[i], b[i + 1]) for i in picked]).reshape(-1, 2)
+        scan = np.linspace(b[0], b[-1] - 2.0, 4001)
+        integral = np.concatenate([[0.0], np.cumsum(a * np.diff(b))])
+        dense = -(np.interp(scan + 2.0, b, integral) - np.interp(scan, b, integral)) / 2.0
+        hard = scan[dense > 3.5]
+        covered = [bool(np.any((s < spans[:, 1]) & (s + 2.0 > spans[:, 0]))) for s in hard]
+        expected = bool(hard.size) and all(covered)
+        assert hard_braking_demanded(b, a, spans) == expected
+        outcomes.add((bool(hard.size), expected))
+    assert outcomes == {(False, False), (True, False), (True, True)}  # every case was met
 
 
 # ================================================================================ statistics

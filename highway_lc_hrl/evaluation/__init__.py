@@ -5,8 +5,8 @@ One module per layer, each usable on its own:
 1. **Pure functions on numbers and arrays** (the definitions, testable on hand-built values):
    :mod:`~highway_lc_hrl.evaluation.safety_measures` (TTC, footprints, gaps, :func:`instant_safety`),
    :mod:`~highway_lc_hrl.evaluation.kinematics` (finite differences, the 0.5 s moving-average
-   lateral jerk, peaks, time averages) and :mod:`~highway_lc_hrl.evaluation.stats` (Student t and
-   Wilson intervals, from ``scipy.stats``).
+   jerk, peaks, the 2 s mean deceleration and hard braking, time averages) and
+   :mod:`~highway_lc_hrl.evaluation.stats` (Student t and Wilson intervals, from ``scipy.stats``).
 2. **Recording one episode**: :mod:`~highway_lc_hrl.evaluation.recorder` (:class:`EpisodeRecorder`,
    :func:`run_episode`) produces an :class:`EpisodeMetrics` (:mod:`~highway_lc_hrl.evaluation.episode`,
    with its CSV and strict-JSON output).
@@ -21,16 +21,21 @@ this under its former name.
 from highway_lc_hrl.evaluation.aggregate import DEFAULT_TTC_THRESHOLD, aggregate, format_markdown_table
 from highway_lc_hrl.evaluation.episode import CSV_FIELDS, EpisodeMetrics, json_safe, write_csv
 from highway_lc_hrl.evaluation.kinematics import (
+    HARD_BRAKING_WINDOW,
+    ISO_HARD_BRAKING_DECELERATION,
     ISO_LATERAL_ACCELERATION,
     ISO_LATERAL_JERK,
     ISO_LONGITUDINAL_DECELERATION,
     JERK_WINDOW,
     finite_difference_acceleration,
+    hard_braking_demanded,
     lateral_acceleration_from_positions,
     moving_average_jerk,
     peak_abs,
     peak_deceleration,
+    peak_windowed_deceleration,
     time_average,
+    windowed_mean_deceleration,
 )
 from highway_lc_hrl.evaluation.recorder import EpisodeRecorder, Policy, run_episode
 from highway_lc_hrl.evaluation.safety_measures import (
@@ -52,6 +57,8 @@ from highway_lc_hrl.evaluation.stats import (
 __all__ = [
     "CSV_FIELDS",
     "DEFAULT_TTC_THRESHOLD",
+    "HARD_BRAKING_WINDOW",
+    "ISO_HARD_BRAKING_DECELERATION",
     "ISO_LATERAL_ACCELERATION",
     "ISO_LATERAL_JERK",
     "ISO_LONGITUDINAL_DECELERATION",
@@ -66,6 +73,7 @@ __all__ = [
     "finite_difference_acceleration",
     "footprint_half_extents",
     "format_markdown_table",
+    "hard_braking_demanded",
     "instant_safety",
     "json_safe",
     "lateral_acceleration_from_positions",
@@ -75,10 +83,12 @@ __all__ = [
     "moving_average_jerk",
     "peak_abs",
     "peak_deceleration",
+    "peak_windowed_deceleration",
     "run_episode",
     "student_t_quantile",
     "time_average",
     "time_to_collision",
     "wilson_interval",
+    "windowed_mean_deceleration",
     "write_csv",
 ]
