@@ -28,7 +28,7 @@ from highway_lc_hrl.recording import record_episodes
 #: First evaluation seed; training seeds are below it.
 EVAL_SEED = 1_000_000
 #: Format of metrics.json (bumped when its meaning changes; the report's cache checks it).
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 def source_fingerprint() -> str:

@@ -512,6 +512,31 @@ def test_aggregate_with_nans() -> None:
     assert single["n"] == 1 and single["ci_low"] is None  # undefined interval -> null
 
 
+def test_aggregate_hard_braking_rates() -> None:
+    episodes = [
+        _episode(peak_deceleration_2s=4.0, hard_braking_2s=True, hard_braking_2s_demanded=True),
+        _episode(peak_deceleration_2s=4.5, hard_braking_2s=True, hard_braking_2s_demanded=False),
+        _episode(peak_deceleration_2s=1.0, peak_longitudinal_jerk=2.0),
+        _episode(peak_deceleration_2s=0.0, peak_longitudinal_jerk=4.0),
+        _episode(),  # shorter than 2 s: NaN, left out of the rates and means
+    ]
+    m = aggregate(episodes)["metrics"]
+    assert (m["hard_braking_rate"]["successes"], m["hard_braking_rate"]["n"]) == (2, 4)
+    undemanded = m["hard_braking_undemanded_rate"]
+    assert (undemanded["successes"], undemanded["n"]) == (1, 4)
+    assert (undemanded["ci_low"], undemanded["ci_high"]) == pytest.approx(wilson_interval(1, 4))
+    assert m["hard_braking_demanded_rate"]["successes"] == 1  # the count of demanded ones
+    assert (
+        m["peak_deceleration_2s"]["estimate"] == pytest.approx(9.5 / 4)
+        and m["peak_deceleration_2s"]["n"] == 4
+    )
+    assert (
+        m["peak_longitudinal_jerk"]["estimate"] == pytest.approx(3.0)
+        and m["peak_longitudinal_jerk"]["n"] == 2
+    )
+    assert {"peak_longitudinal_jerk", "peak_deceleration_2s", "hard_braking_2s_demanded"} <= set(CSV_FIELDS)
+
+
 def test_markdown_table() -> None:
     table = format_markdown_table(aggregate(_three_episodes()))
     lines = table.strip().splitlines()
@@ -582,6 +607,7 @@ def test_frames_after_the_crash_are_not_comfort(record: bool) -> None:
         assert m.comfort_source == "telemetry"
         assert float(np.min(_base(env).trajectory.as_arrays()["acceleration"])) < -30.0
     assert m.peak_longitudinal_deceleration < 1.0
+    assert m.peak_deceleration_2s < 1.0 and not m.hard_braking_2s  # nor in the 2 s mean
     assert m.safety_interval == pytest.approx(0.2)
 
 
@@ -710,3 +736,50 @@ def test_recorder_guards() -> None:
         recorder.step(*env.step(np.array([0.0], dtype=np.float32)))
     with pytest.raises(TypeError, match="lane-change env"):
         EpisodeRecorder(gym.make("CartPole-v1"))
+
+
+#: A free road: the leader 250 m ahead at the ego's speed (the guard leaves the ego alone).
+FREE_ROAD = {
+    "vehicles_count": 3,
+    "initial_condition": {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 30.0},
+    "duration": 6.0,
+}
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_hard_braking_of_the_policy_is_undemanded(record: bool) -> None:
+    env = gym.make("highway_lc_hrl:car-following-v0", config={**FREE_ROAD, "record_trajectory": record})
+    base = _base(env)
+    recorder = EpisodeRecorder(env)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    while not recorder.done:  # 4 m/s^2 for 3 s, then nothing
+        command = -4.0 if base.control_steps < 30 else 0.0
+        recorder.step(*env.step(np.array([command], dtype=np.float32)))
+    m = recorder.metrics()
+    assert m.comfort_source == ("telemetry" if record else "steps")
+    assert recorder.interventions == []
+    assert m.peak_deceleration_2s == pytest.approx(4.0, rel=1e-9)
+    assert m.hard_braking_2s and not m.hard_braking_2s_demanded
+    assert m.peak_longitudinal_jerk == pytest.approx(8.0, rel=1e-9)  # the release: 4 / 0.5 s
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_hard_braking_by_the_guard_is_demanded(record: bool) -> None:
+    # Full throttle at 37 m/s towards a leader at 21 m/s: the guard brakes the ego.
+    closing = {**CRASH, "safety_guard": {}, "vehicles_count": 3, "duration": 8.0, "record_trajectory": record}
+    env = gym.make("highway_lc_hrl:car-following-v0", config=closing)
+    recorder = EpisodeRecorder(env, per_frame=True)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    while not recorder.done:
+        recorder.step(*env.step(np.array([5.0], dtype=np.float32)))
+    m = recorder.metrics()
+    assert not m.collision and _base(env).guard_interventions > 0
+    assert recorder.interventions[0] == pytest.approx((0.0, 0.1))  # from the first control step on
+    assert m.peak_deceleration_2s > 3.5 and m.hard_braking_2s and m.hard_braking_2s_demanded
+    # The guard's command is the applied acceleration: the per-step samples see it as well.
+    plain = run_episode(gym.make("highway_lc_hrl:car-following-v0", config=closing), _constant(5.0), seed=0)
+    assert plain.peak_deceleration_2s == pytest.approx(m.peak_deceleration_2s, rel=1e-9)
+    assert plain.peak_longitudinal_jerk == pytest.approx(m.peak_longitudinal_jerk, rel=1e-9)
+    assert plain.hard_braking_2s_demanded

@@ -12,6 +12,8 @@ import numpy as np
 
 from highway_lc_hrl.evaluation.episode import EpisodeMetrics, json_safe
 from highway_lc_hrl.evaluation.kinematics import (
+    HARD_BRAKING_WINDOW,
+    ISO_HARD_BRAKING_DECELERATION,
     ISO_LATERAL_ACCELERATION,
     ISO_LATERAL_JERK,
     ISO_LONGITUDINAL_DECELERATION,
@@ -45,6 +47,8 @@ _MEANS: tuple[_MeanSpec, ...] = (
     _MeanSpec("peak_lateral_acceleration", "m/s^2", "episodes with a defined value"),
     _MeanSpec("peak_lateral_jerk", "m/s^3", "episodes with a defined value"),
     _MeanSpec("peak_longitudinal_deceleration", "m/s^2", "episodes with a defined value"),
+    _MeanSpec("peak_longitudinal_jerk", "m/s^3", "episodes with a defined value"),
+    _MeanSpec("peak_deceleration_2s", "m/s^2", "episodes of at least 2 s"),
     _MeanSpec("min_ttc", "s", "episodes with a finite minimum TTC"),
     _MeanSpec("min_gap", "m", "episodes with a laterally overlapping vehicle"),
     _MeanSpec("min_centre_distance", "m", "episodes with another vehicle"),
@@ -56,6 +60,16 @@ _MEANS: tuple[_MeanSpec, ...] = (
 
 def _exceeds(value: float, limit: float) -> bool | None:
     return None if math.isnan(value) else value > limit
+
+
+def _hard_braking(m: EpisodeMetrics, demanded: bool | None) -> bool | None:
+    """Hard braking (of the kind ``demanded``; None: either); None for an episode shorter than the
+    window (its ``peak_deceleration_2s`` is NaN)."""
+    if math.isnan(m.peak_deceleration_2s):
+        return None
+    if demanded is None:
+        return m.hard_braking_2s
+    return m.hard_braking_2s and m.hard_braking_2s_demanded == demanded
 
 
 def _rate_specs(ttc_threshold: float) -> tuple[_RateSpec, ...]:
@@ -94,6 +108,24 @@ def _rate_specs(ttc_threshold: float) -> tuple[_RateSpec, ...]:
             "deceleration_above_iso_rate",
             lambda m: _exceeds(m.peak_longitudinal_deceleration, ISO_LONGITUDINAL_DECELERATION),
             f"episodes with a defined value (peak > {ISO_LONGITUDINAL_DECELERATION:g} m/s^2)",
+        ),
+        _RateSpec(
+            "hard_braking_rate",
+            lambda m: _hard_braking(m, None),
+            f"episodes of at least {HARD_BRAKING_WINDOW:g} s (mean deceleration over "
+            f"{HARD_BRAKING_WINDOW:g} s > {ISO_HARD_BRAKING_DECELERATION:g} m/s^2)",
+        ),
+        _RateSpec(
+            "hard_braking_undemanded_rate",
+            lambda m: _hard_braking(m, False),
+            f"episodes of at least {HARD_BRAKING_WINDOW:g} s (hard braking in a window where the safety "
+            "layer did not act)",
+        ),
+        _RateSpec(
+            "hard_braking_demanded_rate",
+            lambda m: _hard_braking(m, True),
+            f"episodes of at least {HARD_BRAKING_WINDOW:g} s (hard braking, the safety layer acting in "
+            "every such window; successes = their count)",
         ),
     )
 

@@ -56,6 +56,13 @@ class EpisodeMetrics:
         (:mod:`highway_lc_hrl.safety.fault`) puts it at fault.
     :param collision_role: role of the vehicle the ego collided with ("" without a collision).
     :param collision_kind: ``front``, ``rear``, ``lateral`` or ``stopped_ego`` ("" without one).
+    :param peak_longitudinal_jerk: peak |longitudinal jerk|, 0.5 s moving average of the derivative
+        of the applied acceleration [m/s^3]; NaN if the episode is shorter than the window.
+    :param peak_deceleration_2s: largest deceleration averaged over a 2 s window [m/s^2] (ISO 15622;
+        0 if no window has a net deceleration); NaN if the episode is shorter than 2 s.
+    :param hard_braking_2s: ``peak_deceleration_2s`` > 3.5 m/s^2.
+    :param hard_braking_2s_demanded: hard braking, and the safety layer (guard, RSS proper response,
+        emergency brake) acted within every 2 s window above 3.5 m/s^2.
     """
 
     seed: int | None
@@ -88,6 +95,10 @@ class EpisodeMetrics:
     at_fault_collision: bool = False
     collision_role: str = ""
     collision_kind: str = ""
+    peak_longitudinal_jerk: float = math.nan
+    peak_deceleration_2s: float = math.nan
+    hard_braking_2s: bool = False
+    hard_braking_2s_demanded: bool = False
 
     def as_row(self) -> dict[str, Any]:
         """Flat dict in field order, for a CSV row (NaN and inf kept as floats)."""

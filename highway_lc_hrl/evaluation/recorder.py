@@ -8,23 +8,30 @@ drives a whole episode with a policy.
 - Comfort peaks come from the ego telemetry (per simulation frame, any env) when the env config has
   ``record_trajectory=True``, else from the recorder's own samples of the ego's centre (identical at
   frame resolution, smoothed at macro-step spacing).
+- Whether the safety layer acted is read after every env step (the guard lowered the command, or
+  the RSS proper response or the emergency brake engaged), to tell hard braking the safety layer
+  demanded from hard braking of the policy's own.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any, SupportsFloat
+from typing import TYPE_CHECKING, Any, NamedTuple, SupportsFloat
 
 import numpy as np
 
 from highway_lc_hrl.evaluation.episode import EpisodeMetrics
 from highway_lc_hrl.evaluation.kinematics import (
+    HARD_BRAKING_WINDOW,
+    ISO_HARD_BRAKING_DECELERATION,
     JERK_WINDOW,
     FloatArray,
+    hard_braking_demanded,
     lateral_acceleration_from_positions,
     moving_average_jerk,
     peak_abs,
     peak_deceleration,
+    peak_windowed_deceleration,
     time_average,
 )
 from highway_lc_hrl.evaluation.safety_measures import VehicleState, instant_safety
@@ -33,6 +40,19 @@ if TYPE_CHECKING:
     import gymnasium as gym
 
 _NAN = float("nan")
+
+
+class _Comfort(NamedTuple):
+    """The comfort figures of an episode (see :class:`EpisodeMetrics` for the definitions)."""
+
+    peak_lateral_acceleration: float
+    peak_lateral_jerk: float
+    peak_longitudinal_deceleration: float
+    peak_longitudinal_jerk: float
+    peak_deceleration_2s: float
+    hard_braking_2s_demanded: bool
+    mean_speed: float
+    source: str
 
 
 class EpisodeRecorder:
@@ -58,6 +78,11 @@ class EpisodeRecorder:
 
     Lane-change times are read from the ego (``lane_change_start_time`` / ``lane_change_end_time``,
     frame resolution) and the env (``lane_change_start_step``), so they are exact at any sampling.
+
+    After every ``step`` the recorder also reads whether the safety layer acted during it (the
+    values ``info`` carries: ``guard_active``, or an increase of ``guard_interventions``,
+    ``proper_responses`` or ``emergency_brakes``) and keeps the step's time interval in
+    :attr:`interventions` if so: control-step resolution, a macro step in the decision env.
 
     :param env: a lane-change env, possibly wrapped.
     :param per_frame: sample after every simulation frame.
@@ -112,6 +137,10 @@ class EpisodeRecorder:
         self.terminated = False
         self.truncated = False
         self._completion: tuple[float, float] | None = None  # (attempt start, end) [s]
+        #: (start, end) [s] of the env steps during which the safety layer acted.
+        self.interventions: list[tuple[float, float]] = []
+        self._step_start = _NAN
+        self._safety_counts: tuple[int, int, int] = (0, 0, 0)
 
     @property
     def done(self) -> bool:
@@ -130,6 +159,8 @@ class EpisodeRecorder:
         self._ego = self.base.vehicle
         self._road = self.base.road
         self._sample()
+        self._step_start = self.times[0]
+        _, self._safety_counts = self._safety_state()
         if self.per_frame:
             self._frame_callback = self.base.add_frame_callback(self._on_frame)
 
@@ -162,6 +193,7 @@ class EpisodeRecorder:
         self.terminated, self.truncated = bool(terminated), bool(truncated)
         if not self.per_frame:
             self._sample()
+        self._record_safety()
         if self._completion is None and self.base.lane_change_completed:
             ego = self._ego
             end = ego.lane_change_end_time
@@ -188,6 +220,28 @@ class EpisodeRecorder:
         self.centre_distances.append(safety.centre_distance)
         if self._crash_sample is None and bool(ego.crashed):
             self._crash_sample = len(self.times) - 1
+
+    def _safety_state(self) -> tuple[bool, tuple[int, int, int]]:
+        """(guard lowered the last command, (guard interventions, proper responses, emergency brakes))."""
+        executor = getattr(self.base, "executor", None)
+        if executor is None:
+            return False, (0, 0, 0)
+        counts = (
+            int(getattr(executor, "guard_interventions", 0)),
+            int(getattr(executor, "proper_responses", 0)),
+            int(getattr(executor, "emergency_brakes", 0)),
+        )
+        return bool(getattr(executor, "guard_active", False)), counts
+
+    def _record_safety(self) -> None:
+        """Keep the interval of the step just taken if the safety layer acted during it."""
+        active, counts = self._safety_state()
+        end = self._snap(float(self._ego.time))
+        acted = active or any(now > before for now, before in zip(counts, self._safety_counts, strict=True))
+        if acted and end > self._step_start:
+            self.interventions.append((self._step_start, end))
+        self._safety_counts = counts
+        self._step_start = end
 
     def _snap(self, t: float) -> float:
         """A time on the simulation-frame grid (removes the rounding of the ego's summed ``dt``)."""
@@ -222,9 +276,19 @@ class EpisodeRecorder:
         }
 
     # ------------------------------------------------------------------------------------- results
-    def _comfort(self, collision: bool) -> tuple[float, float, float, float, str]:
-        """(peak lateral acceleration, peak averaged lateral jerk, peak deceleration, mean speed,
-        source)."""
+    def _longitudinal(self, boundaries: FloatArray, acceleration: FloatArray) -> tuple[float, float, bool]:
+        """(peak averaged longitudinal jerk, peak 2 s deceleration, hard braking demanded) of the
+        acceleration held on ``(boundaries[i], boundaries[i+1]]``."""
+        if acceleration.size == 0:
+            return _NAN, _NAN, False
+        jerk = moving_average_jerk(boundaries[1:], acceleration, self.jerk_window)
+        demanded = hard_braking_demanded(
+            boundaries, acceleration, self.interventions, HARD_BRAKING_WINDOW, ISO_HARD_BRAKING_DECELERATION
+        )
+        return peak_abs(jerk), peak_windowed_deceleration(boundaries, acceleration), demanded
+
+    def _comfort(self, collision: bool) -> _Comfort:
+        """The comfort figures, from the telemetry if recorded, else from the samples."""
         telemetry = getattr(self._ego, "telemetry", None)
         if telemetry is not None and len(telemetry) > 0:
             a = telemetry.as_arrays()
@@ -234,16 +298,19 @@ class EpisodeRecorder:
                 end = _pre_crash_frames(acc, speed, a["steering"])
             jerk = moving_average_jerk(t[:end], lat[:end], self.jerk_window)
             frame = 1.0 / float(self.base.config["simulation_frequency"])
+            # frame k's acceleration holds from t_k - frame to t_k
+            longitudinal = self._longitudinal(np.concatenate([t[:1] - frame, t[:end]]), acc[:end])
             if abs(t[0] - self.times[0] - frame) < 0.5 * frame:  # the reset state, then frame 1
                 mean_speed = time_average(
                     np.concatenate([[self.times[0]], t]), np.concatenate([[self.speeds[0]], speed])
                 )
             else:
                 mean_speed = time_average(t, speed)
-            return (
+            return _Comfort(
                 peak_abs(lat[:end]),
                 peak_abs(jerk),
                 peak_deceleration(acc[:end]),
+                *longitudinal,
                 mean_speed,
                 "telemetry",
             )
@@ -266,10 +333,11 @@ class EpisodeRecorder:
         jerk = moving_average_jerk(t[:end_pos], lat, self.jerk_window)
         tv, vv = t[:end_speed], v[:end_speed]
         acc = np.diff(vv) / np.diff(tv) if tv.size >= 2 else np.empty(0)
-        return (
+        return _Comfort(
             peak_abs(lat),
             peak_abs(jerk),
             peak_deceleration(acc),
+            *self._longitudinal(tv, acc),
             mean_speed,
             "frames" if self.per_frame else "steps",
         )
@@ -295,7 +363,7 @@ class EpisodeRecorder:
             to_complete = end
         else:
             duration = total = to_complete = _NAN
-        peak_lat, peak_jerk, peak_dec, mean_speed, source = self._comfort(collision)
+        comfort = self._comfort(collision)
         record = getattr(base, "collision", None) if collision else None
         ttc = np.asarray(self.ttcs, dtype=np.float64)
         interval = float(np.median(np.diff(self.times))) if len(self.times) >= 2 else _NAN
@@ -318,18 +386,22 @@ class EpisodeRecorder:
             lane_change_duration=duration,
             lane_change_total_duration=total,
             time_to_complete=to_complete,
-            peak_lateral_acceleration=peak_lat,
-            peak_lateral_jerk=peak_jerk,
-            peak_longitudinal_deceleration=peak_dec,
+            peak_lateral_acceleration=comfort.peak_lateral_acceleration,
+            peak_lateral_jerk=comfort.peak_lateral_jerk,
+            peak_longitudinal_deceleration=comfort.peak_longitudinal_deceleration,
             min_ttc=float(np.min(ttc)),
             min_gap=_nanmin(self.gaps),
             min_centre_distance=_nanmin(self.centre_distances),
-            mean_speed=mean_speed,
-            comfort_source=source,
+            mean_speed=comfort.mean_speed,
+            comfort_source=comfort.source,
             safety_interval=interval,
             at_fault_collision=bool(collision and record is not None and record.at_fault),
             collision_role="" if record is None else record.role,
             collision_kind="" if record is None else record.kind,
+            peak_longitudinal_jerk=comfort.peak_longitudinal_jerk,
+            peak_deceleration_2s=comfort.peak_deceleration_2s,
+            hard_braking_2s=comfort.peak_deceleration_2s > ISO_HARD_BRAKING_DECELERATION,
+            hard_braking_2s_demanded=comfort.hard_braking_2s_demanded,
         )
 
 
