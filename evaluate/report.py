@@ -319,9 +319,13 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("LC duration [s]", "lane_change_duration", "mean"),
     ("time to LC [s]", "time_to_complete", "mean_only"),
     ("peak a_lat [m/s^2]", "peak_lateral_acceleration", "mean_max"),
-    ("peak jerk [m/s^3]", "peak_lateral_jerk", "mean_only"),
+    ("peak lat. jerk [m/s^3]", "peak_lateral_jerk", "mean_only"),
     ("a_lat > 3 %", "lateral_acceleration_above_iso_rate", "rate_only"),
     ("peak braking [m/s^2]", "peak_longitudinal_deceleration", "mean_only"),
+    ("peak long. jerk [m/s^3]", "peak_longitudinal_jerk", "mean_only"),
+    ("braking 2 s [m/s^2]", "peak_deceleration_2s", "mean_max"),
+    ("undemanded hard braking %", "hard_braking_undemanded_rate", "rate_only"),
+    ("demanded hard braking", "hard_braking_demanded_rate", "count"),
     ("min TTC [s]", "min_ttc", "median"),
     ("TTC < 1.5 s %", "ttc_below_threshold_rate", "rate_only"),
     ("speed [m/s]", "mean_speed", "mean_only"),
@@ -334,9 +338,14 @@ LEGEND = (
     "(`highway_lc_hrl.safety.fault`) puts on the ego; LC duration: execution start to settle, mean over "
     "completed lane changes [95 % t interval]; time to LC: episode start to completion, mean; "
     "peak a_lat: per-episode peak lateral acceleration (vehicle frame, per frame), mean over episodes "
-    "(largest episode in brackets); peak jerk: per-episode peak of the 0.5 s moving-average lateral jerk "
-    "(ISO 11270), mean; a_lat > 3 %: episodes whose peak exceeds the ISO 11270 3 m/s^2; peak braking: "
-    "per-episode largest deceleration, mean; min TTC: median over episodes of the per-episode minimum "
+    "(largest episode in brackets); peak lat. jerk: per-episode peak of the 0.5 s moving-average lateral "
+    "jerk (ISO 11270), mean; a_lat > 3 %: episodes whose peak exceeds the ISO 11270 3 m/s^2; peak braking: "
+    "per-episode largest deceleration, mean; peak long. jerk: per-episode peak of the 0.5 s moving-average "
+    "longitudinal jerk (of the applied acceleration), mean; braking 2 s: per-episode largest deceleration "
+    "averaged over 2 s (ISO 15622 limits it to 3.5 m/s^2), mean (largest episode in brackets); "
+    "undemanded hard braking %: episodes with a 2 s window above 3.5 m/s^2 in which the safety layer "
+    "(guard, RSS proper response, emergency brake) did not act; demanded hard braking: the number of "
+    "episodes whose every such window it acted in; min TTC: median over episodes of the per-episode minimum "
     "time to collision (episodes that never close in on anyone left out); TTC < 1.5 s %: episodes whose "
     "minimum TTC falls below 1.5 s; speed: time-averaged ego speed, mean; abort %: episodes with at "
     "least one withdrawn lane change."
@@ -356,6 +365,8 @@ def _cell_text(entry: Mapping[str, Any], kind: str) -> str:
         return "n/a" if entry["estimate"] is None else f"{_num(entry['estimate'])} ({_num(entry['max'])})"
     if kind == "median":
         return _num(entry["median"])
+    if kind == "count":
+        return str(entry["successes"])
     raise ValueError(kind)
 
 
@@ -529,6 +540,12 @@ def write_document(
         ),
         ("Lane-change duration [s], mean [95 % CI]", "lane_change_duration", "mean"),
         ("Peak lateral acceleration [m/s^2], mean (max)", "peak_lateral_acceleration", "mean_max"),
+        (
+            "Undemanded hard braking [%] (a 2 s mean deceleration above 3.5 m/s^2 without the safety layer "
+            "acting), 95 % CI",
+            "hard_braking_undemanded_rate",
+            "rate",
+        ),
         ("Episodes with a minimum TTC below 1.5 s [%]", "ttc_below_threshold_rate", "rate_only"),
     ):
         out += [f"### {title}", "", matrix_table(results, agents, scenarios, metric, kind)]
