@@ -17,6 +17,14 @@ that command with ``--train-missing``.
 
 If ``README.md`` holds the markers ``<!-- results-headline:start -->`` and
 ``<!-- results-headline:end -->``, the headline table is written between them.
+
+Training seeds: ``--seed-bundles AGENT=DIR ...`` (default ``hrl=models/seeds/hrl`` and
+``td3=models/seeds/td3``, those that exist) names directories holding one bundle per training seed,
+``DIR/seed-<N>/``. Every seed bundle is evaluated on every scenario for ``--seed-episodes`` episodes
+(default 200, the same evaluation seeds), cached like the other cells under
+``<cache>/seeds/<agent>/seed-<N>/<scenario>/``, and the document gets a section "Spread over training
+seeds": success and collision rates, mean and [min, max] over the seeds and one row per seed, which
+seed the shipped bundle is, and whether it is the median seed by nominal success (the rule).
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ import argparse
 import csv
 import datetime
 import json
+import math
 import multiprocessing
 import os
 import shlex
@@ -34,12 +43,13 @@ import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple, TypeVar
 
 from evaluate.agents import (
     AGENTS,
     DESCRIPTIONS,
     MAKE_COMMANDS,
+    PRETRAINED_BUNDLES,
     EvalAgent,
     ModelNotFoundError,
     build_agent,
@@ -85,6 +95,13 @@ FALSIFY_AGENTS = ("hrl", "gap-acceptance", "idm-mobil")
 FALSIFY_SCENARIOS = ("cut-in", "mixed")
 #: Stress scenarios of the safety targets (every scenario but nominal and sensor-noise).
 STRESS_SCENARIOS = tuple(s for s in SCENARIO_ORDER if s not in ("nominal", "sensor-noise"))
+#: Directories of training-seed bundles (``seed-<N>/`` inside) used when they exist.
+DEFAULT_SEED_BUNDLES: dict[str, str] = {"hrl": "models/seeds/hrl", "td3": "models/seeds/td3"}
+#: Agents that load a bundle, hence can be given training-seed bundles.
+SEED_BUNDLE_AGENTS: tuple[str, ...] = tuple(a for a in AGENTS if a in PRETRAINED_BUNDLES)
+SEED_PREFIX = "seed-"
+#: How the shipped bundle is chosen among the training seeds (stated and checked in the document).
+MEDIAN_SEED_RULE = "the shipped bundle is the median seed by nominal success"
 
 
 # ============================================================================ running the cells
@@ -281,6 +298,222 @@ def calibrate(agents: Mapping[str, EvalAgent], episodes: int = 2) -> dict[str, f
     return timing
 
 
+# ============================================================================ training seeds
+
+_Key = TypeVar("_Key")
+
+
+def seed_number(seed: int | str | Path) -> int | None:
+    """The N of a training seed given as N, ``seed-<N>`` or a path ending in ``seed-<N>``
+    (``None`` for another name)."""
+    if isinstance(seed, int):
+        return seed
+    name = Path(seed).name
+    digits = name[len(SEED_PREFIX) :]
+    if name.startswith(SEED_PREFIX) and digits.isdigit():
+        return int(digits)
+    return None
+
+
+def seed_bundles(directory: Path) -> dict[int, Path]:
+    """The training-seed bundles of a directory: ``seed-<N>/`` subdirectories with a
+    ``manifest.json``, by N (ascending)."""
+    found = {}
+    for child in directory.iterdir() if directory.is_dir() else ():
+        n = seed_number(child)
+        if n is not None and child.is_dir() and (child / "manifest.json").is_file():
+            found[n] = child
+    return dict(sorted(found.items()))
+
+
+def median_seed(success: Mapping[_Key, float]) -> _Key:
+    """The median training seed by nominal success (the rule of :data:`MEDIAN_SEED_RULE`).
+
+    The seeds sorted by (success, seed number); the middle one, the lower of the two middle ones for
+    an even count (of two equally central seeds, the worse is the honest one to ship).
+
+    :param success: nominal lane-change success rate of each seed, keyed by seed number, ``seed-<N>``
+        name or seed directory.
+    :return: the key of the median seed.
+    :raises ValueError: for no seeds or a success rate that is not a finite number.
+    """
+    if not success:
+        raise ValueError("median_seed needs at least one seed")
+    for key, value in success.items():
+        if not isinstance(value, int | float) or not math.isfinite(value):
+            raise ValueError(f"success rate of seed {key!r} must be a finite number, got {value!r}")
+
+    def order(key: _Key) -> tuple[float, int, str]:
+        n = seed_number(key) if isinstance(key, int | str | Path) else None
+        return (float(success[key]), -1 if n is None else n, str(key))
+
+    ranked = sorted(success, key=order)
+    return ranked[(len(ranked) - 1) // 2]
+
+
+def _part_checksums(manifest: Mapping[str, Any]) -> dict[str, str]:
+    return {part: str(entry.get("sha256")) for part, entry in manifest.get("parts", {}).items()}
+
+
+def shipped_seed(shipped: Path, seeds: Mapping[int, Path]) -> tuple[int | None, str]:
+    """Which training seed the shipped bundle is: the seed bundle with the same model files (the
+    SHA-256 of every part in the manifests), else the one whose metadata names the same training
+    ``seed``.
+
+    :param shipped: the shipped bundle directory.
+    :param seeds: the seed bundles, by seed number.
+    :return: ``(N, how it was matched)``, or ``(None, why not)``.
+    """
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+
+    try:
+        reference = HierarchicalAgent.read_manifest(shipped)
+    except ValueError as exc:
+        return None, f"the shipped bundle cannot be read ({exc})"
+    parts = _part_checksums(reference)
+    seed = reference.get("metadata", {}).get("seed")
+    by_metadata = None
+    for n, path in seeds.items():
+        try:
+            manifest = HierarchicalAgent.read_manifest(path)
+        except ValueError:
+            continue
+        if _part_checksums(manifest) == parts:
+            return n, "same model files: SHA-256 of every part"
+        if by_metadata is None and seed is not None and manifest.get("metadata", {}).get("seed") == seed:
+            by_metadata = n
+    if by_metadata is not None:
+        return by_metadata, f"same training seed in the metadata ({seed}), other model files"
+    return None, f"none of the seed bundles (model files and metadata seed {json.dumps(seed)} differ)"
+
+
+def parse_seed_bundles(values: Sequence[str] | None) -> tuple[dict[str, Path], bool]:
+    """The ``--seed-bundles`` option: ``{agent: directory}`` and whether it was given.
+
+    :param values: ``AGENT=DIR`` strings; ``None`` for the defaults (:data:`DEFAULT_SEED_BUNDLES`,
+        those whose directory exists).
+    :raises ValueError: for a malformed value, an agent that loads no bundle, or an agent twice.
+    """
+    if values is None:
+        return {a: Path(d) for a, d in DEFAULT_SEED_BUNDLES.items() if Path(d).is_dir()}, False
+    result: dict[str, Path] = {}
+    for value in values:
+        agent, sep, directory = value.partition("=")
+        if not sep or not agent or not directory:
+            raise ValueError(f"--seed-bundles takes AGENT=DIR, got {value!r}")
+        if agent not in SEED_BUNDLE_AGENTS:
+            raise ValueError(
+                f"--seed-bundles: agent {agent!r} loads no bundle; choose from {list(SEED_BUNDLE_AGENTS)}"
+            )
+        if agent in result:
+            raise ValueError(f"--seed-bundles: agent {agent!r} given twice")
+        result[agent] = Path(directory)
+    return result, True
+
+
+class SeedSet(NamedTuple):
+    """The training-seed bundles of one agent and their evaluations.
+
+    :param directory: the directory of the ``seed-<N>/`` bundles.
+    :param bundles: the bundle of each seed number.
+    :param shipped: the shipped bundle's path.
+    :param shipped_seed: the seed number of the shipped bundle (``None``: none of them).
+    :param shipped_how: how it was matched, or why none was.
+    :param cells: ``(seed number, scenario) -> metrics.json`` content.
+    """
+
+    directory: str
+    bundles: Mapping[int, Path]
+    shipped: str
+    shipped_seed: int | None
+    shipped_how: str
+    cells: Mapping[tuple[int, str], Mapping[str, Any]]
+
+
+def _spread(values: Sequence[float]) -> str:
+    """``mean [min, max]`` of rates, in percent."""
+    if not values:
+        return "n/a"
+    mean = sum(values) / len(values)
+    return f"{100 * mean:.1f} [{100 * min(values):.1f}, {100 * max(values):.1f}]"
+
+
+def seed_spread_lines(
+    seed_sets: Mapping[str, SeedSet], scenarios: Sequence[str], episodes: int, first_seed: int, cache: str
+) -> list[str]:
+    """The document's section "Spread over training seeds" (markdown lines; empty without seeds)."""
+    if not seed_sets:
+        return []
+    out = [
+        "## Spread over training seeds",
+        "",
+        "One bundle per training seed (`DIR/seed-<N>/`, each trained like the shipped one, with "
+        f"`--seed N`), each evaluated for {episodes} episodes per scenario with the same evaluation seeds "
+        f"as the cells above ({first_seed} + i); cells under `{cache}/seeds/<agent>/seed-<N>/<scenario>/`. "
+        "Rates in percent: mean over the seeds [min, max], then each seed with its 95 % Wilson interval. "
+        f"Rule: {MEDIAN_SEED_RULE} (the lower of the two middle seeds for an even count; ties by seed "
+        "number).",
+        "",
+    ]
+    for agent, seeds in seed_sets.items():
+        numbers = list(seeds.bundles)
+        out += [
+            f"### `{agent}`: {len(numbers)} training seeds (`{seeds.directory}`)",
+            "",
+        ]
+        shipped = (
+            f"`{SEED_PREFIX}{seeds.shipped_seed}` ({seeds.shipped_how})"
+            if seeds.shipped_seed is not None
+            else seeds.shipped_how
+        )
+        line = f"Shipped bundle `{seeds.shipped}`: {shipped}."
+        success = {
+            n: seeds.cells[(n, "nominal")]["summary"]["metrics"]["lane_change_success_rate"]["estimate"]
+            for n in numbers
+            if (n, "nominal") in seeds.cells
+        }
+        if success and all(v is not None for v in success.values()):
+            median = median_seed(success)
+            if seeds.shipped_seed == median:
+                verdict = "the rule holds."
+            elif seeds.shipped_seed in success and success[seeds.shipped_seed] == success[median]:
+                verdict = "the rule holds (the shipped seed ties with it)."
+            else:
+                verdict = "**the rule does not hold**."
+            line += (
+                f" Median seed by nominal success: `{SEED_PREFIX}{median}` ({100 * success[median]:.1f} %); "
+                + verdict
+            )
+        else:
+            line += " Median seed by nominal success: n/a (`nominal` not evaluated)."
+        out += [line, "", "| scenario | seed | success % | collision % |", "|---|---|---|---|"]
+        for scenario in scenarios:
+            cells = {n: seeds.cells[(n, scenario)] for n in numbers if (n, scenario) in seeds.cells}
+            if not cells:
+                continue
+            rates = {
+                metric: [
+                    float(d["summary"]["metrics"][metric]["estimate"])
+                    for d in cells.values()
+                    if d["summary"]["metrics"][metric]["estimate"] is not None
+                ]
+                for metric in ("lane_change_success_rate", "collision_rate")
+            }
+            out.append(
+                f"| `{scenario}` | mean [min, max] over {len(cells)} | "
+                f"{_spread(rates['lane_change_success_rate'])} | {_spread(rates['collision_rate'])} |"
+            )
+            for n, data in cells.items():
+                metrics = data["summary"]["metrics"]
+                label = f"`{SEED_PREFIX}{n}`" + (" (shipped)" if n == seeds.shipped_seed else "")
+                out.append(
+                    f"| | {label} | {_rate(metrics['lane_change_success_rate'])} | "
+                    f"{_rate(metrics['collision_rate'])} |"
+                )
+        out.append("")
+    return out
+
+
 # ============================================================================ formatting
 
 
@@ -461,8 +694,13 @@ def write_document(
     scenarios: Sequence[str],
     figures: Mapping[str, str],
     run: Mapping[str, Any],
+    seed_sets: Mapping[str, SeedSet] | None = None,
 ) -> str:
-    """Write ``docs/results.md``; returns the headline table."""
+    """Write ``docs/results.md``; returns the headline table.
+
+    :param seed_sets: the training-seed bundles of each agent and their cells (section "Spread over
+        training seeds"; none: no such section).
+    """
     nominal = {a: results[(a, "nominal")] for a in agents if (a, "nominal") in results}
     headline = scenario_table(nominal, agents) if nominal else ""
     first = next(iter(results.values()))
@@ -549,6 +787,7 @@ def write_document(
         ("Episodes with a minimum TTC below 1.5 s [%]", "ttc_below_threshold_rate", "rate_only"),
     ):
         out += [f"### {title}", "", matrix_table(results, agents, scenarios, metric, kind)]
+    out += seed_spread_lines(seed_sets or {}, scenarios, int(run.get("seed_episodes", 0)), seed, run["cache"])
     falsified = run.get("falsification") or {}
     out += ["## Safety targets", ""]
     out += [
@@ -662,6 +901,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--train-missing", action="store_true", help="make missing shipped models with their commands"
     )
+    defaults = " ".join(f"{a}={d}" for a, d in DEFAULT_SEED_BUNDLES.items())
+    p.add_argument(
+        "--seed-bundles",
+        nargs="*",
+        default=None,
+        metavar="AGENT=DIR",
+        help="training-seed bundles DIR/seed-<N>/ of an agent, evaluated on every scenario "
+        f"(default {defaults}, those that exist; none given: no seed bundles)",
+    )
+    p.add_argument(
+        "--seed-episodes", type=int, default=200, help="episodes per seed bundle and scenario (default 200)"
+    )
     return p
 
 
@@ -692,11 +943,83 @@ def _ensure_models(agents: Sequence[str], models: Mapping[str, str | None], trai
         subprocess.run([sys.executable, *shlex.split(command)[1:]], check=True)
 
 
+class _Job(NamedTuple):
+    """One cell to evaluate: ``key`` says where its result goes (``("cell", agent, scenario)`` or
+    ``("seed", agent, N, scenario)``)."""
+
+    key: tuple[str | int, ...]
+    agent: str
+    model: str | None
+    scenario: str
+    episodes: int
+    out: Path
+
+    @property
+    def label(self) -> str:
+        """``agent/scenario`` or ``agent/seed-N/scenario``."""
+        if self.key[0] == "seed":
+            return f"{self.agent}/{SEED_PREFIX}{self.key[2]}/{self.scenario}"
+        return f"{self.agent}/{self.scenario}"
+
+
+def _seed_cell_dir(cache: Path, agent: str, seed: int, scenario: str) -> Path:
+    return cache / "seeds" / agent / f"{SEED_PREFIX}{seed}" / scenario
+
+
+def _run_jobs(
+    jobs: Sequence[_Job], workers: int, seed: int, command: str, start: float
+) -> list[tuple[_Job, dict[str, Any]]]:
+    """Evaluate the cells in this process (one worker) or over ``workers`` processes."""
+    done: list[tuple[_Job, dict[str, Any]]] = []
+
+    def args(job: _Job) -> tuple[Any, ...]:
+        return (job.agent, job.model, job.scenario, job.episodes, seed, str(job.out), command)
+
+    if workers == 1:
+        for job in jobs:
+            data = _run_cell(*args(job))
+            done.append((job, data))
+            print(f"[{len(done)}/{len(jobs)}] {job.label}: {data['seconds']} s", file=sys.stderr)
+        return done
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(_run_cell, *args(job)): job for job in jobs}
+        for future in as_completed(futures):
+            job = futures[future]
+            data = future.result()
+            done.append((job, data))
+            elapsed = time.perf_counter() - start
+            print(
+                f"[{len(done)}/{len(jobs)}] {job.label}: {data['seconds']} s (elapsed {elapsed:.0f} s)",
+                file=sys.stderr,
+            )
+    return done
+
+
+def _seed_bundle_sets(values: Sequence[str] | None) -> tuple[dict[str, Path], dict[str, dict[int, Path]]]:
+    """The directories of ``--seed-bundles`` and the seed bundles found in each (printed).
+
+    :raises ValueError: for a bad option, or a given directory without ``seed-<N>/`` bundles.
+    """
+    directories, given = parse_seed_bundles(values)
+    found: dict[str, dict[int, Path]] = {}
+    for agent, directory in directories.items():
+        bundles = seed_bundles(directory)
+        if not bundles:
+            if given:
+                raise ValueError(f"--seed-bundles: no {SEED_PREFIX}<N>/ bundles in {str(directory)!r}")
+            print(f"seed bundles of {agent}: none in {directory}", file=sys.stderr)
+            continue
+        found[agent] = bundles
+        print(f"seed bundles of {agent}: {directory} (seeds {', '.join(map(str, bundles))})", file=sys.stderr)
+    return directories, found
+
+
 def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, Any]]:
     """Run the report; returns (agent, scenario) -> metrics.json content."""
     p = parser()
     args = p.parse_args(argv)
-    for name in ("episodes", "hrl_nominal_episodes", "hrl_stress_episodes", "workers"):
+    for name in ("episodes", "hrl_nominal_episodes", "hrl_stress_episodes", "workers", "seed_episodes"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     start = time.perf_counter()
@@ -711,6 +1034,12 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     try:
         _ensure_models(agents, models, args.train_missing)
         built = {agent: build_agent(agent, models.get(agent)) for agent in agents}
+        seed_directories, seed_bundle_sets = _seed_bundle_sets(args.seed_bundles)
+        seed_built = {
+            (agent, n): build_agent(agent, bundle)
+            for agent, bundles in seed_bundle_sets.items()
+            for n, bundle in bundles.items()
+        }
     except (ModelNotFoundError, ValueError) as exc:
         p.error(str(exc))
     cache = Path(args.cache)
@@ -720,55 +1049,61 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
 
     # 1. Which cells need computing.
     results: dict[tuple[str, str], dict[str, Any]] = {}
-    todo: list[tuple[str, str, int]] = []
+    jobs: list[_Job] = []
     for agent in agents:
         for scenario in scenarios:
             episodes = args.episodes
             if agent == "hrl":
                 episodes = args.hrl_nominal_episodes if scenario == "nominal" else args.hrl_stress_episodes
             expected = _expected(built[agent], scenario, episodes, args.seed)
-            cached = None if args.force else _cached(_cell_dir(cache, agent, scenario), expected)
+            out = _cell_dir(cache, agent, scenario)
+            cached = None if args.force else _cached(out, expected)
             if cached is not None:
                 results[(agent, scenario)] = cached
             else:
-                todo.append((agent, scenario, episodes))
-    print(f"{len(results)} cells cached, {len(todo)} to run", file=sys.stderr)
+                jobs.append(
+                    _Job(("cell", agent, scenario), agent, models.get(agent), scenario, episodes, out)
+                )
+    main_jobs = len(jobs)
+    seed_cells: dict[tuple[str, int, str], dict[str, Any]] = {}
+    for agent, bundles in seed_bundle_sets.items():
+        for n, bundle in bundles.items():
+            for scenario in scenarios:
+                expected = _expected(seed_built[(agent, n)], scenario, args.seed_episodes, args.seed)
+                out = _seed_cell_dir(cache, agent, n, scenario)
+                cached = None if args.force else _cached(out, expected)
+                if cached is not None:
+                    seed_cells[(agent, n, scenario)] = cached
+                else:
+                    key = ("seed", agent, n, scenario)
+                    jobs.append(_Job(key, agent, str(bundle), scenario, args.seed_episodes, out))
+    print(f"{len(results)} cells cached, {main_jobs} to run", file=sys.stderr)
+    if seed_bundle_sets:
+        print(f"{len(seed_cells)} seed cells cached, {len(jobs) - main_jobs} to run", file=sys.stderr)
 
     # 2. Estimate, then run (largest cells first, over the worker processes).
-    if todo:
-        timing = calibrate({a: built[a] for a in sorted({a for a, _, _ in todo})})
-        total = sum(timing[a] * n for a, _, n in todo)
-        workers = min(args.workers, len(todo))
+    if jobs:
+        needed = sorted({job.agent for job in jobs})
+        timing = calibrate(
+            {
+                a: built[a] if a in built else next(v for (b, _), v in seed_built.items() if b == a)
+                for a in needed
+            }
+        )
+        total = sum(timing[job.agent] * job.episodes for job in jobs)
+        workers = min(args.workers, len(jobs))
         print(
-            f"estimated {total / workers / 60:.1f} min for {sum(n for _, _, n in todo)} episodes on "
+            f"estimated {total / workers / 60:.1f} min for {sum(job.episodes for job in jobs)} episodes on "
             f"{workers} worker(s) (s/episode on nominal: "
             f"{json.dumps({a: round(t, 3) for a, t in timing.items()})})",
             file=sys.stderr,
         )
-        todo.sort(key=lambda c: -timing[c[0]] * c[2])
-        jobs = [(a, models.get(a), s, n, args.seed, str(_cell_dir(cache, a, s)), command) for a, s, n in todo]
-        done = 0
-        if workers == 1:
-            for job in jobs:
-                data = _run_cell(*job)
-                results[(job[0], job[2])] = data
-                done += 1
-                print(f"[{done}/{len(jobs)}] {job[0]}/{job[2]}: {data['seconds']} s", file=sys.stderr)
-        else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-                futures = {pool.submit(_run_cell, *job): job for job in jobs}
-                for future in as_completed(futures):
-                    job = futures[future]
-                    data = future.result()
-                    results[(job[0], job[2])] = data
-                    done += 1
-                    elapsed = time.perf_counter() - start
-                    print(
-                        f"[{done}/{len(jobs)}] {job[0]}/{job[2]}: {data['seconds']} s "
-                        f"(elapsed {elapsed:.0f} s)",
-                        file=sys.stderr,
-                    )
+        jobs.sort(key=lambda job: -timing[job.agent] * job.episodes)
+        for job, data in _run_jobs(jobs, workers, args.seed, command, start):
+            if job.key[0] == "cell":
+                results[(job.agent, job.scenario)] = data
+            else:
+                seed_cells[(job.agent, int(job.key[2]), job.scenario)] = data
 
     # 3. Figures.
     figures: dict[str, str] = {}
@@ -815,7 +1150,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "seconds": time.perf_counter() - start,
         "workers": args.workers,
-        "cached": len(results) - len(todo),
+        "cached": len(results) - main_jobs,
         "cell_seconds": sum(float(d["seconds"]) for d in results.values()),
         "cache": args.cache,
         "episodes": args.episodes,
@@ -825,12 +1160,32 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
         "falsification": {f"{a}/{s}": falsified[(a, s)] for a, s in falsify_runs},
         "falsify_cache": args.falsify_cache,
         "training_differences": {a: built[a].training_differences() for a in agents},
+        "seed_episodes": args.seed_episodes,
+        "seed_bundles": {a: str(d) for a, d in seed_directories.items() if a in seed_bundle_sets},
     }
+    seed_sets = {}
+    for agent, bundles in seed_bundle_sets.items():
+        shipped = Path(models.get(agent) or default_model_path(agent) or "")
+        number, how = shipped_seed(shipped, bundles)
+        seed_sets[agent] = SeedSet(
+            str(seed_directories[agent]),
+            bundles,
+            str(shipped),
+            number,
+            how,
+            {(n, sc): d for (a, n, sc), d in seed_cells.items() if a == agent},
+        )
+        print(
+            f"seed bundles of {agent}: the shipped bundle is {SEED_PREFIX}{number} ({how})", file=sys.stderr
+        )
     doc = Path(args.doc)
-    headline = write_document(doc, results, agents, scenarios, figures, run)
+    headline = write_document(doc, results, agents, scenarios, figures, run, seed_sets)
     summary = {f"{a}/{s}": d["summary"] for (a, s), d in results.items()}
+    seed_summary = {f"{a}/{SEED_PREFIX}{n}/{s}": d["summary"] for (a, n, s), d in seed_cells.items()}
     cache.mkdir(parents=True, exist_ok=True)
-    (cache / "summary.json").write_text(json.dumps({"run": run, "cells": summary}, indent=2) + "\n")
+    (cache / "summary.json").write_text(
+        json.dumps({"run": run, "cells": summary, "seed_cells": seed_summary}, indent=2) + "\n"
+    )
     print(f"wrote {doc} ({run['seconds']:.0f} s)", file=sys.stderr)
     if update_readme(Path(args.readme), headline, doc):
         print(f"updated the headline table in {args.readme}", file=sys.stderr)

@@ -417,6 +417,7 @@ def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None
     args += ["--readme", str(readme)]
     args += ["--falsify-agents", "gap-acceptance", "--falsify-scenarios", "cut-in", "--falsify-budget", "4"]
     args += ["--falsify-cache", str(tmp_path / "falsify")]
+    args += ["--seed-bundles"]  # none, whatever models/seeds/ holds here
     results = report.main(args)
     assert sorted(results) == [
         ("gap-acceptance", "gap-closing"),

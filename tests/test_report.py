@@ -1,0 +1,187 @@
+"""The report's training-seed section (``--seed-bundles``): finding the seed bundles, naming the median
+seed and the shipped one, the section's table, and a tiny report end to end with untrained bundles.
+
+Like the report test in ``tests/test_evaluate.py``: the real ``main`` on one scenario with a couple of
+episodes per cell; the models are untrained (built once per module), so only the mechanics count.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import pytest
+import torch as th
+
+import highway_lc_hrl  # noqa: F401  (registers the envs)
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:  # the evaluate/ scripts live at the repository root
+    sys.path.insert(0, str(REPO))
+
+from evaluate import report  # noqa: E402
+
+
+def _bundle(directory: Path, seed: int, metadata_seed: int | None = None) -> Path:
+    """An untrained hrl bundle whose networks are initialised with ``seed`` (tiny networks)."""
+    from stable_baselines3 import DQN
+
+    from highway_lc_hrl import HierarchicalAgent, QuadraticQ
+    from highway_lc_hrl.hierarchy import LaneChangeDecisionEnv
+
+    th.set_num_threads(1)
+    decision = DQN("MlpPolicy", LaneChangeDecisionEnv(), policy_kwargs={"net_arch": [8]}, seed=seed)
+    qq = QuadraticQ("MlpPolicy", gym.make("highway_lc_hrl:car-following-v0"), seed=seed)
+    metadata = {"command": "test fixture", "seed": seed if metadata_seed is None else metadata_seed}
+    HierarchicalAgent(decision, qq, qq, metadata=metadata).save(directory)
+    return directory
+
+
+@pytest.fixture(scope="module")
+def seeds(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``<dir>/seed-0``, ``<dir>/seed-1``: two untrained hrl bundles (different weights)."""
+    root = tmp_path_factory.mktemp("seeds") / "hrl"
+    for n in (0, 1):
+        _bundle(root / f"seed-{n}", n)
+    return root
+
+
+# ============================================================================ pure helpers
+
+
+def test_median_seed_by_nominal_success() -> None:
+    assert report.median_seed({0: 0.90, 1: 0.97, 2: 0.95}) == 2
+    assert report.median_seed({4: 0.5}) == 4
+    # Even count: the lower of the two middle seeds.
+    assert report.median_seed({0: 0.90, 1: 0.97, 2: 0.95, 3: 0.99}) == 2
+    # Ties by seed number; keys may be seed directories.
+    dirs = {Path("models/seeds/hrl/seed-3"): 0.9, Path("models/seeds/hrl/seed-10"): 0.9}
+    assert report.median_seed(dirs) == Path("models/seeds/hrl/seed-3")
+    assert report.median_seed({"seed-2": 0.8, "seed-1": 0.8, "seed-0": 0.8}) == "seed-1"
+    with pytest.raises(ValueError, match="at least one"):
+        report.median_seed({})
+    with pytest.raises(ValueError, match="finite"):
+        report.median_seed({0: float("nan")})
+
+
+def test_seed_bundle_discovery_and_option(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    root = tmp_path / "models" / "seeds" / "hrl"
+    for name in ("seed-2", "seed-10", "seed-0", "seed-x", "other"):
+        (root / name).mkdir(parents=True)
+        (root / name / "manifest.json").write_text("{}")
+    (root / "seed-5").mkdir()  # no manifest: not a bundle
+    assert report.seed_number("seed-12") == 12 and report.seed_number(root / "seed-3") == 3
+    assert report.seed_number("seed-x") is None and report.seed_number(7) == 7
+    assert list(report.seed_bundles(root)) == [0, 2, 10]
+    assert report.seed_bundles(tmp_path / "absent") == {}
+    # Defaults: the directories that exist (relative to the working directory).
+    monkeypatch.chdir(tmp_path)
+    assert report.parse_seed_bundles(None) == ({"hrl": Path("models/seeds/hrl")}, False)
+    assert report.parse_seed_bundles([]) == ({}, True)
+    assert report.parse_seed_bundles(["td3=a/b"]) == ({"td3": Path("a/b")}, True)
+    for bad, message in (
+        (["hrl"], "AGENT=DIR"),
+        (["idm-mobil=x"], "loads no bundle"),
+        (["hrl=x", "hrl=y"], "twice"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            report.parse_seed_bundles(bad)
+    with pytest.raises(ValueError, match="no seed-<N>/ bundles"):
+        report._seed_bundle_sets([f"td3={tmp_path}"])
+    directories, found = report._seed_bundle_sets(None)
+    assert directories == {"hrl": Path("models/seeds/hrl")} and list(found["hrl"]) == [0, 2, 10]
+
+
+def test_shipped_seed_by_model_files_then_metadata(seeds: Path, tmp_path: Path) -> None:
+    bundles = report.seed_bundles(seeds)
+    copy = shutil.copytree(seeds / "seed-1", tmp_path / "shipped")
+    assert report.shipped_seed(copy, bundles) == (1, "same model files: SHA-256 of every part")
+    retrained = _bundle(tmp_path / "retrained", 7, metadata_seed=0)  # other weights, "seed": 0
+    number, how = report.shipped_seed(retrained, bundles)
+    assert number == 0 and "metadata" in how
+    stranger = _bundle(tmp_path / "stranger", 7)
+    assert report.shipped_seed(stranger, bundles)[0] is None
+    number, how = report.shipped_seed(tmp_path / "absent", bundles)
+    assert number is None and "cannot be read" in how
+
+
+def _cell(success: float, collision: float, n: int = 100) -> dict[str, Any]:
+    def rate(p: float) -> dict[str, Any]:
+        return {"estimate": p, "ci_low": max(0.0, p - 0.05), "ci_high": min(1.0, p + 0.05), "n": n}
+
+    return {
+        "summary": {"metrics": {"lane_change_success_rate": rate(success), "collision_rate": rate(collision)}}
+    }
+
+
+def test_seed_spread_section() -> None:
+    cells = {
+        (0, "nominal"): _cell(0.90, 0.02),
+        (1, "nominal"): _cell(0.96, 0.00),
+        (2, "nominal"): _cell(0.99, 0.01),
+        (0, "dense"): _cell(0.50, 0.10),
+        (1, "dense"): _cell(0.70, 0.00),
+        (2, "dense"): _cell(0.60, 0.05),
+    }
+    bundles = {n: Path(f"models/seeds/hrl/seed-{n}") for n in (0, 1, 2)}
+    shipped = report.SeedSet("models/seeds/hrl", bundles, "pretrained/hrl-v0", 1, "same model files", cells)
+    lines = report.seed_spread_lines({"hrl": shipped}, ["nominal", "dense"], 200, 1_000_000, "runs/report")
+    text = "\n".join(lines)
+    assert lines[0] == "## Spread over training seeds"
+    assert report.MEDIAN_SEED_RULE in text and "200 episodes" in text and "1000000 + i" in text
+    assert "### `hrl`: 3 training seeds (`models/seeds/hrl`)" in text
+    assert (
+        "`seed-1` (same model files)" in text and "Median seed by nominal success: `seed-1` (96.0 %)" in text
+    )
+    assert "the rule holds." in text
+    assert "| `nominal` | mean [min, max] over 3 | 95.0 [90.0, 99.0] | 1.0 [0.0, 2.0] |" in text
+    assert "| `dense` | mean [min, max] over 3 | 60.0 [50.0, 70.0] | 5.0 [0.0, 10.0] |" in text
+    assert "| | `seed-1` (shipped) | 96.0 [91.0, 100.0] | 0.0 [0.0, 5.0] |" in text
+    assert sum(line.startswith("| | `seed-") for line in lines) == 6  # one row per seed and scenario
+    other = shipped._replace(shipped_seed=2)
+    text = "\n".join(report.seed_spread_lines({"hrl": other}, ["nominal"], 200, 1_000_000, "runs/report"))
+    assert "**the rule does not hold**" in text
+    tied = shipped._replace(shipped_seed=2, cells={**cells, (2, "nominal"): _cell(0.96, 0.0)})
+    text = "\n".join(report.seed_spread_lines({"hrl": tied}, ["nominal"], 200, 1_000_000, "runs/report"))
+    assert "`seed-1` (96.0 %); the rule holds (the shipped seed ties with it)." in text
+    dense = {key: cell for key, cell in cells.items() if key[1] == "dense"}
+    none = shipped._replace(shipped_seed=None, shipped_how="none of the seed bundles", cells=dense)
+    text = "\n".join(report.seed_spread_lines({"hrl": none}, ["dense"], 200, 1_000_000, "runs/report"))
+    assert "Shipped bundle `pretrained/hrl-v0`: none of the seed bundles." in text and "n/a" in text
+    assert report.seed_spread_lines({}, ["nominal"], 200, 1_000_000, "runs/report") == []
+
+
+# ============================================================================ end to end
+
+
+def test_report_with_seed_bundles_writes_the_section_and_reuses_its_cache(
+    seeds: Path, tmp_path: Path
+) -> None:
+    args = ["--agents", "gap-acceptance", "--scenarios", "nominal", "--episodes", "2", "--workers", "1"]
+    args += ["--skip-figures", "--falsify-agents", "--readme", str(tmp_path / "README.md")]
+    args += ["--cache", str(tmp_path / "cache"), "--doc", str(tmp_path / "results.md")]
+    args += ["--seed-bundles", f"hrl={seeds}", "--seed-episodes", "2", "--hrl-bundle", str(seeds / "seed-1")]
+    results = report.main(args)
+    assert sorted(results) == [("gap-acceptance", "nominal")]  # the seed cells are not agent cells
+    text = (tmp_path / "results.md").read_text()
+    assert "## Spread over training seeds" in text and "### `hrl`: 2 training seeds" in text
+    assert "`seed-1` (same model files: SHA-256 of every part)" in text
+    assert "| | `seed-0` |" in text and "| | `seed-1` (shipped) |" in text
+    assert "Median seed by nominal success: `seed-" in text  # untrained: both 50 %, tied
+    cell = tmp_path / "cache" / "seeds" / "hrl" / "seed-0" / "nominal" / "metrics.json"
+    data = json.loads(cell.read_text())
+    assert data["episodes"] == 2 and data["seeds"]["first"] == 1_000_000
+    assert data["agent_info"]["model"] == str(seeds / "seed-0")
+    summary = json.loads((tmp_path / "cache" / "summary.json").read_text())
+    assert set(summary["seed_cells"]) == {"hrl/seed-0/nominal", "hrl/seed-1/nominal"}
+    # Second run: every cell, the seed cells too, comes from the cache.
+    stamp = cell.stat().st_mtime_ns
+    report.main(args)
+    assert cell.stat().st_mtime_ns == stamp
+    # A directory without seed bundles given explicitly is an error before any episode.
+    with pytest.raises(SystemExit):
+        report.main([*args[:-6], "--seed-bundles", f"hrl={tmp_path}"])
