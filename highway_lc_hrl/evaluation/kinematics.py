@@ -235,8 +235,8 @@ def hard_braking_demanded(
 
     Windows at every position count, not only those :func:`windowed_mean_deceleration` returns:
     with the interventions' ends among its starts, a hard window at any other position lies between
-    two of them, one of which is hard too (the mean is linear in between) and overlaps a subset of
-    the intervals the other window overlaps; checking those windows is enough.
+    two of them, one of which is hard too (the mean is linear in between) and overlaps only
+    intervals that the window in between overlaps as well; checking those windows is enough.
 
     :param boundaries: times [s] of the pieces, strictly increasing, one more than ``acceleration``.
     :param acceleration: acceleration [m/s^2] held on ``(boundaries[i], boundaries[i+1]]``.
