@@ -24,6 +24,7 @@ from highway_lc_hrl.metrics import (
     finite_difference_acceleration,
     footprint_half_extents,
     format_markdown_table,
+    hard_braking_demanded,
     instant_safety,
     json_safe,
     lateral_acceleration_from_positions,
@@ -32,11 +33,13 @@ from highway_lc_hrl.metrics import (
     moving_average_jerk,
     peak_abs,
     peak_deceleration,
+    peak_windowed_deceleration,
     run_episode,
     student_t_quantile,
     time_average,
     time_to_collision,
     wilson_interval,
+    windowed_mean_deceleration,
     write_csv,
 )
 from highway_lc_hrl.vehicle.telemetry import moving_average_jerk as telemetry_moving_average_jerk
@@ -203,6 +206,100 @@ def test_peaks_and_time_average() -> None:
     assert time_average([0.0, 1.0, 3.0], [0.0, 2.0, 2.0]) == pytest.approx(5.0 / 3.0)
     assert time_average([2.0], [7.0]) == 7.0
     assert math.isnan(time_average([], []))
+
+
+# ====================================================================== longitudinal comfort
+
+#: 10 Hz boundaries of 5 s: the acceleration ``a[i]`` holds on ``(B[i], B[i + 1]]``.
+B = np.round(np.arange(0.0, 5.0 + 1e-9, 0.1), 10)
+
+
+def _held(until: float, value: float, boundaries: np.ndarray = B) -> np.ndarray:
+    """``value`` up to ``until`` [s], then 0 (on the pieces of ``boundaries``)."""
+    return np.where(boundaries[1:] <= until + 1e-9, value, 0.0)
+
+
+def test_constant_jerk_ramp_gives_its_jerk() -> None:
+    # a = j t sampled at the end of each piece: the 0.5 s averaged jerk is j once 0.5 s are recorded.
+    jerk = 1.5
+    a = -jerk * B[1:]
+    averaged = moving_average_jerk(B[1:], a)
+    assert np.all(np.isnan(averaged[B[1:] < 0.6 - 1e-9]))
+    np.testing.assert_allclose(averaged[B[1:] >= 0.6 - 1e-9], -jerk, rtol=1e-9)
+    assert peak_abs(averaged) == pytest.approx(jerk, rel=1e-9)
+    # A step of 4 m/s^2 shows as 4 / 0.5 = 8 m/s^3 for 0.5 s.
+    assert peak_abs(moving_average_jerk(B[1:], _held(3.0, -4.0))) == pytest.approx(8.0)
+
+
+def test_deceleration_over_two_seconds_hand_values() -> None:
+    assert peak_windowed_deceleration(B, _held(3.0, -4.0)) == pytest.approx(4.0)  # 3 s at 4 m/s^2
+    assert peak_windowed_deceleration(B, _held(1.0, -4.0)) == pytest.approx(2.0)  # 1 s at 4, then 0
+    assert peak_windowed_deceleration(B, np.full(50, 1.0)) == 0.0  # never braking
+    assert peak_windowed_deceleration(B, _held(5.0, -1.0) + _held(0.5, -3.0)) == pytest.approx(1.75)
+    # Shorter than the window: undefined; exactly the window: one window.
+    assert math.isnan(peak_windowed_deceleration(B[:20], np.full(19, -5.0)))
+    assert peak_windowed_deceleration(B[:21], np.full(20, -5.0)) == pytest.approx(5.0)
+    # An undefined piece leaves out the windows that overlap it.
+    a = _held(3.0, -4.0)
+    a[0] = math.nan
+    starts, deceleration = windowed_mean_deceleration(B, a)
+    assert np.all(np.isnan(deceleration[starts < 0.1 - 1e-9])) and np.all(np.isfinite(deceleration[1:]))
+    assert peak_windowed_deceleration(B, a) == pytest.approx(4.0)
+    with pytest.raises(ValueError, match="one more boundary"):
+        peak_windowed_deceleration(B, np.zeros(B.size))
+    with pytest.raises(ValueError, match="increasing"):
+        peak_windowed_deceleration([0.0, 1.0, 1.0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="window"):
+        peak_windowed_deceleration(B, np.zeros(50), window=0.0)
+
+
+def test_deceleration_over_two_seconds_is_the_maximum_over_every_window_position() -> None:
+    # Uneven pieces: the maximum sits where a window starts or ends on a boundary; check it
+    # against a dense scan of the window positions.
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        b = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 1.3, size=12))])
+        a = rng.uniform(-6.0, 3.0, size=12)
+        scan = np.linspace(b[0], b[-1] - 2.0, 20001)
+        integral = np.concatenate([[0.0], np.cumsum(a * np.diff(b))])
+        dense = -(np.interp(scan + 2.0, b, integral) - np.interp(scan, b, integral)) / 2.0
+        peak = peak_windowed_deceleration(b, a)
+        assert peak >= max(0.0, float(np.max(dense))) - 1e-12
+        assert peak == pytest.approx(max(0.0, float(np.max(dense))), abs=2e-3)
+
+
+def test_hard_braking_demanded_or_not() -> None:
+    a = _held(3.0, -4.0)  # windows above 3.5 m/s^2 start in [0, 1.25): all of them hold [1.25, 2]
+    assert not hard_braking_demanded(B, a, [])  # nothing acted: undemanded
+    assert hard_braking_demanded(B, a, [(0.0, 5.0)])
+    assert hard_braking_demanded(B, a, [(1.3, 1.4)])  # inside every hard window
+    assert hard_braking_demanded(B, a, [(1.2, 1.3)])
+    # The safety layer acted early only: the window [1.2, 3.2] is hard and saw nothing.
+    assert not hard_braking_demanded(B, a, [(0.0, 0.1)])
+    assert not hard_braking_demanded(B, a, [(0.0, 0.1), (2.9, 3.0)])
+    assert not hard_braking_demanded(B, a, [(2.0, 2.1)])  # touches the window [0, 2] at its end only
+    # Without hard braking nothing is demanded, whatever the safety layer did.
+    assert not hard_braking_demanded(B, _held(1.0, -4.0), [(0.0, 5.0)])
+    assert not hard_braking_demanded(B[:15], np.full(14, -5.0), [(0.0, 1.4)])  # shorter than 2 s
+
+
+def test_hard_braking_demanded_against_a_dense_scan_of_the_windows() -> None:
+    rng = np.random.default_rng(2)
+    outcomes = set()
+    for _ in range(40):
+        b = np.concatenate([[0.0], np.cumsum(rng.uniform(0.1, 0.8, size=15))])
+        a = rng.uniform(-7.0, 1.0, size=15)
+        picked = rng.choice(15, size=rng.integers(0, 4), replace=False)
+        spans = np.array([(b[i], b[i + 1]) for i in picked]).reshape(-1, 2)
+        scan = np.linspace(b[0], b[-1] - 2.0, 4001)
+        integral = np.concatenate([[0.0], np.cumsum(a * np.diff(b))])
+        dense = -(np.interp(scan + 2.0, b, integral) - np.interp(scan, b, integral)) / 2.0
+        hard = scan[dense > 3.5]
+        covered = [bool(np.any((s < spans[:, 1]) & (s + 2.0 > spans[:, 0]))) for s in hard]
+        expected = bool(hard.size) and all(covered)
+        assert hard_braking_demanded(b, a, spans) == expected
+        outcomes.add((bool(hard.size), expected))
+    assert outcomes == {(False, False), (True, False), (True, True)}  # every case was met
 
 
 # ================================================================================ statistics
@@ -415,6 +512,31 @@ def test_aggregate_with_nans() -> None:
     assert single["n"] == 1 and single["ci_low"] is None  # undefined interval -> null
 
 
+def test_aggregate_hard_braking_rates() -> None:
+    episodes = [
+        _episode(peak_deceleration_2s=4.0, hard_braking_2s=True, hard_braking_2s_demanded=True),
+        _episode(peak_deceleration_2s=4.5, hard_braking_2s=True, hard_braking_2s_demanded=False),
+        _episode(peak_deceleration_2s=1.0, peak_longitudinal_jerk=2.0),
+        _episode(peak_deceleration_2s=0.0, peak_longitudinal_jerk=4.0),
+        _episode(),  # shorter than 2 s: NaN, left out of the rates and means
+    ]
+    m = aggregate(episodes)["metrics"]
+    assert (m["hard_braking_rate"]["successes"], m["hard_braking_rate"]["n"]) == (2, 4)
+    undemanded = m["hard_braking_undemanded_rate"]
+    assert (undemanded["successes"], undemanded["n"]) == (1, 4)
+    assert (undemanded["ci_low"], undemanded["ci_high"]) == pytest.approx(wilson_interval(1, 4))
+    assert m["hard_braking_demanded_rate"]["successes"] == 1  # the count of demanded ones
+    assert (
+        m["peak_deceleration_2s"]["estimate"] == pytest.approx(9.5 / 4)
+        and m["peak_deceleration_2s"]["n"] == 4
+    )
+    assert (
+        m["peak_longitudinal_jerk"]["estimate"] == pytest.approx(3.0)
+        and m["peak_longitudinal_jerk"]["n"] == 2
+    )
+    assert {"peak_longitudinal_jerk", "peak_deceleration_2s", "hard_braking_2s_demanded"} <= set(CSV_FIELDS)
+
+
 def test_markdown_table() -> None:
     table = format_markdown_table(aggregate(_three_episodes()))
     lines = table.strip().splitlines()
@@ -485,6 +607,7 @@ def test_frames_after_the_crash_are_not_comfort(record: bool) -> None:
         assert m.comfort_source == "telemetry"
         assert float(np.min(_base(env).trajectory.as_arrays()["acceleration"])) < -30.0
     assert m.peak_longitudinal_deceleration < 1.0
+    assert m.peak_deceleration_2s < 1.0 and not m.hard_braking_2s  # nor in the 2 s mean
     assert m.safety_interval == pytest.approx(0.2)
 
 
@@ -613,3 +736,50 @@ def test_recorder_guards() -> None:
         recorder.step(*env.step(np.array([0.0], dtype=np.float32)))
     with pytest.raises(TypeError, match="lane-change env"):
         EpisodeRecorder(gym.make("CartPole-v1"))
+
+
+#: A free road: the leader 250 m ahead at the ego's speed (the guard leaves the ego alone).
+FREE_ROAD = {
+    "vehicles_count": 3,
+    "initial_condition": {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 30.0},
+    "duration": 6.0,
+}
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_hard_braking_of_the_policy_is_undemanded(record: bool) -> None:
+    env = gym.make("highway_lc_hrl:car-following-v0", config={**FREE_ROAD, "record_trajectory": record})
+    base = _base(env)
+    recorder = EpisodeRecorder(env)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    while not recorder.done:  # 4 m/s^2 for 3 s, then nothing
+        command = -4.0 if base.control_steps < 30 else 0.0
+        recorder.step(*env.step(np.array([command], dtype=np.float32)))
+    m = recorder.metrics()
+    assert m.comfort_source == ("telemetry" if record else "steps")
+    assert recorder.interventions == []
+    assert m.peak_deceleration_2s == pytest.approx(4.0, rel=1e-9)
+    assert m.hard_braking_2s and not m.hard_braking_2s_demanded
+    assert m.peak_longitudinal_jerk == pytest.approx(8.0, rel=1e-9)  # the release: 4 / 0.5 s
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_hard_braking_by_the_guard_is_demanded(record: bool) -> None:
+    # Full throttle at 37 m/s towards a leader at 21 m/s: the guard brakes the ego.
+    closing = {**CRASH, "safety_guard": {}, "vehicles_count": 3, "duration": 8.0, "record_trajectory": record}
+    env = gym.make("highway_lc_hrl:car-following-v0", config=closing)
+    recorder = EpisodeRecorder(env, per_frame=True)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    while not recorder.done:
+        recorder.step(*env.step(np.array([5.0], dtype=np.float32)))
+    m = recorder.metrics()
+    assert not m.collision and _base(env).guard_interventions > 0
+    assert recorder.interventions[0] == pytest.approx((0.0, 0.1))  # from the first control step on
+    assert m.peak_deceleration_2s > 3.5 and m.hard_braking_2s and m.hard_braking_2s_demanded
+    # The guard's command is the applied acceleration: the per-step samples see it as well.
+    plain = run_episode(gym.make("highway_lc_hrl:car-following-v0", config=closing), _constant(5.0), seed=0)
+    assert plain.peak_deceleration_2s == pytest.approx(m.peak_deceleration_2s, rel=1e-9)
+    assert plain.peak_longitudinal_jerk == pytest.approx(m.peak_longitudinal_jerk, rel=1e-9)
+    assert plain.hard_braking_2s_demanded
