@@ -47,7 +47,8 @@ AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil
 DESCRIPTIONS: dict[str, str] = {
     "hrl": "the paper's hierarchy: DQN decides when, QuadraticQ modules the acceleration, quintic + Pure "
     "Pursuit execute",
-    "hrl-now": 'ablation: the hrl bundle\'s modules and executor, the decision fixed at "the gap beside, now"',
+    "hrl-now": "ablation: the hrl bundle's modules and executor, the decision fixed at "
+    '"the gap beside, now"',
     "td3": "the same hierarchy with SB3 TD3 modules in place of QuadraticQ (same training pipeline)",
     "gap-acceptance": "critical lead/lag gap rule decides when, IDM / gap-seeking rules the acceleration, "
     "our executor the lane change",

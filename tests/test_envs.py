@@ -163,7 +163,7 @@ def test_frame_callbacks_run_after_every_frame_in_order_until_removed() -> None:
         ("car-following-v0", np.array([np.nan], dtype=np.float32), "finite"),
         ("car-following-v0", "FASTER", "numeric"),
         ("gap-adjustment-v0", np.array([[1.0]], dtype=np.float32), "shape"),
-        ("lane-change-decision-v0", 2, "0 \\(not now\\) or 1"),
+        ("lane-change-decision-v0", 4, "0 \\(keep the lane\\), 1 \\(the gap behind\\)"),
         ("lane-change-decision-v0", 0.5, "integer"),
         ("lane-change-v0", {"decision": 1}, "keys"),
         ("lane-change-v0", {"decision": 1, "acceleration": np.array([-9.0])}, "acceleration"),
@@ -179,7 +179,7 @@ def test_bad_actions_raise(env_id: str, action: object, match: str) -> None:
 def test_action_bounds_from_config() -> None:
     env = gym.make(
         "highway_lc_hrl:car-following-v0",
-        config={"acceleration_range": [-3.0, 2.0], "safety_guard": None, "rss": None},
+        config={"acceleration_range": [-3.0, 2.0], "safety_guard": None, "rss": None, "jerk_limit": None},
     )
     assert env.action_space.low[0] == -3.0 and env.action_space.high[0] == 2.0
     env.reset(seed=0)
@@ -257,7 +257,7 @@ def test_lane_change_runs_to_completion_on_a_free_gap() -> None:
     started_at = completed_at = None
     for i in range(120):
         _, _, terminated, _, info = env.step(
-            {"decision": 1, "acceleration": np.array([0.0], dtype=np.float32)}
+            {"decision": 2, "acceleration": np.array([0.0], dtype=np.float32)}  # the gap beside
         )
         if info["lane_change_started"] and started_at is None:
             started_at = i
@@ -285,7 +285,7 @@ def test_unsafe_gap_never_starts_and_decision_zero_withdraws() -> None:
     )
     env.reset(seed=0)
     for _ in range(20):
-        _, _, _, _, info = env.step({"decision": 1, "acceleration": np.array([0.0], dtype=np.float32)})
+        _, _, _, _, info = env.step({"decision": 2, "acceleration": np.array([0.0], dtype=np.float32)})
         assert info["lane_change_phase"] == "adjusting" and not info["lane_change_started"]
     _, _, _, _, info = env.step({"decision": 0, "acceleration": np.array([0.0], dtype=np.float32)})
     assert info["lane_change_phase"] == "following"
@@ -307,7 +307,7 @@ def test_make_without_prior_import_in_a_fresh_interpreter() -> None:
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     )
-    assert "(7,) Discrete(2)" in out.stdout
+    assert "(22,) Discrete(4)" in out.stdout
 
 
 def test_make_vec_async() -> None:

@@ -137,7 +137,8 @@ def test_same_seed_gives_the_same_initial_scene_in_every_env() -> None:
         )
         env.close()
     for obs, vehicles, events in scenes[1:]:
-        np.testing.assert_array_equal(obs, scenes[0][0])
+        # eq. (1)'s features; lane-change-v0 appends the candidate gaps (its action has a decision)
+        np.testing.assert_array_equal(obs, scenes[0][0][: len(obs)])
         assert vehicles == scenes[0][1]
         assert events == scenes[0][2]
 
@@ -473,7 +474,7 @@ def test_hrl_now_ablation_always_decides_now(models: dict[str, Path]) -> None:
     policy.reset()
     for _ in range(15):
         action = policy(obs)
-        assert action["decision"] == 1
+        assert action["decision"] == (1 if ablation.agent.env_config["decision_space"] == "paper" else 2)  # type: ignore[attr-defined]
         assert action["acceleration"][0] == pytest.approx(ablation.agent.gap_adjustment(obs))  # type: ignore[attr-defined]
         obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:

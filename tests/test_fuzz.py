@@ -200,6 +200,8 @@ def _apply(manifest: dict, kind: str, where: int, value: Any) -> bytes:  # type:
                 parts[part]["algorithm"] = names[(where + k) % len(names)]
         return json.dumps(edited).encode()
     paths = [p for p in _paths(edited) if p]
+    if not paths:  # an empty document: nothing to replace or delete
+        return json.dumps(edited).encode()
     path = paths[where % len(paths)]
     parent = edited
     for key in path[:-1]:
@@ -234,4 +236,5 @@ def test_any_manifest_edit_loads_or_raises_bundle_error(bundle: Path, edits: lis
         return
     # Loaded: then it is a working agent.
     action, _ = agent.predict(np.zeros(agent.observation_shape, dtype=np.float32))
-    assert action["decision"] in (0, 1) and np.isfinite(action["acceleration"]).all()
+    assert 0 <= action["decision"] < agent.decision_model.action_space.n  # type: ignore[attr-defined]
+    assert np.isfinite(action["acceleration"]).all()

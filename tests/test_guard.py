@@ -59,6 +59,7 @@ def test_guard_leaves_free_driving_alone() -> None:
         config={
             "vehicles_count": 3,
             "initial_condition": {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 25.0},
+            "jerk_limit": None,
         }
     )
     env.reset(seed=0)

@@ -242,7 +242,7 @@ def test_agent_acceleration_comes_from_the_selected_module(models: tuple) -> Non
     agent = HierarchicalAgent(dqn, cf, ga, env_config=CONFIG)
     obs, _ = agent.make_env().reset(seed=1)
     action, _ = agent.predict(obs, state=None, episode_start=True)
-    module = LongitudinalModule(ga if action["decision"] == 1 else cf)
+    module = LongitudinalModule(cf if action["decision"] == 0 else ga)
     assert action["acceleration"][0] == pytest.approx(module(obs), abs=1e-6)
     with pytest.raises(ValueError, match="shape"):
         agent.predict(np.zeros(6, dtype=np.float32))

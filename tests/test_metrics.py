@@ -53,6 +53,7 @@ CRASH = {
 #: (The safety guard is off so that the commanded acceleration is the applied one.)
 SAFE_GAP = {
     "safety_guard": None,
+    "initial_gap": "beside",
     "initial_condition": {
         "ego_speed": 25.0,
         "leader_speed": 25.0,
@@ -645,6 +646,8 @@ def test_aborted_then_completed_lane_change() -> None:
     config = {
         "vehicles_count": 3,
         "safety_guard": None,  # the policy rushes at the target leader on purpose
+        "jerk_limit": None,
+        "initial_gap": "beside",
         "initial_condition": {
             "ego_speed": 10.0,
             "leader_speed": 10.0,
@@ -680,13 +683,13 @@ def test_aborted_then_completed_lane_change() -> None:
 
 def test_decision_env_resolution_and_frame_hook() -> None:
     env = gym.make("highway_lc_hrl:lane-change-decision-v0", config={"record_trajectory": True})
-    coarse = run_episode(env, lambda obs: 1, seed=0)
+    coarse = run_episode(env, lambda obs: 2, seed=0)  # the gap beside
     recorder = EpisodeRecorder(env, per_frame=True, seed=0)
     obs, info = env.reset(seed=0)
     recorder.reset(obs, info)
     rewards = []
     while not recorder.done:
-        result = env.step(1)
+        result = env.step(2)
         rewards.append(float(result[1]))
         recorder.step(*result)
     fine = recorder.metrics()
@@ -706,7 +709,7 @@ def test_decision_env_resolution_and_frame_hook() -> None:
     # The frame callback was removed at the end of the episode: later frames are not sampled.
     samples = len(recorder.times)
     env.reset(seed=1)
-    env.step(1)
+    env.step(2)
     assert len(recorder.times) == samples
 
 
@@ -743,6 +746,7 @@ FREE_ROAD = {
     "vehicles_count": 3,
     "initial_condition": {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 30.0},
     "duration": 6.0,
+    "jerk_limit": None,  # the test commands steps of acceleration
 }
 
 

@@ -14,7 +14,9 @@ def _raw(env: CarFollowingEnv) -> dict[str, float]:
 
 
 def test_features_match_vehicle_states() -> None:
-    env = CarFollowingEnv(config={"observation": {"normalize": False}, "safety_guard": None})
+    env = CarFollowingEnv(
+        config={"observation": {"normalize": False}, "safety_guard": None, "jerk_limit": None}
+    )
     env.reset(seed=5)
     env.step(np.array([1.0], dtype=np.float32))
     f = _raw(env)

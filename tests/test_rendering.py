@@ -25,6 +25,7 @@ from highway_lc_hrl.envs.rendering import LaneChangeViewer
 WIDTH, HEIGHT = 400, 100
 #: Ego in the middle of the screen; 3 px/m shows +-66 m around it: the whole scene below.
 CONFIG: dict[str, Any] = {
+    "initial_gap": "beside",
     "screen_width": WIDTH,
     "screen_height": HEIGHT,
     "scaling": 3.0,

@@ -116,6 +116,8 @@ def test_gap_env_returns_r_a_and_collision_penalty_once() -> None:
         config={
             "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 40.0},
             "safety_guard": None,
+            "jerk_limit": None,
+            "initial_gap": "beside",
         }
     )
     env.reset(seed=0)

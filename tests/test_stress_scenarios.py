@@ -11,6 +11,10 @@ from highway_lc_hrl.envs.scenario import CUT_IN
 ZERO = np.array([0.0], dtype=np.float32)
 
 
+#: The decision "the gap beside, now" of the default (gaps) decision space.
+NOW = 2
+
+
 def _act(decision: int, a: float = 0.0) -> dict:
     return {"decision": decision, "acceleration": np.array([a], dtype=np.float32)}
 
@@ -64,15 +68,15 @@ def test_gap_closing_follower_accelerates_during_execution() -> None:
     env = LaneChangeEnv(config=config)
     env.reset(seed=0)
     follower = env.target_follower
-    env.step(_act(1))
+    env.step(_act(NOW))
     assert env.phase == "executing"
-    env.step(_act(1))
+    env.step(_act(NOW))
     assert follower.acceleration_override == 2.5
     v0 = float(follower.speed)
-    env.step(_act(1))
+    env.step(_act(NOW))
     assert float(follower.speed) - v0 == pytest.approx(0.25, abs=1e-6)
     for _ in range(80):
-        _, _, terminated, _, _ = env.step(_act(1))
+        _, _, terminated, _, _ = env.step(_act(NOW))
         if terminated:
             break
     assert follower.acceleration_override is None
@@ -110,6 +114,7 @@ def test_sensor_noise_is_seeded_and_only_in_the_observation() -> None:
 
 def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
     config = {
+        "withdraw_on_decision": True,
         "vehicles_count": 3,
         "initial_condition": {
             "gap_length": 120.0,
@@ -123,8 +128,8 @@ def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
     }
     env = LaneChangeEnv(config=config)
     env.reset(seed=0)
-    env.step(_act(1))
-    env.step(_act(1))
+    env.step(_act(NOW))
+    env.step(_act(NOW))
     assert env.phase == "executing"
     _, _, _, _, info = env.step(_act(0))
     assert info["lane_change_phase"] == "aborting" and info["lane_change_abort_reasons"] == ["withdrawn"]
@@ -136,8 +141,34 @@ def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
     env.reset(seed=0)
     for _ in range(60):
         _, _, terminated, _, info = env.step(
-            _act(1 if env.phase != "executing" or not env.executor.crossed_into_target_lane() else 0)
+            _act(NOW if env.phase != "executing" or not env.executor.crossed_into_target_lane() else 0)
         )
+        if terminated:
+            break
+    assert info["lane_change_completed"] and info["lane_change_aborts"] == 0
+
+
+def test_decision_zero_does_not_withdraw_by_default() -> None:
+    """Without withdraw_on_decision only the safety rules abort: a 0 while executing changes nothing."""
+    config = {
+        "vehicles_count": 3,
+        "initial_condition": {
+            "gap_length": 120.0,
+            "gap_offset": 0.0,
+            "ego_speed": 25.0,
+            "target_leader_speed": 25.0,
+            "target_follower_speed": 25.0,
+            "leader_distance": 150.0,
+            "leader_speed": 25.0,
+        },
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    env.step(_act(NOW))
+    env.step(_act(NOW))
+    assert env.phase == "executing"
+    for _ in range(80):
+        _, _, terminated, _, info = env.step(_act(0))
         if terminated:
             break
     assert info["lane_change_completed"] and info["lane_change_aborts"] == 0
@@ -166,6 +197,7 @@ def test_no_lane_change_planned_at_standstill() -> None:
 
 
 SAFE_GAP = {
+    "initial_gap": "beside",
     "vehicles_count": 3,
     "initial_condition": {
         "gap_length": 120.0,
@@ -230,7 +262,7 @@ def test_aggressive_follower_closes_in_once_the_ego_adjusts() -> None:
     follower = env.target_follower
     env.step(_act(0))
     assert follower.acceleration_override is None  # not adjusting yet
-    env.step(_act(1))
+    env.step(_act(NOW))
     assert follower.acceleration_override == 2.0 and follower.TIME_WANTED == 0.5
     assert type(follower).TIME_WANTED == 1.5  # the class is untouched
 

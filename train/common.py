@@ -11,6 +11,7 @@ a run with ``--seed s`` is seeded ``1000 s + i``, its evaluation env ``1000 s + 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import math
 import os
@@ -29,7 +30,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from train.presets import PRESETS
+from train.presets import PRESETS, StageSettings, stage_settings
 
 EVAL_SEED_OFFSET = 999
 
@@ -50,6 +51,8 @@ class TrainArgs:
     :param out: output directory of the stage.
     :param device: torch device.
     :param verbose: SB3 verbosity.
+    :param env_config: env config keys merged over every stage's preset ``env`` (``--env-config``),
+        e.g. ``{"decision_space": "paper"}`` for the paper's binary decision.
     """
 
     seed: int = 0
@@ -64,6 +67,7 @@ class TrainArgs:
     out: str = "runs/default"
     device: str = "cpu"
     verbose: int = 1
+    env_config: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -82,7 +86,42 @@ def argument_parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--out", default=None)
     p.add_argument("--device", default="cpu")
     p.add_argument("--verbose", type=int, default=1)
+    p.add_argument(
+        "--env-config",
+        type=_json_object,
+        default={},
+        help='JSON object of env config keys over the preset\'s, e.g. \'{"decision_space": "paper"}\'',
+    )
     return p
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    """``--env-config``: a JSON object (``argparse`` reports the error, exit code 2)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"not JSON: {exc}") from exc
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object of config keys, got {text!r}")
+    return value
+
+
+def settings_for(args: TrainArgs, stage: str, algorithm: str = "QuadraticQ") -> StageSettings:
+    """:func:`train.presets.stage_settings` with ``args.env_config`` merged over the env config.
+
+    The stage's env validates the merged config when it is built, before any learning: a bad key or
+    value raises ``ValueError`` naming it.
+
+    :raises ValueError: for an unknown stage.
+    """
+    settings = stage_settings(args.preset, stage, algorithm)
+    env_config = copy.deepcopy(settings.env_config)
+    for key, value in args.env_config.items():  # nested dicts (observation, rss, ...) key by key
+        if isinstance(value, Mapping) and isinstance(env_config.get(key), Mapping):
+            env_config[key] = {**env_config[key], **value}
+        else:
+            env_config[key] = copy.deepcopy(value)
+    return settings._replace(env_config=env_config)
 
 
 def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:

@@ -27,9 +27,10 @@ from train.common import (
     learner_kwargs,
     make_vec_env,
     run_stage,
+    settings_for,
     setup_torch,
 )
-from train.presets import STAGES, dqn_kwargs, stage_settings
+from train.presets import STAGES, dqn_kwargs
 
 
 def train_decision(
@@ -45,7 +46,7 @@ def train_decision(
     """
     # 1. Settings.
     setup_torch(args.seed)
-    settings = stage_settings(args.preset, "decision")
+    settings = settings_for(args, "decision")
     total_timesteps = args.total_timesteps or settings.total_timesteps
     modules = {"car_following": car_following, "gap_adjustment": gap_adjustment}
     for name, path in modules.items():

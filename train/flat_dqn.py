@@ -36,9 +36,10 @@ from train.common import (
     learner_kwargs,
     make_vec_env,
     run_stage,
+    settings_for,
     setup_torch,
 )
-from train.presets import STAGES, dqn_kwargs, stage_settings
+from train.presets import STAGES, dqn_kwargs
 
 INSTALL_NAME = "flat-dqn-v0"
 
@@ -51,7 +52,7 @@ def train_flat_dqn(args: TrainArgs, scenario: str = "nominal") -> Path:
     """
     # 1. Settings: the preset's env keys, then the training scenario, over the env's defaults.
     setup_torch(args.seed)
-    settings = stage_settings(args.preset, "flat_dqn")
+    settings = settings_for(args, "flat_dqn")
     total_timesteps = args.total_timesteps or settings.total_timesteps
     config = FlatLaneChangeEnv.default_config()
     merge_config(config, settings.env_config)

@@ -22,9 +22,10 @@ from train.common import (
     learner_kwargs,
     make_vec_env,
     run_stage,
+    settings_for,
     setup_torch,
 )
-from train.presets import STAGES, stage_settings
+from train.presets import STAGES
 
 ALGORITHMS = ("QuadraticQ", "TD3")
 
@@ -47,7 +48,7 @@ def train_module(stage: str, args: TrainArgs, algorithm: str = "QuadraticQ") -> 
         raise ValueError(f"stage must be one of {MODULE_STAGES}, got {stage!r}")
     # 1. Settings: the preset's env config and QuadraticQ hyperparameters (section IV.B values).
     setup_torch(args.seed)
-    settings = stage_settings(args.preset, stage, algorithm)
+    settings = settings_for(args, stage, algorithm)
     total_timesteps = args.total_timesteps or settings.total_timesteps
 
     # 2. Envs: n_envs seeded training envs (and an evaluation env on other seeds, if asked for).

@@ -14,7 +14,9 @@ steps each (for quick runs).
 
 from __future__ import annotations
 
+import json
 import multiprocessing
+import shlex
 import shutil
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -25,10 +27,9 @@ from stable_baselines3 import DQN
 from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.agent import ALGORITHMS
-from train.common import Timer, TrainArgs, args_from, argument_parser
+from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
-from train.presets import stage_settings
 
 
 def _timed_module(stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
@@ -74,7 +75,7 @@ def main() -> None:
         for job in jobs:
             paths[job[0]], seconds[job[0]] = _timed_module(*job)
     for stage in MODULE_STAGES:
-        steps[stage] = args.total_timesteps or stage_settings(args.preset, stage).total_timesteps
+        steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
 
     # 3. The decision layer over the frozen modules.
     with Timer() as timer:
@@ -85,7 +86,7 @@ def main() -> None:
             ns.module_algorithm,
         )
     seconds["decision"] = round(timer.seconds, 1)
-    decision = stage_settings(args.preset, "decision")
+    decision = settings_for(args, "decision")
     steps["decision"] = args.total_timesteps or decision.total_timesteps
 
     # 4. The bundle.
@@ -100,7 +101,8 @@ def main() -> None:
             + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
             + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
             + (f" --module-algorithm {ns.module_algorithm}" if ns.module_algorithm != "QuadraticQ" else "")
-            + (" --parallel" if ns.parallel else ""),
+            + (" --parallel" if ns.parallel else "")
+            + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else ""),
             "module_algorithm": ns.module_algorithm,
             "seed": args.seed,
             "preset": args.preset,

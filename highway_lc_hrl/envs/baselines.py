@@ -56,7 +56,7 @@ class ObservedManoeuvre(LaneChangeExecutor):
     claims and the fault attribution are those of every other agent.
     """
 
-    def apply_decision(self, decision: int) -> None:
+    def apply_decision(self, decision: int, new: bool = True) -> None:
         """Unused: the ego (or the meta-actions) decide."""
         self.decision = int(decision)
 

@@ -137,7 +137,7 @@ class StressEvents:
             vehicle = env.gap_rear
             if (
                 entry["state"] == "pending"
-                and env.phase in ("adjusting", "executing")  # decision 1 given (the start may be at once)
+                and env.phase in ("adjusting", "executing")  # a gap decision given (the start may be at once)
                 and isinstance(vehicle, LaneKeepingIDMVehicle)
             ):
                 cfg = self.config["aggressive_follower"]

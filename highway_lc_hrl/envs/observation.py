@@ -42,7 +42,9 @@ feature         meaning                                                    unit 
 ==============  =========================================================  ==========  =========
 
 The gap's length is ``dx_front + dx_rear`` and its centre's offset from the ego
-``(dx_front - dx_rear) / 2``: both are linear in these two, so the network sees them. Distances are centre to centre along the lane. With ``normalize`` (the
+``(dx_front - dx_rear) / 2``: both are linear in these two, so the network sees them.
+
+Distances are centre to centre along the lane. With ``normalize`` (the
 default) each feature is divided by its scale: P = ``perception_distance`` (300 m by default),
 V = 40 m/s (highway-env's ``Vehicle.MAX_SPEED``), A = the largest magnitude in
 ``acceleration_range``.

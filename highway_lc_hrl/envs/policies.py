@@ -8,7 +8,7 @@ their command at the action bounds (a physical actuator limit, documented here, 
 - :class:`IDMFollowingPolicy` (decision 0): the Intelligent Driver Model whose desired gap is the
   paper's desired distance ``d_ego`` of eq. (6) (so that it drives towards the car-following
   reward's optimum), desired speed ``speed_limit``.
-- :class:`GapSeekingPolicy` (decision 1): a proportional-derivative law towards the target of
+- :class:`GapSeekingPolicy` (a gap decision): a proportional-derivative law towards the target of
   eq. (11)-(12) (midway between the target follower and the closer of the two leaders, at speed
   ``min(v_leader, v_target)``), never exceeding the IDM acceleration towards the leader it still
   follows.

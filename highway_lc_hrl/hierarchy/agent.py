@@ -21,7 +21,8 @@ each part an entry with a ``file`` that is a bare file name inside the bundle (n
 caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused); the
 models' spaces against the env the ``env_config`` builds (observation space, the ``Box``
 acceleration range, ``Discrete(n)`` decisions of the config's ``decision_space``). A bundle
-written before a config key existed gets the behaviour of that time (:data:`LEGACY_DEFAULTS`). ``decision_period`` is not recorded by the models
+written before a config key existed gets the behaviour of that time (:data:`LEGACY_DEFAULTS`).
+``decision_period`` is not recorded by the models
 and so cannot be checked against them. The manifest's ``packages`` are compared with the installed
 versions: a difference gives a :class:`BundleVersionWarning` (a manifest without ``packages`` loads
 without one).
@@ -129,6 +130,18 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def _box_text(space: Any, features: int | None = None) -> str:
+    """A one-line description of a space (of a ``Box``'s first ``features`` dimensions)."""
+    from gymnasium import spaces
+
+    if not isinstance(space, spaces.Box):
+        return str(space)
+    k = space.shape[0] if features is None else features
+    low = np.array2string(space.low[:k], precision=3, max_line_width=1_000_000)
+    high = np.array2string(space.high[:k], precision=3, max_line_width=1_000_000)
+    return f"Box(shape ({k},), low {low}, high {high})"
+
+
 def _algorithm_name(model: BaseAlgorithm) -> str:
     for name, cls in ALGORITHMS.items():
         if type(model) is cls:
@@ -139,7 +152,8 @@ def _algorithm_name(model: BaseAlgorithm) -> str:
 class HierarchicalAgent:
     """The decision DQN plus the car-following and gap-adjustment modules (see the module docstring).
 
-    :param decision: the decision layer, an SB3 model with a ``Discrete(2)`` action space.
+    :param decision: the decision layer, an SB3 model acting in ``Discrete(n)``, ``n`` the number of
+        decisions of ``env_config["decision_space"]`` (4 for ``gaps``, 2 for ``paper``).
     :param car_following: the car-following module (``Box(1)`` acceleration).
     :param gap_adjustment: the gap-adjustment module (``Box(1)`` acceleration).
     :param env_config: the env config the agent was trained with; ``decision_period`` is read from
@@ -238,9 +252,10 @@ class HierarchicalAgent:
                 )
             if not consistent:
                 raise ValueError(
-                    f"the {name} model observes {space}, but env_config builds observations whose "
-                    f"first {k} features lie in {core} (at noise_std 0; env_config 'observation': "
-                    f"{observation!r}, 'decision_space': {self.env_config['decision_space']!r})"
+                    f"the {name} model observes {_box_text(space)}, but env_config builds observations "
+                    f"whose first {k} features lie in {_box_text(core, k)} (at noise_std 0; env_config "
+                    f"'observation': {observation!r}, "
+                    f"'decision_space': {self.env_config['decision_space']!r})"
                 )
         for name, model in (
             ("car_following", self.car_following_model),

@@ -85,7 +85,7 @@ class MacroStepWrapper(gym.Wrapper):
     :param env: a ``lane-change-v0`` env (possibly wrapped).
     :param car_following_policy: drives the ego after decision 0; default
         :class:`~highway_lc_hrl.envs.policies.IDMFollowingPolicy`.
-    :param gap_adjustment_policy: drives it after decision 1; default
+    :param gap_adjustment_policy: drives it after any other decision; default
         :class:`~highway_lc_hrl.envs.policies.GapSeekingPolicy`.
     :raises ValueError: for a non-callable policy or an inner env that is not ``lane-change-v0``.
     """

@@ -23,6 +23,7 @@ hand-built road without an env.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -83,7 +84,7 @@ def lane_gaps(
         key=lambda t: t.s,
     )
     bounds: list[TrackedVehicle | None] = [None, *claimers, None]
-    return [Gap(lane, rear, front) for rear, front in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [Gap(lane, rear, front) for rear, front in itertools.pairwise(bounds)]
 
 
 def candidate_gaps(

@@ -1,0 +1,322 @@
+"""Target-gap decisions: gap enumeration on hand-built roads, the executor's chosen gap, the
+``gaps`` decision space through the envs and the agent, the paper's binary space, the jerk limit."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3 import DQN
+
+import highway_lc_hrl  # noqa: F401
+from highway_lc_hrl.algos.quadratic_q import QuadraticQ
+from highway_lc_hrl.envs.car_following import CarFollowingEnv
+from highway_lc_hrl.envs.gap_acceptance import GapAcceptancePolicy
+from highway_lc_hrl.envs.lane_change import LaneChangeEnv
+from highway_lc_hrl.envs.observation import CANDIDATE_FEATURES
+from highway_lc_hrl.hierarchy import HierarchicalAgent, LaneChangeDecisionEnv
+from highway_lc_hrl.road import straight_road_network
+from highway_lc_hrl.road.fast_road import FastRoad
+from highway_lc_hrl.safety import ExecutorSettings, LaneChangeExecutor
+from highway_lc_hrl.safety.corridor import TrackedVehicle
+from highway_lc_hrl.safety.gaps import candidate_gaps, find_gap, lane_gaps
+from highway_lc_hrl.vehicle.ego import PurePursuitEgo
+from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+
+W = 3.75
+
+
+def _t(name: str, s: float, lanes: set[int], v: float = 25.0) -> TrackedVehicle:
+    return TrackedVehicle(name, s, 0.0, v, 0.0, 5.0, 2.0, frozenset(lanes), False)
+
+
+def _names(gap: object) -> tuple[object, object] | None:
+    if gap is None:
+        return None
+    rear, front = gap.rear, gap.front  # type: ignore[attr-defined]
+    return (None if rear is None else rear.vehicle, None if front is None else front.vehicle)
+
+
+# ============================================================================ enumeration
+
+
+def test_an_empty_lane_has_one_open_gap_and_no_other_candidate() -> None:
+    gaps = lane_gaps([_t("x", 10.0, {1})], 0, 0.0)
+    assert len(gaps) == 1 and _names(gaps[0]) == (None, None) and gaps[0].length == float("inf")
+    c = candidate_gaps([], 0, 0.0)
+    assert _names(c["beside"]) == (None, None) and c["behind"] is None and c["ahead"] is None
+
+
+def test_absent_front_or_rear() -> None:
+    only_front = candidate_gaps([_t("f", 30.0, {0})], 0, 0.0)
+    assert _names(only_front["beside"]) == (None, "f")
+    assert _names(only_front["ahead"]) == ("f", None) and only_front["behind"] is None
+    only_rear = candidate_gaps([_t("r", -30.0, {0})], 0, 0.0)
+    assert _names(only_rear["beside"]) == ("r", None)
+    assert _names(only_rear["behind"]) == (None, "r") and only_rear["ahead"] is None
+
+
+def test_three_cars_give_behind_beside_ahead_and_lengths() -> None:
+    cars = [_t("a", -60.0, {0}), _t("b", -10.0, {0}), _t("c", 40.0, {0}), _t("o", 5.0, {1})]
+    c = candidate_gaps(cars, 0, 0.0)
+    assert _names(c["behind"]) == ("a", "b")
+    assert _names(c["beside"]) == ("b", "c") and c["beside"].length == pytest.approx(50.0)  # type: ignore[union-attr]
+    assert _names(c["ahead"]) == ("c", None)
+    # a car exactly at the ego's position counts as ahead (as nearest_in_lane does)
+    level = candidate_gaps([_t("l", 0.0, {0})], 0, 0.0)
+    assert _names(level["beside"]) == (None, "l")
+    # a car moving into the lane (claiming it) bounds its gaps; perception cuts the far ones
+    far = candidate_gaps([_t("m", 20.0, {0, 1}), _t("z", 400.0, {0})], 0, 0.0, perception_distance=300.0)
+    assert _names(far["beside"]) == (None, "m") and _names(far["ahead"]) == ("m", None)
+
+
+def test_find_gap_drops_a_bound_that_left_the_lane() -> None:
+    cars = [_t("b", -10.0, {0}), _t("c", 40.0, {1})]  # "c" changed to lane 1
+    gap = find_gap(cars, 0, "b", "c", 0.0)
+    assert _names(gap) == ("b", None)
+
+
+def _road(lanes: int = 3) -> FastRoad:
+    network = straight_road_network(
+        lanes_count=lanes, lane_width=W, length=2000.0, speed_limit=40.0, x_start=-500.0
+    )
+    return FastRoad(network=network, np_random=np.random.default_rng(0))
+
+
+def _car(road: FastRoad, k: int, x: float, speed: float = 25.0) -> LaneKeepingIDMVehicle:
+    car = LaneKeepingIDMVehicle(
+        road,
+        [x, k * W],
+        speed=speed,
+        target_lane_index=("0", "1", k),
+        target_speed=speed,
+        enable_lane_change=False,
+    )
+    road.vehicles.append(car)
+    return car
+
+
+def test_both_sides_on_a_hand_built_road() -> None:
+    road = _road()
+    ego = PurePursuitEgo(road, [0.0, 1 * W], speed=25.0, target_lane_index=("0", "1", 1))
+    road.vehicles.append(ego)
+    left = [_car(road, 0, x) for x in (-40.0, 30.0)]
+    right = [_car(road, 2, x) for x in (-15.0, 60.0, 120.0)]
+    for target, cars, expected in ((0, left, (0, 1)), (2, right, (0, 1))):
+        executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", target), ExecutorSettings())
+        c = executor.candidates()
+        assert _names(c["beside"]) == (cars[expected[0]], cars[expected[1]])
+        assert _names(c["behind"]) == (None, cars[0])
+        assert _names(c["ahead"]) == (cars[1], None if target == 0 else cars[2])
+
+
+# ============================================================================ the executor
+
+
+def test_the_lane_change_starts_only_inside_the_chosen_gap() -> None:
+    road = _road(2)
+    ego = PurePursuitEgo(road, [0.0, 1 * W], speed=25.0, target_lane_index=("0", "1", 1))
+    road.vehicles.append(ego)
+    rear, front, far = _car(road, 0, -60.0), _car(road, 0, 60.0), _car(road, 0, 200.0)
+    executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings())
+    assert executor.phase == "adjusting" or executor.phase == "following"
+    executor.apply_decision(3)  # the gap ahead: (front, far)
+    assert executor.phase == "adjusting" and executor.gap_choice == "ahead"
+    assert _names(executor.chosen_gap()) == (front, far)
+    assert executor.gap_is_safe() and not executor.in_chosen_gap()
+    executor.update(1)
+    assert executor.phase == "adjusting"  # the beside gap is safe, but it was not chosen
+    executor.apply_decision(3, new=False)  # held: the same gap, not the next one ahead
+    assert _names(executor.chosen_gap()) == (front, far)
+    executor.apply_decision(2)  # the gap beside: (rear, front)
+    assert _names(executor.chosen_gap()) == (rear, front) and executor.in_chosen_gap()
+    executor.update(2)
+    assert executor.phase == "executing"
+
+
+def test_a_candidate_that_does_not_exist_keeps_the_lane() -> None:
+    road = _road(2)
+    ego = PurePursuitEgo(road, [0.0, 1 * W], speed=25.0, target_lane_index=("0", "1", 1))
+    road.vehicles.append(ego)
+    _car(road, 0, 60.0)  # nothing behind the ego in the target lane: no gap behind
+    executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings())
+    executor.apply_decision(1)
+    assert executor.phase == "following" and executor.gap_choice is None
+    with pytest.raises(ValueError, match="decision must be in \\[0, 4\\)"):
+        executor.apply_decision(4)
+
+
+# ============================================================================ envs and agent
+
+FREE = {
+    "vehicles_count": 3,
+    "initial_condition": {
+        "ego_speed": 25.0,
+        "leader_speed": 25.0,
+        "leader_distance": 150.0,
+        "target_leader_speed": 27.0,
+        "target_follower_speed": 24.0,
+        "gap_length": 100.0,
+        "gap_offset": 10.0,
+    },
+}
+
+
+def test_spaces_of_both_decision_spaces() -> None:
+    gaps = gym.make("highway_lc_hrl:lane-change-decision-v0")
+    paper = gym.make("highway_lc_hrl:lane-change-decision-v0", config={"decision_space": "paper"})
+    gaps.reset(seed=0)
+    paper.reset(seed=0)
+    assert gaps.action_space == gym.spaces.Discrete(4) and gaps.observation_space.shape == (22,)
+    assert paper.action_space == gym.spaces.Discrete(2) and paper.observation_space.shape == (7,)
+    # the modules' envs observe eq. (1) only, whatever the decision space
+    assert gym.make("highway_lc_hrl:gap-adjustment-v0").observation_space.shape == (7,)
+    with pytest.raises(ValueError, match="0 \\(not now\\) or 1 \\(now\\)"):
+        paper.step(2)
+
+
+def test_candidate_features_by_hand() -> None:
+    env = LaneChangeEnv(config={**FREE, "observation": {"normalize": False}})
+    obs, _ = env.reset(seed=0)
+    f = env.observation_type.decode(obs)
+    assert set(CANDIDATE_FEATURES) <= set(f)
+    ego, tl, tf = env.vehicle, env.target_leader, env.target_follower
+    assert f["beside_exists"] == 1.0
+    assert f["beside_dx_front"] == pytest.approx(tl.position[0] - ego.position[0], abs=1e-3)
+    assert f["beside_dx_rear"] == pytest.approx(ego.position[0] - tf.position[0], abs=1e-3)
+    assert f["beside_dv_front"] == pytest.approx(2.0, abs=1e-4)
+    assert f["beside_dv_rear"] == pytest.approx(1.0, abs=1e-4)
+    # only two cars in the target lane: open gaps behind and ahead of them
+    assert f["behind_exists"] == 1.0 and f["behind_dx_front"] == pytest.approx(-f["beside_dx_rear"], abs=1e-3)
+    assert f["behind_dx_rear"] == pytest.approx(300.0)
+    assert f["ahead_exists"] == 1.0 and f["ahead_dx_rear"] == pytest.approx(-f["beside_dx_front"], abs=1e-3)
+
+
+def test_a_gap_behind_is_held_and_reached() -> None:
+    """Decision 1 (the gap behind) held: the ego drops back behind the target follower and changes
+    lane into that gap, never into the one it started beside."""
+    config = {**FREE, "vehicles_count": 4, "gap_length_range": [40.0, 120.0]}
+    env = LaneChangeDecisionEnv(config=config)
+    env.reset(seed=0)
+    base = env.base
+    follower = base.target_follower
+    env.step(1)
+    assert base.executor is not None and base.executor.gap_choice == "behind"
+    assert _names(base.executor.chosen_gap())[1] is follower  # its front is the old follower
+    for _ in range(30):
+        _, _, terminated, truncated, info = env.step(2 if base.executor.in_chosen_gap() else 1)
+        if terminated or truncated:
+            break
+    assert info["lane_change_completed"] and not info["crashed"]
+    assert base.vehicle.position[0] < follower.position[0]  # it changed lane behind the old follower
+
+
+def test_decision_zero_keeps_the_lane_and_the_car_following_module_drives() -> None:
+    seen: list[str] = []
+    env = LaneChangeDecisionEnv(
+        config=FREE,
+        car_following_policy=lambda obs: seen.append("follow") or 0.0,  # type: ignore[func-returns-value]
+        gap_adjustment_policy=lambda obs: seen.append("adjust") or 0.0,  # type: ignore[func-returns-value]
+    )
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(0)
+    assert info["lane_change_phase"] == "following" and set(seen) == {"follow"}
+    seen.clear()
+    _, _, _, _, info = env.step(3)
+    assert set(seen) == {"adjust"}
+
+
+def _tiny_agent(config: dict) -> HierarchicalAgent:
+    decision_env = gym.make("highway_lc_hrl:lane-change-v0", config=config)
+    module_env = gym.make("highway_lc_hrl:car-following-v0", config=config)
+
+    class _DecisionView(gym.Env):  # the decision layer's spaces
+        observation_space = decision_env.observation_space
+        action_space = decision_env.action_space["decision"]
+
+    dqn = DQN("MlpPolicy", _DecisionView(), seed=0, learning_starts=10, buffer_size=100, device="cpu")
+    cf = QuadraticQ("MlpPolicy", module_env, seed=0, buffer_size=100, device="cpu")
+    ga = QuadraticQ("MlpPolicy", module_env, seed=1, buffer_size=100, device="cpu")
+    return HierarchicalAgent(dqn, cf, ga, env_config=config)
+
+
+def test_agent_in_the_gaps_space_predicts_saves_and_loads(tmp_path: Path) -> None:
+    agent = _tiny_agent({})
+    env = agent.make_env()
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (22,) and agent.car_following.features == 7
+    for _ in range(12):
+        action, _ = agent.predict(obs)
+        assert env.action_space.contains(action)
+        module = agent.car_following if action["decision"] == 0 else agent.gap_adjustment
+        assert action["acceleration"][0] == pytest.approx(module(obs[:7]), abs=1e-6)
+        obs, *_ = env.step(action)
+    loaded = HierarchicalAgent.load(agent.save(tmp_path / "b"))
+    obs, _ = env.reset(seed=3)
+    assert (
+        loaded.predict(obs, episode_start=True)[0]["decision"]
+        == agent.predict(obs, episode_start=True)[0]["decision"]
+    )
+
+
+def test_a_bundle_from_before_the_gaps_space_loads_as_the_paper_agent(tmp_path: Path) -> None:
+    agent = _tiny_agent({"decision_space": "paper"})
+    path = agent.save(tmp_path / "old")
+    manifest = json.loads((path / "manifest.json").read_text())
+    for key in ("decision_space", "withdraw_on_decision", "jerk_limit"):
+        del manifest["env_config"][key]
+    (path / "manifest.json").write_text(json.dumps(manifest))
+    loaded = HierarchicalAgent.load(path)
+    assert loaded.env_config["decision_space"] == "paper"
+    assert loaded.env_config["withdraw_on_decision"] is True and loaded.env_config["jerk_limit"] is None
+    with pytest.raises(ValueError, match="Discrete\\(4\\)"):
+        HierarchicalAgent(agent.decision_model, agent.car_following_model, agent.gap_adjustment_model)
+
+
+# ============================================================================ jerk limit, baselines
+
+
+def test_jerk_limit_rate_limits_the_command_but_not_the_guard() -> None:
+    ic = {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 25.0}
+    env = CarFollowingEnv(config={"vehicles_count": 3, "initial_condition": ic, "jerk_limit": 2.0})
+    env.reset(seed=0)
+    env.step(np.array([5.0], dtype=np.float32))
+    assert env.vehicle.acceleration_command == pytest.approx(0.2)  # 2 m/s^3 over 0.1 s
+    env.step(np.array([-5.0], dtype=np.float32))
+    assert env.vehicle.acceleration_command == pytest.approx(0.0)
+    # the guard brakes at once: a leader 8 m ahead at a standstill
+    close = CarFollowingEnv(
+        config={
+            "vehicles_count": 3,
+            "jerk_limit": 2.0,
+            "initial_condition": {**ic, "leader_distance": 30.0, "leader_speed": 5.0},
+        }
+    )
+    close.reset(seed=0)
+    close.step(np.array([0.0], dtype=np.float32))
+    assert close.vehicle.acceleration_command < -1.0
+
+
+def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:
+    env = LaneChangeEnv(config={**FREE, "observation": {"observe_follower_speed": True}})
+    env.reset(seed=0)
+    policy = GapAcceptancePolicy(env)
+    base = {"v_ego": 25.0}
+    absent = {
+        f"{c}_{k}": 0.0
+        for c in ("behind", "beside", "ahead")
+        for k in ("exists", "dx_front", "dx_rear", "dv_front", "dv_rear")
+    }
+    short_beside = {**absent, "beside_exists": 1.0, "beside_dx_front": 8.0, "beside_dx_rear": 8.0}
+    long_ahead = {**short_beside, "ahead_exists": 1.0, "ahead_dx_rear": -8.0, "ahead_dx_front": 140.0}
+    long_behind = {**long_ahead, "behind_exists": 1.0, "behind_dx_front": -8.0, "behind_dx_rear": 90.0}
+    assert policy.choose({**base, **short_beside}) == 0
+    assert policy.choose({**base, **long_ahead}) == 3
+    assert (
+        policy.choose({**base, **long_behind}) == 1
+    )  # its centre (49 m behind) is nearer than the one ahead (74 m)
+    roomy = {**short_beside, "beside_dx_front": 60.0, "beside_dx_rear": 60.0}
+    assert policy.choose({**base, **roomy}) == 2
