@@ -31,6 +31,27 @@ def test_every_named_scenario_builds_and_steps() -> None:
         scenario_config("dense", noise_std=0.1)
 
 
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_scripted_brake_stops_at_a_standstill_and_never_reverses(fast: bool) -> None:
+    """15 m/s^2 from about 21-38 m/s for up to 10 s: the stop check runs per control step, the
+    brake itself ends at speed 0 within the frame (it went to -0.66 m/s at 20 m/s^2 before)."""
+    config = {
+        "leader_brake": {"deceleration": 15.0, "time_range": [0.0, 0.0], "duration": 10.0},
+        "vehicles_count": 3,
+        "simulation_frequency": 20,
+        "fast_simulation": fast,
+    }
+    env = LaneChangeEnv(config=config)
+    for seed in range(3):
+        env.reset(seed=seed)
+        leader = env.leader
+        speeds = []
+        for _ in range(40):
+            env.step(_act(0, -5.0))
+            speeds.append(float(leader.speed))
+        assert min(speeds) >= 0.0 and min(speeds) < 1.0  # it stopped (then IDM drives it again)
+
+
 def test_leader_hard_brake_decelerates_at_six() -> None:
     config = {
         "leader_brake": {"deceleration": 6.0, "time_range": [1.0, 1.0], "duration": 2.0},

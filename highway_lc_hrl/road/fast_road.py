@@ -493,7 +493,13 @@ class FastRoad(Road):
             ok = ok_by_type.get(cls)
             if ok is None:
                 ok = ok_by_type[cls] = _batch_step_ok(cls)
-            if ok and not vehicle.crashed and vehicle.impact is None and not self.record_history:
+            if (
+                ok
+                and not vehicle.crashed
+                and vehicle.impact is None
+                and not self.record_history
+                and getattr(vehicle, "acceleration_override", None) is None  # its own step stops it at 0
+            ):
                 batch.append(vehicle)
             else:
                 vehicle.step(dt)

@@ -219,6 +219,9 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         """
         self.timer += dt
         self.clip_actions()
+        if self.acceleration_override is not None and self.action["acceleration"] < 0.0:
+            # a scripted brake (a stress event) stops the car within the frame, it never reverses
+            self.action["acceleration"] = max(self.action["acceleration"], -max(float(self.speed), 0.0) / dt)
         position = self.position
         x, y = position.tolist()
         x, y, heading, speed, _, _, _ = bicycle_step(
