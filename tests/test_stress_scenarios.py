@@ -133,25 +133,32 @@ def test_sensor_noise_is_seeded_and_only_in_the_observation() -> None:
     assert env.measurements.dx_leader == pytest.approx(clean_a)  # the truth is untouched
 
 
-def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
-    config = {
-        "withdraw_on_decision": True,
-        "vehicles_count": 3,
-        "initial_condition": {
-            "gap_length": 120.0,
-            "gap_offset": 0.0,
-            "ego_speed": 25.0,
-            "target_leader_speed": 25.0,
-            "target_follower_speed": 25.0,
-            "leader_distance": 150.0,
-            "leader_speed": 25.0,
-        },
-    }
-    env = LaneChangeEnv(config=config)
+#: A free, wide gap beside the ego, everyone at 25 m/s: the lane change starts at once.
+FREE_WIDE_GAP = {
+    "vehicles_count": 3,
+    "initial_condition": {
+        "gap_length": 120.0,
+        "gap_offset": 0.0,
+        "ego_speed": 25.0,
+        "target_leader_speed": 25.0,
+        "target_follower_speed": 25.0,
+        "leader_distance": 150.0,
+        "leader_speed": 25.0,
+    },
+}
+
+
+def _executing(**config: object) -> LaneChangeEnv:
+    env = LaneChangeEnv(config={**FREE_WIDE_GAP, **config})
     env.reset(seed=0)
     env.step(_act(NOW))
     env.step(_act(NOW))
     assert env.phase == "executing"
+    return env
+
+
+def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
+    env = _executing(withdraw_on_decision=True)
     _, _, _, _, info = env.step(_act(0))
     assert info["lane_change_phase"] == "aborting" and info["lane_change_abort_reasons"] == ["withdrawn"]
     for _ in range(80):
@@ -171,23 +178,7 @@ def test_decision_zero_withdraws_a_lane_change_before_the_lane_line() -> None:
 
 def test_decision_zero_does_not_withdraw_by_default() -> None:
     """Without withdraw_on_decision only the safety rules abort: a 0 while executing changes nothing."""
-    config = {
-        "vehicles_count": 3,
-        "initial_condition": {
-            "gap_length": 120.0,
-            "gap_offset": 0.0,
-            "ego_speed": 25.0,
-            "target_leader_speed": 25.0,
-            "target_follower_speed": 25.0,
-            "leader_distance": 150.0,
-            "leader_speed": 25.0,
-        },
-    }
-    env = LaneChangeEnv(config=config)
-    env.reset(seed=0)
-    env.step(_act(NOW))
-    env.step(_act(NOW))
-    assert env.phase == "executing"
+    env = _executing()
     for _ in range(80):
         _, _, terminated, _, info = env.step(_act(0))
         if terminated:
