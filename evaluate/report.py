@@ -202,6 +202,95 @@ def falsification_table(falsified: Mapping[tuple[str, str], Mapping[str, Any]]) 
     return "\n".join(lines)
 
 
+def decision_targets(
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+    seed_cells: Mapping[int, Mapping[str, Any]] | None = None,
+) -> list[str]:
+    """The targets of the decision-layer issue (target gaps, comfort, seeds), each checked against
+    the results (markdown lines).
+
+    :param results: the report's cells, by (agent, scenario).
+    :param seed_cells: ``hrl``'s nominal cell of each training seed, by seed number (if evaluated).
+    """
+
+    def metric(agent: str, scenario: str, name: str) -> Mapping[str, Any] | None:
+        data = results.get((agent, scenario))
+        if data is None:
+            return None
+        value = data["summary"]["metrics"].get(name)
+        return None if value is None or value.get("estimate") is None else value
+
+    lines: list[str] = []
+
+    def check(ok: bool, text: str) -> None:
+        lines.append(f"- {'met' if ok else '**not met**'}: {text}")
+
+    success = metric("hrl", "nominal", "lane_change_success_rate")
+    if success is not None:
+        check(
+            success["estimate"] >= 0.99, f"`hrl` nominal success >= 99 %: {100 * success['estimate']:.1f} %"
+        )
+    collision = metric("hrl", "nominal", "collision_rate")
+    if collision is not None:
+        check(
+            collision["estimate"] == 0.0, f"`hrl` nominal collisions 0: {100 * collision['estimate']:.1f} %"
+        )
+    if seed_cells:
+        rates = {
+            n: float(d["summary"]["metrics"]["lane_change_success_rate"]["estimate"])
+            for n, d in seed_cells.items()
+        }
+        worst = min(rates, key=lambda n: rates[n])
+        check(
+            rates[worst] >= 0.97,
+            f"every training seed of `hrl` >= 97 % nominal success: lowest `seed-{worst}` "
+            f"{100 * rates[worst]:.1f} %",
+        )
+    dense = metric("hrl", "dense", "lane_change_success_rate")
+    if dense is not None:
+        check(dense["estimate"] >= 0.95, f"`hrl` dense success >= 95 %: {100 * dense['estimate']:.1f} %")
+        for other in ("hrl-now", "gap-acceptance"):
+            theirs = metric(other, "dense", "lane_change_success_rate")
+            if theirs is None:
+                continue
+            check(
+                dense["ci_low"] > theirs["ci_high"],
+                f"`hrl` beats `{other}` on `dense` with 95 % intervals apart: "
+                f"[{100 * dense['ci_low']:.1f}, {100 * dense['ci_high']:.1f}] % vs "
+                f"[{100 * theirs['ci_low']:.1f}, {100 * theirs['ci_high']:.1f}] %",
+            )
+    comfort = (
+        (
+            "lateral_acceleration_above_iso_rate",
+            0.005,
+            "episodes with a peak lateral acceleration above 3 m/s^2",
+            "%",
+        ),
+        ("peak_longitudinal_deceleration", 3.0, "mean per-episode peak deceleration", "m/s^2"),
+        ("peak_longitudinal_jerk", 2.5, "mean per-episode peak longitudinal jerk (0.5 s)", "m/s^3"),
+        (
+            "hard_braking_undemanded_rate",
+            0.0,
+            "episodes with a 2 s deceleration above 3.5 m/s^2 the safety layer did not demand",
+            "%",
+        ),
+    )
+    for name, bound, text, unit in comfort:
+        value = metric("hrl", "nominal", name)
+        if value is None:
+            continue
+        shown = 100 * value["estimate"] if unit == "%" else value["estimate"]
+        limit = 100 * bound if unit == "%" else bound
+        check(value["estimate"] <= bound, f"`hrl` nominal {text} <= {limit:g} {unit}: {shown:.2f} {unit}")
+    demanded = metric("hrl", "nominal", "hard_braking_demanded_rate")
+    if demanded is not None:
+        lines.append(
+            f"- (counted separately) `hrl` nominal episodes with such braking demanded by the safety layer: "
+            f"{demanded.get('successes', 0)} of {demanded.get('n', 0)}"
+        )
+    return lines
+
+
 def safety_targets(
     results: Mapping[tuple[str, str], Mapping[str, Any]],
     falsified: Mapping[tuple[str, str], Mapping[str, Any]],
@@ -789,6 +878,19 @@ def write_document(
         out += [f"### {title}", "", matrix_table(results, agents, scenarios, metric, kind)]
     out += seed_spread_lines(seed_sets or {}, scenarios, int(run.get("seed_episodes", 0)), seed, run["cache"])
     falsified = run.get("falsification") or {}
+    hrl_seeds = (seed_sets or {}).get("hrl")
+    nominal_seeds = (
+        {n: c for (n, sc), c in hrl_seeds.cells.items() if sc == "nominal"} if hrl_seeds is not None else None
+    )
+    out += [
+        "## Decision-layer targets",
+        "",
+        "The targets of the target-gap decision layer (`hrl` on held-out seeds; each line checked from the "
+        "tables of this document):",
+        "",
+        *decision_targets(results, nominal_seeds),
+        "",
+    ]
     out += ["## Safety targets", ""]
     out += [
         "The targets of the safety layer (`hrl` on held-out seeds; each line checked from the tables "
@@ -913,6 +1015,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed-episodes", type=int, default=200, help="episodes per seed bundle and scenario (default 200)"
     )
+    p.add_argument(
+        "--seed-scenarios",
+        nargs="+",
+        default=None,
+        choices=SCENARIO_ORDER,
+        help="scenarios of the seed bundles (default: every scenario of --scenarios)",
+    )
     return p
 
 
@@ -1031,6 +1140,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     }
     agents = [a for a in AGENTS if a in args.agents]
     scenarios = [s for s in SCENARIO_ORDER if s in args.scenarios]
+    seed_scenarios = [s for s in scenarios if args.seed_scenarios is None or s in args.seed_scenarios]
     try:
         _ensure_models(agents, models, args.train_missing)
         built = {agent: build_agent(agent, models.get(agent)) for agent in agents}
@@ -1068,7 +1178,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     seed_cells: dict[tuple[str, int, str], dict[str, Any]] = {}
     for agent, bundles in seed_bundle_sets.items():
         for n, bundle in bundles.items():
-            for scenario in scenarios:
+            for scenario in seed_scenarios:
                 expected = _expected(seed_built[(agent, n)], scenario, args.seed_episodes, args.seed)
                 out = _seed_cell_dir(cache, agent, n, scenario)
                 cached = None if args.force else _cached(out, expected)

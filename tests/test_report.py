@@ -185,3 +185,40 @@ def test_report_with_seed_bundles_writes_the_section_and_reuses_its_cache(
     # A directory without seed bundles given explicitly is an error before any episode.
     with pytest.raises(SystemExit):
         report.main([*args[:-6], "--seed-bundles", f"hrl={tmp_path}"])
+
+
+def test_decision_targets_by_hand() -> None:
+    from evaluate.report import decision_targets
+
+    def cell(**metrics: dict) -> dict:
+        return {"summary": {"metrics": metrics}}
+
+    def rate(p: float, low: float, high: float) -> dict:
+        return {"estimate": p, "ci_low": low, "ci_high": high, "successes": 0, "n": 100}
+
+    results = {
+        ("hrl", "nominal"): cell(
+            lane_change_success_rate=rate(0.995, 0.98, 1.0),
+            collision_rate=rate(0.0, 0.0, 0.01),
+            peak_longitudinal_jerk={"estimate": 3.1},
+        ),
+        ("hrl", "dense"): cell(lane_change_success_rate=rate(0.96, 0.92, 0.98)),
+        ("hrl-now", "dense"): cell(lane_change_success_rate=rate(0.80, 0.72, 0.86)),
+        ("gap-acceptance", "dense"): cell(lane_change_success_rate=rate(0.93, 0.87, 0.96)),
+    }
+    seeds = {
+        0: cell(lane_change_success_rate=rate(0.99, 0, 1)),
+        1: cell(lane_change_success_rate=rate(0.95, 0, 1)),
+    }
+    lines = decision_targets(results, seeds)
+    text = "\n".join(lines)
+    assert "- met: `hrl` nominal success >= 99 %: 99.5 %" in text
+    assert (
+        "- **not met**: every training seed of `hrl` >= 97 % nominal success: lowest `seed-1` 95.0 %" in text
+    )
+    assert "- met: `hrl` beats `hrl-now` on `dense`" in text
+    assert "- **not met**: `hrl` beats `gap-acceptance` on `dense`" in text  # the intervals overlap
+    assert (
+        "- **not met**: `hrl` nominal mean per-episode peak longitudinal jerk (0.5 s) <= 2.5 m/s^3: 3.10"
+        in text
+    )
