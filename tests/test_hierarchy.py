@@ -322,7 +322,8 @@ def test_pretrained_agent_loads_and_acts() -> None:
         obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             break
-    assert decisions <= {0, 1}
+    assert agent.env_config["decision_space"] == "gaps"  # the shipped agent chooses target gaps
+    assert decisions <= {0, 1, 2, 3} and decisions - {0}  # it chose a gap within 30 steps
     env.close()
 
 
@@ -469,8 +470,10 @@ def test_bundle_package_versions_are_recorded_and_a_mismatch_warned(models: tupl
         HierarchicalAgent.load(tmp_path / "b")
 
 
-@pytest.mark.parametrize("name", ["hrl-v0", "td3-v0"])
-def test_shipped_bundles_load_without_a_version_warning(name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "decision_space"), [("hrl-v0", "gaps"), ("hrl-paper-v0", "paper"), ("td3-v0", "paper")]
+)
+def test_shipped_bundles_load_without_a_version_warning(name: str, decision_space: str) -> None:
     import warnings
 
     from highway_lc_hrl.hierarchy.agent import BundleVersionWarning
@@ -479,3 +482,6 @@ def test_shipped_bundles_load_without_a_version_warning(name: str) -> None:
         warnings.simplefilter("error", BundleVersionWarning)
         agent = HierarchicalAgent.pretrained(name)
     assert agent.decision_period == 10
+    # the bundles of the previous release load in the paper's decision space (LEGACY_DEFAULTS)
+    assert agent.env_config["decision_space"] == decision_space
+    assert agent.decision_model.action_space.n == (4 if decision_space == "gaps" else 2)
