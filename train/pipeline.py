@@ -6,7 +6,9 @@ Section IV.B: "We first train the longitudinal adjustment module under car-follo
 lane-changing situations, and then train the decision-making layer while holding the parameter in
 the controller layer fixed." Writes ``<out>/car_following``, ``<out>/gap_adjustment``,
 ``<out>/decision`` (each with its logs) and the agent bundle ``<out>/bundle`` (with a copy of the
-logs under ``logs/<stage>/``); ``--install`` copies
+logs under ``logs/<stage>/``); ``--resume`` reuses a stage already finished in ``<out>`` (its
+``model.zip`` and a ``run.json`` with the same seed, preset, algorithm, budget and env config), so an
+interrupted pipeline continues where it stopped; ``--install`` copies
 the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is how the shipped
 pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget to that many
 steps each (for quick runs).
@@ -30,6 +32,35 @@ from highway_lc_hrl.hierarchy.agent import ALGORITHMS
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
+
+
+def finished_stage(out: Path, stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float] | None:
+    """The model and training time of ``stage`` if ``out`` holds a finished run of it with these settings.
+
+    A stage counts as finished when ``out/model.zip`` and ``out/run.json`` exist and the run's seed,
+    preset, ``--total-timesteps``, ``--n-envs``, algorithm and env config are this run's.
+
+    :param out: the stage's directory (``<pipeline out>/<stage>``).
+    :param stage: ``car_following``, ``gap_adjustment`` or ``decision``.
+    :param args: this run's arguments.
+    :param algorithm: the stage's learner (``QuadraticQ``, ``TD3``, ``DQN``).
+    :returns: (model path, seconds it took) or None when the stage must be trained.
+    """
+    model, record = out / "model.zip", out / "run.json"
+    if not (model.is_file() and record.is_file()):
+        return None
+    run = json.loads(record.read_text())
+    recorded = run.get("args", {})
+    same = (
+        run.get("stage") == stage
+        and run.get("algorithm") == algorithm
+        and recorded.get("seed") == args.seed
+        and recorded.get("preset") == args.preset
+        and recorded.get("total_timesteps") == args.total_timesteps
+        and recorded.get("n_envs") == args.n_envs
+        and run.get("env_config") == settings_for(args, stage, algorithm).env_config
+    )
+    return (model, round(float(run.get("seconds", 0.0)), 1)) if same else None
 
 
 def _timed_module(stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
@@ -56,6 +87,11 @@ def main() -> None:
     parser.add_argument(
         "--parallel", action="store_true", help="train the two modules at once, in two processes (2 cores)"
     )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the stages already finished in --out with the same seed, preset and settings",
+    )
     ns = parser.parse_args()
     args = args_from(ns, default_out="runs/pipeline")
     out = Path(args.out)
@@ -64,8 +100,15 @@ def main() -> None:
 
     # 1-2. The adjustment modules, independent of each other: in two processes with --parallel.
     paths: dict[str, Path] = {}
-    jobs = [(stage, replace(args, out=str(out / stage)), ns.module_algorithm) for stage in MODULE_STAGES]
-    if ns.parallel:
+    jobs = []
+    for stage in MODULE_STAGES:
+        done = finished_stage(out / stage, stage, args, ns.module_algorithm) if ns.resume else None
+        if done is not None:
+            paths[stage], seconds[stage] = done
+            print(f"{stage}: reusing {done[0]} (--resume)")
+        else:
+            jobs.append((stage, replace(args, out=str(out / stage)), ns.module_algorithm))
+    if ns.parallel and len(jobs) > 1:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
             futures = {job[0]: pool.submit(_timed_module, *job) for job in jobs}
@@ -78,14 +121,19 @@ def main() -> None:
         steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
 
     # 3. The decision layer over the frozen modules.
-    with Timer() as timer:
-        decision_path = train_decision(
-            replace(args, out=str(out / "decision")),
-            str(paths["car_following"]),
-            str(paths["gap_adjustment"]),
-            ns.module_algorithm,
-        )
-    seconds["decision"] = round(timer.seconds, 1)
+    done = finished_stage(out / "decision", "decision", args, "DQN") if ns.resume else None
+    if done is not None:
+        decision_path, seconds["decision"] = done
+        print(f"decision: reusing {decision_path} (--resume)")
+    else:
+        with Timer() as timer:
+            decision_path = train_decision(
+                replace(args, out=str(out / "decision")),
+                str(paths["car_following"]),
+                str(paths["gap_adjustment"]),
+                ns.module_algorithm,
+            )
+        seconds["decision"] = round(timer.seconds, 1)
     decision = settings_for(args, "decision")
     steps["decision"] = args.total_timesteps or decision.total_timesteps
 
