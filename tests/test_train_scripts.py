@@ -25,6 +25,7 @@ from train.common import LossLogCallback, TrainArgs
 from train.decision import train_decision
 from train.flat_dqn import train_flat_dqn
 from train.longitudinal import train_module
+from train.pipeline import finished_stage
 from train.presets import PRESETS, STAGES, dqn_exploration_fraction, dqn_kwargs, load_preset, stage_settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -191,26 +192,47 @@ def test_presets_hold_the_paper_values() -> None:
         load_preset("turbo")
 
 
-def test_pipeline_cli_writes_a_loadable_bundle(tmp_path: Path) -> None:
+def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "pipe"
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "train.pipeline",
-            "--total-timesteps",
-            "150",
-            "--out",
-            str(out),
-            "--verbose",
-            "0",
-        ],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
+    command = [sys.executable, "-m", "train.pipeline", "--total-timesteps", "150", "--out", str(out)]
+    subprocess.run([*command, "--verbose", "0"], cwd=ROOT, check=True, capture_output=True, timeout=300)
     agent = HierarchicalAgent.load(out / "bundle")
     assert agent.metadata["training_steps"] == {"car_following": 150, "gap_adjustment": 150, "decision": 150}
     assert "python -m train.pipeline" in agent.metadata["command"]
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
+
+    # --resume reuses every finished stage with the same settings, and only those
+    models = {
+        stage: (out / stage / "model.zip").read_bytes()
+        for stage in ("car_following", "gap_adjustment", "decision")
+    }
+    rerun = subprocess.run(
+        [*command, "--verbose", "0", "--resume"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    for stage, data in models.items():
+        assert f"{stage}: reusing" in rerun.stdout
+        assert (out / stage / "model.zip").read_bytes() == data
+    agent = HierarchicalAgent.load(out / "bundle")
+    assert set(agent.metadata["training_seconds"]) == {"car_following", "gap_adjustment", "decision"}
+
+    args = TrainArgs(seed=0, total_timesteps=150, out=str(out))
+    assert finished_stage(out / "car_following", "car_following", args, "QuadraticQ") is not None
+    assert finished_stage(out / "decision", "decision", args, "DQN") is not None
+    # another seed, budget, algorithm or env config, or no model: the stage is trained again
+    assert finished_stage(out / "car_following", "car_following", replace(args, seed=1), "QuadraticQ") is None
+    assert (
+        finished_stage(
+            out / "car_following", "car_following", replace(args, total_timesteps=300), "QuadraticQ"
+        )
+        is None
+    )
+    assert finished_stage(out / "car_following", "car_following", args, "TD3") is None
+    changed = replace(args, env_config={"jerk_limit": 1.0})
+    assert finished_stage(out / "car_following", "car_following", changed, "QuadraticQ") is None
+    (out / "gap_adjustment" / "model.zip").unlink()
+    assert finished_stage(out / "gap_adjustment", "gap_adjustment", args, "QuadraticQ") is None
