@@ -79,6 +79,8 @@ AGENT_KEYS: tuple[str, ...] = (
     "decision_space",
     "withdraw_on_decision",
     "jerk_limit",
+    "gap_selection",
+    "lateral_acceleration_limit",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

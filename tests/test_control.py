@@ -17,6 +17,7 @@ from highway_lc_hrl.control import (
     comfortable_duration,
     lookahead_distance,
     lookahead_point,
+    path_speed_limit,
     pure_pursuit_steering,
     pursuit_radius,
     quintic_coefficients,
@@ -386,3 +387,25 @@ def test_control_does_not_import_highway_env():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_path_speed_limit_by_hand() -> None:
+    # a_lat = v^2 y''(x): planned at 10 m/s for 1.5 m/s^2, the limit 3 m/s^2 is reached at 10 sqrt(2)
+    assert path_speed_limit(10.0, 1.5, 3.0) == pytest.approx(10.0 * math.sqrt(2.0))
+    assert path_speed_limit(10.0, 4.0, 3.0) == 10.0  # planned above the limit: its own speed
+    assert path_speed_limit(10.0, 0.0, 3.0) == math.inf  # straight
+    for bad in ((-1.0, 1.0, 3.0), (10.0, -1.0, 3.0), (10.0, 1.0, 0.0), (math.nan, 1.0, 3.0)):
+        with pytest.raises(ValueError, match="must be"):
+            path_speed_limit(*bad)
+
+
+def test_peak_abs_over_the_rest_of_a_quintic() -> None:
+    q = QuinticTrajectory(0.0, 4.0, (0.0, 20.0, 0.0), (80.0, 20.0, 0.0), (0.0, 0.0, 0.0), (3.75, 0.0, 0.0))
+    whole = q.peak_abs("y", 2)
+    assert whole == pytest.approx(REST_TO_REST_PEAK_ACCELERATION * 3.75 / 16.0)
+    assert q.peak_abs("y", 2, t_from=-1.0) == pytest.approx(whole)  # clipped to t_i
+    # past the middle only the decelerating lobe is left (its peak equals the first's: symmetric)
+    assert q.peak_abs("y", 2, t_from=2.0) == pytest.approx(whole)
+    late = q.peak_abs("y", 2, t_from=3.5)
+    assert late == pytest.approx(abs(q.acceleration(3.5)[1])) and late < whole
+    assert q.peak_abs("y", 2, t_from=9.0) == pytest.approx(0.0, abs=1e-9)  # clipped to t_t

@@ -149,6 +149,54 @@ def test_a_candidate_that_does_not_exist_keeps_the_lane() -> None:
         executor.apply_decision(4)
 
 
+def test_held_selection_keeps_the_gap_behind_while_every_decision_moves_back() -> None:
+    """Repeating "behind": ``held`` keeps the gap it named; ``every_decision`` (the first
+    target-gap bundles' behaviour) names the next gap behind at each decision time."""
+    chosen: dict[str, list[int]] = {}
+    for selection in ("held", "every_decision"):
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=25.0, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        cars = [_car(road, 0, x) for x in (-150.0, -70.0, -20.0, 60.0)]
+        settings = ExecutorSettings(gap_selection=selection)
+        executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), settings)
+        executor.apply_decision(1)
+        assert _names(executor.chosen_gap()) == (cars[1], cars[2])
+        ego.position[0] = -45.0  # the ego dropped back into that gap
+        executor.refresh(1.0)
+        executor.apply_decision(1, new=True)  # the next decision repeats "behind"
+        chosen[selection] = [cars.index(car) for car in _names(executor.chosen_gap()) or ()]
+    assert chosen == {"held": [1, 2], "every_decision": [0, 1]}
+    with pytest.raises(ValueError, match="gap_selection must be one of"):
+        ExecutorSettings(gap_selection="sometimes")
+
+
+def test_a_missing_candidate_keeps_the_lane_on_every_step_it_is_named() -> None:
+    road = _road(2)
+    ego = PurePursuitEgo(road, [0.0, 1 * W], speed=25.0, target_lane_index=("0", "1", 1))
+    road.vehicles.append(ego)
+    _car(road, 0, 60.0)  # nothing behind the ego in the target lane: no gap behind
+    held = ExecutorSettings(gap_selection="held")
+    executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), held)
+    for step in range(3):
+        executor.apply_decision(1, new=step == 0)
+        assert executor.phase == "following" and executor.chosen_gap() is not None
+        assert executor.gap_choice is None
+    # a car arrives behind the ego: the named gap exists now and is chosen at once
+    behind = _car(road, 0, -30.0)
+    executor.refresh(0.3)
+    executor.apply_decision(1, new=False)
+    assert executor.phase == "adjusting" and _names(executor.chosen_gap()) == (None, behind)
+    # every_decision (the default) keeps the lane on the decision's first step only
+    legacy = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings())
+    road.vehicles.remove(behind)
+    legacy.refresh(0.3)
+    legacy.apply_decision(1)
+    assert legacy.phase == "following"
+    legacy.apply_decision(1, new=False)
+    assert legacy.phase == "adjusting" and legacy.gap_choice is None
+
+
 # ============================================================================ envs and agent
 
 FREE = {
@@ -266,12 +314,20 @@ def test_a_bundle_from_before_the_gaps_space_loads_as_the_paper_agent(tmp_path: 
     agent = _tiny_agent({"decision_space": "paper"})
     path = agent.save(tmp_path / "old")
     manifest = json.loads((path / "manifest.json").read_text())
-    for key in ("decision_space", "withdraw_on_decision", "jerk_limit"):
+    for key in (
+        "decision_space",
+        "withdraw_on_decision",
+        "jerk_limit",
+        "gap_selection",
+        "lateral_acceleration_limit",
+    ):
         del manifest["env_config"][key]
     (path / "manifest.json").write_text(json.dumps(manifest))
     loaded = HierarchicalAgent.load(path)
     assert loaded.env_config["decision_space"] == "paper"
     assert loaded.env_config["withdraw_on_decision"] is True and loaded.env_config["jerk_limit"] is None
+    assert loaded.env_config["gap_selection"] == "every_decision"
+    assert loaded.env_config["lateral_acceleration_limit"] is None
     with pytest.raises(ValueError, match="Discrete\\(4\\)"):
         HierarchicalAgent(agent.decision_model, agent.car_following_model, agent.gap_adjustment_model)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from highway_lc_hrl.envs import CarFollowingEnv
+from highway_lc_hrl.envs.lane_change import LaneChangeEnv
 
 CLOSING = {
     "initial_condition": {"ego_speed": 37.0, "leader_speed": 21.0, "leader_distance": 60.0},
@@ -79,3 +80,49 @@ def test_guard_config_is_merged_and_validated() -> None:
         CarFollowingEnv(config={"safety_guard": {"time_headway": -1.0}})
     with pytest.raises(ValueError, match=r"safety_guard\.headway"):
         CarFollowingEnv(config={"safety_guard": {"headway": 1.0}})
+
+
+def _slow_start(limit: float | None) -> tuple[LaneChangeEnv, float, list[float]]:
+    """A lane change started at 4 m/s into an empty gap, commanding full throttle all along."""
+    config = {
+        "vehicles_count": 3,
+        "record_trajectory": True,
+        "jerk_limit": None,
+        "lateral_acceleration_limit": limit,
+        "initial_condition": {
+            "ego_speed": 4.0,
+            "leader_speed": 30.0,
+            "leader_distance": 250.0,
+            "target_leader_speed": 30.0,
+            "target_follower_speed": 4.0,
+            "gap_length": 200.0,
+            "gap_offset": 60.0,
+        },
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    bounds = []
+    info: dict = {}
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step({"decision": 2, "acceleration": FULL})
+        assert env.executor is not None
+        if env.executor.phase == "executing":
+            bounds.append(env.executor.lateral_envelope_bound())
+        if terminated or truncated:
+            break
+    assert info["lane_change_completed"] and not info["crashed"]
+    telemetry = env.vehicle.telemetry.as_arrays()
+    return env, float(np.nanmax(np.abs(telemetry["lateral_acceleration"]))), bounds
+
+
+def test_lateral_envelope_keeps_a_slow_lane_change_within_its_limit() -> None:
+    """The path is tracked whatever the speed: speeding up on a lane change planned at 4 m/s
+    corners harder than planned, unless the guard bounds the speed on the rest of the path."""
+    _, free_peak, free_bounds = _slow_start(None)
+    env, peak, bounds = _slow_start(3.0)
+    assert free_peak > 3.5 and peak <= 3.0 + 0.1 < free_peak
+    assert all(b == 5.0 for b in free_bounds)  # no limit: the bound is the action box's top
+    assert min(bounds) < 5.0  # it bound the command on the way
+    assert env.executor is not None and env.executor.lateral_envelope_bound() == 5.0  # done: free
+    with pytest.raises(ValueError, match="lateral_acceleration_limit"):
+        LaneChangeEnv(config={"lateral_acceleration_limit": -1.0})

@@ -20,6 +20,7 @@ from highway_lc_hrl.control.quintic import (
     QuinticTrajectory,
     comfortable_duration,
     local_quintic_coefficients,
+    path_speed_limit,
     quintic_coefficients,
 )
 
@@ -32,6 +33,7 @@ __all__ = [
     "local_quintic_coefficients",
     "lookahead_distance",
     "lookahead_point",
+    "path_speed_limit",
     "pure_pursuit_steering",
     "pure_pursuit_steering_sin",
     "pursuit_radius",

@@ -146,9 +146,9 @@ def _derivative(c: Sequence[float]) -> tuple[float, ...]:
     return tuple(k * c[k] for k in range(1, len(c)))
 
 
-def _peak_abs(c: Sequence[float], s_end: float) -> float:
-    """Exact ``max |p(s)|`` over ``[0, s_end]`` for a polynomial of degree <= 5 (lowest power first)."""
-    candidates = [0.0, s_end]
+def _peak_abs(c: Sequence[float], s_end: float, s_start: float = 0.0) -> float:
+    """Exact ``max |p(s)|`` over ``[s_start, s_end]`` for a polynomial of degree <= 5 (lowest power first)."""
+    candidates = [s_start, s_end]
     d = _derivative(c)
     if any(v != 0.0 for v in d):
         coeffs = list(d[::-1])
@@ -156,7 +156,7 @@ def _peak_abs(c: Sequence[float], s_end: float) -> float:
             coeffs.pop(0)
         if len(coeffs) > 1:
             for r in np.roots(coeffs):
-                if abs(r.imag) <= 1e-9 * max(1.0, abs(r.real)) and 0.0 < r.real < s_end:
+                if abs(r.imag) <= 1e-9 * max(1.0, abs(r.real)) and s_start < r.real < s_end:
                     candidates.append(float(r.real))
     return max(abs(_horner(c, s)) for s in candidates)
 
@@ -285,11 +285,13 @@ class QuinticTrajectory:
             raise ValueError(f"count must be >= 2, got {count!r}")
         return self.sample(np.linspace(self.t_i, self.t_t, count))
 
-    def peak_abs(self, coordinate: str, order: int) -> float:
-        """Exact ``max |d^order p/dt^order|`` over ``[t_i, t_t]`` for ``p`` = x or y.
+    def peak_abs(self, coordinate: str, order: int, t_from: float | None = None) -> float:
+        """Exact ``max |d^order p/dt^order|`` over ``[t_i, t_t]`` (or over what remains of it from
+        ``t_from``) for ``p`` = x or y.
 
         :param coordinate: ``"x"`` or ``"y"``.
         :param order: derivative order, 0 to 5.
+        :param t_from: start of the interval [s], clipped to ``[t_i, t_t]``; ``None``: ``t_i``.
         :return: the peak magnitude [m/s^order].
         """
         if coordinate not in ("x", "y"):
@@ -299,7 +301,8 @@ class QuinticTrajectory:
         c: Sequence[float] = self._cx if coordinate == "x" else self._cy
         for _ in range(order):
             c = _derivative(c)
-        return _peak_abs(c, self.duration)
+        start = 0.0 if t_from is None else min(max(float(t_from) - self.t_i, 0.0), self.duration)
+        return _peak_abs(c, self.duration, start)
 
     # ------------------------------------------------------------------------------------ path queries
     @property
@@ -443,3 +446,30 @@ def comfortable_duration(
         if _peak_abs(ddc, duration) <= max_acceleration and _peak_abs(_derivative(ddc), duration) <= max_jerk:
             return duration
     return float(max_duration)
+
+
+def path_speed_limit(planned_speed: float, planned_lateral_acceleration: float, limit: float) -> float:
+    """Highest speed [m/s] at which a path planned for ``planned_speed`` keeps ``limit``.
+
+    The ego tracks the path ``y(x)`` whatever its speed, and the lateral acceleration of a path
+    scales with the square of the speed (``a_lat = v^2 y''(x)``, to first order in the heading): a
+    path whose lateral acceleration is ``planned_lateral_acceleration`` at ``planned_speed`` gives
+    ``limit`` at ``planned_speed sqrt(limit / planned_lateral_acceleration)``. Never below
+    ``planned_speed`` (a path planned above ``limit``, an evasive abort, may be driven at its own
+    speed); ``inf`` for a straight path.
+
+    :param planned_speed: the longitudinal speed the path was planned with [m/s], >= 0.
+    :param planned_lateral_acceleration: its peak lateral acceleration at that speed [m/s^2], >= 0.
+    :param limit: the lateral acceleration not to exceed [m/s^2], > 0.
+    :raises ValueError: for a negative speed or acceleration, or a limit <= 0.
+    """
+    if not planned_speed >= 0.0 or not planned_lateral_acceleration >= 0.0:
+        raise ValueError(
+            f"planned_speed ({planned_speed!r}) and planned_lateral_acceleration "
+            f"({planned_lateral_acceleration!r}) must be >= 0"
+        )
+    if not limit > 0.0:
+        raise ValueError(f"limit must be > 0 m/s^2, got {limit!r}")
+    if planned_lateral_acceleration <= 1e-12:
+        return math.inf
+    return planned_speed * max(1.0, math.sqrt(limit / planned_lateral_acceleration))

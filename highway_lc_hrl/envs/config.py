@@ -80,10 +80,14 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "decision_period": 10,  # [control steps] between two decisions of the decision layer
     "decision_space": "gaps",  # "gaps": keep lane or a candidate gap (behind/beside/ahead); "paper": a_I 0/1
     "withdraw_on_decision": False,  # a decision 0 withdraws a started lane change (the paper's reading)
+    "gap_selection": "every_decision",  # gaps: a named gap is resolved again at every decision time
+    # ("every_decision", what the shipped bundles were trained with) or only when it changes ("held")
     "initial_gap": "random",  # gaps, adjusting start: "random" candidate, or "behind"/"beside"/"ahead"
     "jerk_limit": 2.5,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
+    "lateral_acceleration_limit": None,  # [m/s^2] the guard bounds the speed on a running
+    # manoeuvre's path so that its lateral acceleration stays within this (3: ISO 11270); None: off
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
@@ -381,6 +385,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "acceleration_range": (-20.0, 20.0, "m/s^2"),
     "decision_period": (1, 1000, "control steps"),
     "jerk_limit": (0.1, 1000.0, "m/s^3"),
+    "lateral_acceleration_limit": (0.1, 100.0, "m/s^2"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),
@@ -562,6 +567,9 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _choice(config, "initial_gap", ("random", "behind", "beside", "ahead"))
     if config["jerk_limit"] is not None:
         _positive(config, "jerk_limit")
+    _choice(config, "gap_selection", ("held", "every_decision"))
+    if config["lateral_acceleration_limit"] is not None:
+        _positive(config, "lateral_acceleration_limit")
     if config["lane_change_duration"] is not None:
         _positive(config, "lane_change_duration")
     _boolean(config, "abort_unsafe_lane_change")

@@ -64,6 +64,8 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "decision_space": "paper",
     "withdraw_on_decision": True,
     "jerk_limit": None,
+    "gap_selection": "every_decision",
+    "lateral_acceleration_limit": None,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}

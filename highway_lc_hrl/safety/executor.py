@@ -15,10 +15,20 @@ Decisions (:data:`DECISION_SPACES`, config ``decision_space``):
   again every step;
 - ``gaps`` (the default): 0 keeps the lane, 1, 2, 3 name a candidate gap of the target lane
   (:data:`~highway_lc_hrl.safety.gaps.CANDIDATES`: behind, beside, ahead;
-  :mod:`highway_lc_hrl.safety.gaps`). The gap is resolved when the decision is made and then held
-  by its two vehicles (``chosen_gap``), so that "the gap behind" stays the same gap while the ego
-  drops back into it; the lane change starts only with the ego inside the chosen gap. A candidate
-  that does not exist (no vehicle behind the ego: no gap behind) keeps the lane for that decision.
+  :mod:`highway_lc_hrl.safety.gaps`). The gap is resolved when the decision names it and then
+  held by its two vehicles (``chosen_gap``) until it is resolved again; the lane change starts
+  only with the ego inside the chosen gap. When a named gap is resolved again is
+  ``gap_selection`` (:data:`GAP_SELECTIONS`):
+
+  - ``every_decision`` (the default; what the shipped bundles were trained with): at every
+    decision time and whenever the decision changes, so that repeating "behind" moves back to the
+    next gap behind each time. A named candidate that does not exist (no vehicle behind the ego:
+    no gap behind) keeps the lane on the control step it is resolved; the held steps after it
+    adjust to the gap beside.
+  - ``held``: only when the decision changes, or while no gap is held, so that "the gap behind"
+    stays the same gap while the ego drops back into it; a named candidate that does not exist
+    keeps the lane for as long as it is named and does not exist. It becomes the default with the
+    next retrained bundles (``docs/paper-mapping.md``, "Held gaps and the lateral envelope").
 
 In both, a decision 0 withdraws a running lane change only with ``withdraw_on_decision`` (the
 paper's reading, off by default): otherwise only the safety rules below abort.
@@ -40,7 +50,11 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
   acceleration: the IDM law towards the front vehicle of each lane the ego occupies (both O and T
   while a manoeuvre runs), claimers included, and the RSS proper response ``-b_min`` while the
   situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
-  both below their safe values) or while neither continuing nor returning is safe.
+  both below their safe values) or while neither continuing nor returning is safe; with
+  ``lateral_acceleration_limit`` set, while a manoeuvre runs, also the bound that keeps the speed
+  at most the one at which the rest of the path reaches that lateral acceleration
+  (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`: the path ``y(x)`` is tracked whatever
+  the speed, so a lane change started slowly and driven faster would corner harder than planned).
 """
 
 from __future__ import annotations
@@ -53,6 +67,7 @@ from typing import Any
 
 from highway_env.road.road import LaneIndex, Road
 
+from highway_lc_hrl.control.quintic import path_speed_limit
 from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
@@ -73,6 +88,11 @@ PHASES: tuple[str, ...] = tuple(p.value for p in Phase)
 
 #: Decision spaces: their number of decisions (see the module docstring).
 DECISION_SPACES: dict[str, int] = {"paper": 2, "gaps": 1 + len(CANDIDATES)}
+#: When a decision naming a gap resolves it again (config ``gap_selection``; see the module docstring).
+GAP_SELECTIONS: tuple[str, ...] = ("held", "every_decision")
+#: Jerk [m/s^3] at which the lateral envelope lets the ego ease off before its speed bound (ISO
+#: 15622's ACC bound, as ``jerk_limit``'s default).
+ENVELOPE_JERK = 2.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +133,10 @@ class ExecutorSettings:
     :param decision_space: ``paper`` or ``gaps`` (:data:`DECISION_SPACES`).
     :param withdraw_on_decision: a decision 0 withdraws a lane change that runs (before the lane
         line), as the paper's decision layer could; else only the safety rules abort.
+    :param gap_selection: when a decision naming a gap resolves it again (:data:`GAP_SELECTIONS`).
+    :param lateral_acceleration_limit: the lateral acceleration [m/s^2] the guard keeps a running
+        manoeuvre within by bounding the speed (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`),
+        or ``None`` for no such bound.
     """
 
     minimum_distance: float = 5.0
@@ -127,12 +151,19 @@ class ExecutorSettings:
     far_lane_caution: bool = True
     decision_space: str = "gaps"
     withdraw_on_decision: bool = False
+    gap_selection: str = "every_decision"
+    lateral_acceleration_limit: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
             raise ValueError(
                 f"decision_space must be one of {tuple(DECISION_SPACES)}, got {self.decision_space!r}"
             )
+        if self.gap_selection not in GAP_SELECTIONS:
+            raise ValueError(f"gap_selection must be one of {GAP_SELECTIONS}, got {self.gap_selection!r}")
+        limit = self.lateral_acceleration_limit
+        if limit is not None and not (isinstance(limit, int | float) and math.isfinite(limit) and limit > 0):
+            raise ValueError(f"lateral_acceleration_limit must be > 0 m/s^2 or None, got {limit!r}")
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:
@@ -153,6 +184,12 @@ class ExecutorSettings:
             far_lane_caution=bool(config["far_lane_caution"]),
             decision_space=str(config["decision_space"]),
             withdraw_on_decision=bool(config["withdraw_on_decision"]),
+            gap_selection=str(config["gap_selection"]),
+            lateral_acceleration_limit=(
+                None
+                if config["lateral_acceleration_limit"] is None
+                else float(config["lateral_acceleration_limit"])
+            ),
         )
 
 
@@ -476,8 +513,9 @@ class LaneChangeExecutor:
         ``following`` and, with ``withdraw_on_decision``, ``executing`` to ``aborting`` while the
         ego's centre is still in its lane of origin (once across the lane line the manoeuvre is
         committed). An abort that settles returns to ``adjusting`` if the decision is not 0 then,
-        else to ``following``. In ``gaps`` a decision naming a gap chooses it again when ``new`` (a
-        decision time) or when it differs from the last one; in between the chosen gap is held.
+        else to ``following``. In ``gaps`` a decision naming a gap chooses it again when it differs
+        from the last one or while no gap is held (``gap_selection`` ``held``), or also when ``new``
+        (a decision time; ``every_decision``); in between the chosen gap is held.
 
         :param decision: an integer in ``[0, decision_count)``.
         :param new: whether this is a new decision (the decision layer was asked at this step).
@@ -491,9 +529,14 @@ class LaneChangeExecutor:
             )
         changed = decision != self.decision
         self.decision = decision
-        if decision != 0 and self.settings.decision_space == "gaps" and (new or changed):
-            if not self.select_gap(CANDIDATES[decision - 1]):
-                decision = 0  # no such gap: keep the lane for this decision
+        if decision != 0 and self.settings.decision_space == "gaps":
+            if self.settings.gap_selection == "held":
+                if changed or self._gap_bounds is None:
+                    self.select_gap(CANDIDATES[decision - 1])
+                if self._gap_bounds is None:
+                    decision = 0  # no such gap: keep the lane while it is named and does not exist
+            elif (new or changed) and not self.select_gap(CANDIDATES[decision - 1]):
+                decision = 0  # every_decision: keeps the lane on this control step only
         elif decision == 0:
             self.gap_choice, self._gap_bounds = None, None
         if decision != 0 and self.phase == Phase.FOLLOWING:
@@ -520,8 +563,9 @@ class LaneChangeExecutor:
         while :attr:`proper_response` is set, and the emergency brake ``-emergency_deceleration``
         (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
         vehicle ahead that keeps its present deceleration
-        (:func:`~highway_lc_hrl.safety.rss.required_deceleration`). Otherwise never below the
-        action box's lower bound; the box's upper bound when nothing constrains it.
+        (:func:`~highway_lc_hrl.safety.rss.required_deceleration`); with
+        ``lateral_acceleration_limit``, at most :meth:`lateral_envelope_bound`. Otherwise never below
+        the action box's lower bound; the box's upper bound when nothing constrains it.
         """
         low, high = self.settings.acceleration_range
         guard = self.settings.guard
@@ -556,11 +600,39 @@ class LaneChangeExecutor:
                     emergency = True
         if p is not None and self.proper_response:
             bound = min(bound, rss.proper_response_acceleration(p, low))
+        if guard is not None and self.settings.lateral_acceleration_limit is not None:
+            bound = min(bound, self.lateral_envelope_bound())
         if emergency:
             assert guard is not None
             bound = min(bound, -guard.emergency_deceleration)
             self.emergency_brakes += 1
         return bound
+
+    def lateral_envelope_bound(self) -> float:
+        """Upper bound [m/s^2] on the acceleration that keeps the running manoeuvre's lateral
+        acceleration within ``lateral_acceleration_limit``.
+
+        The reference's ``x`` is planned at the constant speed ``v_p`` it starts with, so the rest
+        of the path has ``a_p``, its remaining peak ``|d2y/dt2|``, as lateral acceleration at
+        ``v_p``; the speed may rise to ``v_max = path_speed_limit(v_p, a_p, limit)``. The bound is
+        the acceleration from which the ego can still ease off to 0 at the jerk
+        :data:`ENVELOPE_JERK` ``J`` before reaching ``v_max``: ``sqrt(2 J (v_max - v))`` (negative,
+        mirrored, above ``v_max``), never below the action box's lower bound. The box's upper bound
+        when no manoeuvre runs or no limit is set.
+        """
+        low, high = self.settings.acceleration_range
+        limit = self.settings.lateral_acceleration_limit
+        reference = getattr(self.ego, "reference", None)
+        if limit is None or reference is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
+            return high
+        planned_speed = max(float(reference.velocity(reference.t_i)[0]), 0.0)
+        remaining_peak = float(reference.peak_abs("y", 2, t_from=float(self.ego.time)))
+        v_max = path_speed_limit(planned_speed, remaining_peak, limit)
+        if math.isinf(v_max):
+            return high
+        margin = v_max - self.ego_state.v_lon
+        bound = math.copysign(math.sqrt(2.0 * ENVELOPE_JERK * abs(margin)), margin)
+        return min(high, max(low, bound))
 
     def command(self, acceleration: float) -> float:
         """The acceleration to apply for a commanded one [m/s^2]: at most :meth:`guard_bound`.
