@@ -485,3 +485,27 @@ def test_shipped_bundles_load_without_a_version_warning(name: str, decision_spac
     # the bundles of the previous release load in the paper's decision space (LEGACY_DEFAULTS)
     assert agent.env_config["decision_space"] == decision_space
     assert agent.decision_model.action_space.n == (4 if decision_space == "gaps" else 2)
+
+
+def test_module_fast_path_gives_exactly_the_models_predictions(models: tuple) -> None:
+    """QuadraticQ modules skip SB3's per-call set-up and run only the B head: same numbers, bit for bit."""
+    _, cf, ga = models
+    rng = np.random.default_rng(0)
+    for model in (cf, ga):
+        module = LongitudinalModule(model)
+        low, high = model.observation_space.low, model.observation_space.high
+        for obs in rng.uniform(np.maximum(low, -3.0), np.minimum(high, 3.0), (200, low.shape[0])).astype(
+            np.float32
+        ):
+            expected, _ = model.predict(obs, deterministic=True)
+            assert module(obs) == float(expected[0])
+        model.policy.set_training_mode(True)  # a module that was trained on after it was wrapped
+        obs = np.zeros(low.shape[0], dtype=np.float32)
+        assert module(obs) == float(model.predict(obs, deterministic=True)[0][0])
+        assert not model.policy.training
+        with pytest.raises(ValueError, match="finite observation"):
+            module(np.full(low.shape[0], np.nan, dtype=np.float32))
+    # the greedy action is the B head of eq. (7)'s coefficients
+    obs_t = th.as_tensor(rng.uniform(-1, 1, (5, 7)).astype(np.float32))
+    with th.no_grad():
+        assert th.equal(cf.policy.q_net(obs_t), cf.policy.q_net.coefficients(obs_t)[1])

@@ -112,10 +112,33 @@ class LongitudinalModule:
         shape = model.observation_space.shape
         #: How many leading features of an observation the model reads (eq. (1)'s).
         self.features = int(shape[0]) if shape else 0
+        self._greedy: QuadraticQPolicy | None = None
+        policy = getattr(model, "policy", None)
+        if isinstance(model, QuadraticQ) and isinstance(policy, QuadraticQPolicy):
+            # The frozen module is asked once per control step: skip SB3's per-call set-up
+            # (training-mode switch, observation checks and reshapes) and run only the B head.
+            policy.set_training_mode(False)
+            self._greedy = policy
 
     def __call__(self, observation: np.ndarray) -> float:
+        """The module's deterministic acceleration [m/s^2] for one observation.
+
+        For a QuadraticQ module the same numbers as ``model.predict(obs, deterministic=True)`` (the
+        B head and the same unscaling), computed without SB3's per-call overhead.
+
+        :raises ValueError: for a NaN or infinite observation (as ``QuadraticQ.predict``).
+        """
         obs = np.asarray(observation, dtype=np.float32)[..., : self.features]
-        action, _ = self.model.predict(obs, deterministic=True)
+        if self._greedy is None or obs.ndim != 1:
+            action, _ = self.model.predict(obs, deterministic=True)
+            return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        if not np.isfinite(obs).all():
+            raise ValueError(f"QuadraticQ.predict needs a finite observation, got {observation!r}")
+        if self._greedy.training:
+            self._greedy.set_training_mode(False)
+        with th.no_grad():
+            scaled = self._greedy.q_net(th.as_tensor(obs.reshape(1, -1)))
+        action = self._greedy.unscale_action(scaled.numpy().reshape(1, -1))
         return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
 
 

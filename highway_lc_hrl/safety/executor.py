@@ -251,6 +251,7 @@ class LaneChangeExecutor:
         """
         self.time = float(time)
         self.tracked = self.corridor.snapshot(exclude=self.ego)
+        self._candidates: dict[str, Gap | None] | None = None  # computed on demand, per refresh
         ego = self.corridor.track(self.ego)
         lanes = set(ego.lanes)
         if self.phase in (Phase.EXECUTING, Phase.ABORTING):
@@ -289,10 +290,18 @@ class LaneChangeExecutor:
         return 1 if self.settings.decision_space == "paper" else 1 + CANDIDATES.index("beside")
 
     def candidates(self) -> dict[str, Gap | None]:
-        """The candidate gaps of the target lane now (:func:`~highway_lc_hrl.safety.gaps.candidate_gaps`)."""
-        return candidate_gaps(
-            self.tracked, self.target_number, self.ego_state.s, self.settings.perception_distance
-        )
+        """The candidate gaps of the target lane now (:func:`~highway_lc_hrl.safety.gaps.candidate_gaps`),
+        computed once per :meth:`refresh` (a copy of the dict: the gaps themselves are frozen)."""
+        if self._candidates is None:
+            self._candidates = candidate_gaps(
+                self.tracked, self.target_number, self.ego_state.s, self.settings.perception_distance
+            )
+        return dict(self._candidates)
+
+    def beside_gap(self) -> Gap:
+        """The gap of the target lane that contains the ego now (it always exists: an empty lane is
+        one open gap)."""
+        return self.candidates()["beside"] or Gap(self.target_number, None, None)
 
     def select_gap(self, candidate: str) -> bool:
         """Choose a candidate gap of the target lane now and hold it by its vehicles (``gaps``).
@@ -324,14 +333,14 @@ class LaneChangeExecutor:
             return find_gap(
                 self.tracked, self.target_number, rear, front, s, self.settings.perception_distance
             )
-        return self.candidates()["beside"] or Gap(self.target_number, None, None)
+        return self.beside_gap()
 
     def observed_gap(self) -> Gap:
         """The target gap of eq. (1)'s ``dx_target``, ``dx_follow``, ``dv_target``: the chosen gap
         while adjusting, else the gap beside the ego (the vehicles the safety rules watch)."""
         if self.phase == Phase.ADJUSTING:
             return self.chosen_gap()
-        return self.candidates()["beside"] or Gap(self.target_number, None, None)
+        return self.beside_gap()
 
     def in_chosen_gap(self) -> bool:
         """Whether the ego is inside the chosen gap (always, in ``paper``)."""

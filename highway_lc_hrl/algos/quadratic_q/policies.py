@@ -226,10 +226,13 @@ class QuadraticQNetwork(BasePolicy):
     def forward(self, obs: PyTorchObs) -> th.Tensor:
         """Greedy action ``B(s)`` (closed-form argmax of eq. 7), rescaled to [-1, 1].
 
+        Only the B head runs: the argmax needs neither ``A`` nor ``C`` (the same numbers as
+        ``coefficients(obs)[1]``, a third of the work).
+
         :param obs: a batch of observations (tensor)
         :return: shape ``(batch, action_dim)``
         """
-        return self.coefficients(obs)[1]
+        return th.tanh(self.b_net(self.extract_features(obs, self.features_extractor)))
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
         return self(observation)
