@@ -29,7 +29,11 @@ SUMMARY = (
     ("lane_change_duration", "lane-change manoeuvre duration [s]"),
     ("peak_lateral_acceleration", "peak lateral acceleration [m/s^2]"),
     ("peak_lateral_jerk", "peak lateral jerk, 0.5 s average [m/s^3]"),
+    ("lateral_acceleration_above_iso_rate", "episodes with lateral acceleration above 3 m/s^2"),
     ("peak_longitudinal_deceleration", "peak deceleration [m/s^2]"),
+    ("peak_longitudinal_jerk", "peak longitudinal jerk, 0.5 s average [m/s^3]"),
+    ("peak_deceleration_2s", "peak deceleration, 2 s average [m/s^2]"),
+    ("hard_braking_undemanded_rate", "episodes with undemanded hard braking (2 s above 3.5 m/s^2)"),
     ("mean_speed", "mean speed [m/s]"),
 )
 

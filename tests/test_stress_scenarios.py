@@ -71,21 +71,23 @@ def test_leader_hard_brake_decelerates_at_six() -> None:
     assert env.events.state["leader_brake"]["state"] == "done"
 
 
+#: A free, wide gap beside the ego, everyone at 25 m/s: the lane change starts at once.
+FREE_WIDE_GAP = {
+    "vehicles_count": 3,
+    "initial_condition": {
+        "gap_length": 120.0,
+        "gap_offset": 0.0,
+        "ego_speed": 25.0,
+        "target_leader_speed": 25.0,
+        "target_follower_speed": 25.0,
+        "leader_distance": 150.0,
+        "leader_speed": 25.0,
+    },
+}
+
+
 def test_gap_closing_follower_accelerates_during_execution() -> None:
-    config = {
-        "gap_closing": {"acceleration": 2.5},
-        "vehicles_count": 3,
-        "initial_condition": {
-            "gap_length": 120.0,
-            "gap_offset": 0.0,
-            "ego_speed": 25.0,
-            "target_leader_speed": 25.0,
-            "target_follower_speed": 25.0,
-            "leader_distance": 150.0,
-            "leader_speed": 25.0,
-        },
-        "abort_unsafe_lane_change": False,
-    }
+    config = {**FREE_WIDE_GAP, "gap_closing": {"acceleration": 2.5}, "abort_unsafe_lane_change": False}
     env = LaneChangeEnv(config=config)
     env.reset(seed=0)
     follower = env.target_follower
@@ -131,21 +133,6 @@ def test_sensor_noise_is_seeded_and_only_in_the_observation() -> None:
     p = env.config["observation"]["perception_distance"]
     assert obs[0] * p != pytest.approx(clean_a, abs=1e-3)  # noisy
     assert env.measurements.dx_leader == pytest.approx(clean_a)  # the truth is untouched
-
-
-#: A free, wide gap beside the ego, everyone at 25 m/s: the lane change starts at once.
-FREE_WIDE_GAP = {
-    "vehicles_count": 3,
-    "initial_condition": {
-        "gap_length": 120.0,
-        "gap_offset": 0.0,
-        "ego_speed": 25.0,
-        "target_leader_speed": 25.0,
-        "target_follower_speed": 25.0,
-        "leader_distance": 150.0,
-        "leader_speed": 25.0,
-    },
-}
 
 
 def _executing(**config: object) -> LaneChangeEnv:
