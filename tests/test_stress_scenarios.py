@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -72,7 +74,7 @@ def test_leader_hard_brake_decelerates_at_six() -> None:
 
 
 #: A free, wide gap beside the ego, everyone at 25 m/s: the lane change starts at once.
-FREE_WIDE_GAP = {
+FREE_WIDE_GAP: dict[str, Any] = {
     "vehicles_count": 3,
     "initial_condition": {
         "gap_length": 120.0,
@@ -195,18 +197,11 @@ def test_no_lane_change_planned_at_standstill() -> None:
     assert not info["lane_change_started"]
 
 
+#: The free, wide gap with the leader 80 m ahead, the ego adjusting to the gap beside.
 SAFE_GAP = {
+    **FREE_WIDE_GAP,
     "initial_gap": "beside",
-    "vehicles_count": 3,
-    "initial_condition": {
-        "gap_length": 120.0,
-        "gap_offset": 0.0,
-        "ego_speed": 25.0,
-        "target_leader_speed": 25.0,
-        "target_follower_speed": 25.0,
-        "leader_distance": 80.0,
-        "leader_speed": 25.0,
-    },
+    "initial_condition": {**FREE_WIDE_GAP["initial_condition"], "leader_distance": 80.0},
 }
 
 
