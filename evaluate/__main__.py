@@ -28,7 +28,7 @@ from typing import NoReturn
 
 from evaluate.agents import AGENTS, ModelNotFoundError, build_agent
 from evaluate.core import EVAL_SEED, evaluate, stderr_progress
-from evaluate.report import LEGEND, scenario_table
+from evaluate.report_tables import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 from highway_lc_hrl.hierarchy.agent import BundleError
 from highway_lc_hrl.metrics import format_markdown_table

@@ -408,10 +408,10 @@ def test_lane_change_trace_of_the_idm_mobil_ego() -> None:
 
 
 def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None:
-    from evaluate import report
+    from evaluate import report, report_document
 
     readme = tmp_path / "README.md"
-    readme.write_text(f"intro\n{report.README_START}\nold\n{report.README_END}\nrest\n")
+    readme.write_text(f"intro\n{report_document.README_START}\nold\n{report_document.README_END}\nrest\n")
     args = ["--agents", "gap-acceptance", "idm-mobil", "--scenarios", "nominal", "gap-closing"]
     args += ["--episodes", "2", "--hrl-nominal-episodes", "3", "--workers", "1", "--skip-figures"]
     args += ["--cache", str(tmp_path / "cache"), "--doc", str(tmp_path / "results.md")]
@@ -449,18 +449,18 @@ def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None
 
 
 def test_report_formatting_helpers() -> None:
-    from evaluate import report
+    from evaluate import report_document, report_tables
 
     rate = {"estimate": 0.25, "ci_low": 0.1, "ci_high": 0.5}
-    assert report._cell_text(rate, "rate") == "25.0 [10.0, 50.0]"
-    assert report._cell_text({"estimate": None}, "rate") == "n/a"
+    assert report_tables.cell_text(rate, "rate") == "25.0 [10.0, 50.0]"
+    assert report_tables.cell_text({"estimate": None}, "rate") == "n/a"
     mean = {"estimate": 4.6, "ci_low": 4.5, "ci_high": 4.7, "max": 5.0, "median": 4.6}
-    assert report._cell_text(mean, "mean") == "4.6 [4.5, 4.7]"
-    assert report._cell_text(mean, "mean_max") == "4.6 (5)"
-    assert report.config_differences(
+    assert report_tables.cell_text(mean, "mean") == "4.6 [4.5, 4.7]"
+    assert report_tables.cell_text(mean, "mean_max") == "4.6 (5)"
+    assert report_document.config_differences(
         {"a": 1, "b": 2, "observation": {"x": 1, "y": 3}}, {"a": 1, "b": 3, "observation": {"x": 1, "y": 2}}
     ) == {"b": 2, "observation.y": 3}
-    assert math.isclose(float(report._num(1 / 3)), 0.333)
+    assert math.isclose(float(report_tables.num_text(1 / 3)), 0.333)
 
 
 def test_hrl_now_ablation_always_decides_now(models: dict[str, Path]) -> None:

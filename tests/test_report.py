@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # the evaluate/ scripts live at the repository root
     sys.path.insert(0, str(REPO))
 
-from evaluate import report  # noqa: E402
+from evaluate import report, report_seeds  # noqa: E402
 
 
 def _bundle(directory: Path, seed: int, metadata_seed: int | None = None) -> Path:
@@ -54,18 +54,18 @@ def seeds(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_median_seed_by_nominal_success() -> None:
-    assert report.median_seed({0: 0.90, 1: 0.97, 2: 0.95}) == 2
-    assert report.median_seed({4: 0.5}) == 4
+    assert report_seeds.median_seed({0: 0.90, 1: 0.97, 2: 0.95}) == 2
+    assert report_seeds.median_seed({4: 0.5}) == 4
     # Even count: the lower of the two middle seeds.
-    assert report.median_seed({0: 0.90, 1: 0.97, 2: 0.95, 3: 0.99}) == 2
+    assert report_seeds.median_seed({0: 0.90, 1: 0.97, 2: 0.95, 3: 0.99}) == 2
     # Ties by seed number; keys may be seed directories.
     dirs = {Path("models/seeds/hrl/seed-3"): 0.9, Path("models/seeds/hrl/seed-10"): 0.9}
-    assert report.median_seed(dirs) == Path("models/seeds/hrl/seed-3")
-    assert report.median_seed({"seed-2": 0.8, "seed-1": 0.8, "seed-0": 0.8}) == "seed-1"
+    assert report_seeds.median_seed(dirs) == Path("models/seeds/hrl/seed-3")
+    assert report_seeds.median_seed({"seed-2": 0.8, "seed-1": 0.8, "seed-0": 0.8}) == "seed-1"
     with pytest.raises(ValueError, match="at least one"):
-        report.median_seed({})
+        report_seeds.median_seed({})
     with pytest.raises(ValueError, match="finite"):
-        report.median_seed({0: float("nan")})
+        report_seeds.median_seed({0: float("nan")})
 
 
 def test_seed_bundle_discovery_and_option(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -74,22 +74,22 @@ def test_seed_bundle_discovery_and_option(tmp_path: Path, monkeypatch: pytest.Mo
         (root / name).mkdir(parents=True)
         (root / name / "manifest.json").write_text("{}")
     (root / "seed-5").mkdir()  # no manifest: not a bundle
-    assert report.seed_number("seed-12") == 12 and report.seed_number(root / "seed-3") == 3
-    assert report.seed_number("seed-x") is None and report.seed_number(7) == 7
-    assert list(report.seed_bundles(root)) == [0, 2, 10]
-    assert report.seed_bundles(tmp_path / "absent") == {}
+    assert report_seeds.seed_number("seed-12") == 12 and report_seeds.seed_number(root / "seed-3") == 3
+    assert report_seeds.seed_number("seed-x") is None and report_seeds.seed_number(7) == 7
+    assert list(report_seeds.seed_bundles(root)) == [0, 2, 10]
+    assert report_seeds.seed_bundles(tmp_path / "absent") == {}
     # Defaults: the directories that exist (relative to the working directory).
     monkeypatch.chdir(tmp_path)
-    assert report.parse_seed_bundles(None) == ({"hrl": Path("models/seeds/hrl")}, False)
-    assert report.parse_seed_bundles([]) == ({}, True)
-    assert report.parse_seed_bundles(["td3=a/b"]) == ({"td3": Path("a/b")}, True)
+    assert report_seeds.parse_seed_bundles(None) == ({"hrl": Path("models/seeds/hrl")}, False)
+    assert report_seeds.parse_seed_bundles([]) == ({}, True)
+    assert report_seeds.parse_seed_bundles(["td3=a/b"]) == ({"td3": Path("a/b")}, True)
     for bad, message in (
         (["hrl"], "AGENT=DIR"),
         (["idm-mobil=x"], "loads no bundle"),
         (["hrl=x", "hrl=y"], "twice"),
     ):
         with pytest.raises(ValueError, match=message):
-            report.parse_seed_bundles(bad)
+            report_seeds.parse_seed_bundles(bad)
     with pytest.raises(ValueError, match="no seed-<N>/ bundles"):
         report._seed_bundle_sets([f"td3={tmp_path}"])
     directories, found = report._seed_bundle_sets(None)
@@ -97,15 +97,15 @@ def test_seed_bundle_discovery_and_option(tmp_path: Path, monkeypatch: pytest.Mo
 
 
 def test_shipped_seed_by_model_files_then_metadata(seeds: Path, tmp_path: Path) -> None:
-    bundles = report.seed_bundles(seeds)
+    bundles = report_seeds.seed_bundles(seeds)
     copy = shutil.copytree(seeds / "seed-1", tmp_path / "shipped")
-    assert report.shipped_seed(copy, bundles) == (1, "same model files: SHA-256 of every part")
+    assert report_seeds.shipped_seed(copy, bundles) == (1, "same model files: SHA-256 of every part")
     retrained = _bundle(tmp_path / "retrained", 7, metadata_seed=0)  # other weights, "seed": 0
-    number, how = report.shipped_seed(retrained, bundles)
+    number, how = report_seeds.shipped_seed(retrained, bundles)
     assert number == 0 and "metadata" in how
     stranger = _bundle(tmp_path / "stranger", 7)
-    assert report.shipped_seed(stranger, bundles)[0] is None
-    number, how = report.shipped_seed(tmp_path / "absent", bundles)
+    assert report_seeds.shipped_seed(stranger, bundles)[0] is None
+    number, how = report_seeds.shipped_seed(tmp_path / "absent", bundles)
     assert number is None and "cannot be read" in how
 
 
@@ -128,11 +128,15 @@ def test_seed_spread_section() -> None:
         (2, "dense"): _cell(0.60, 0.05),
     }
     bundles = {n: Path(f"models/seeds/hrl/seed-{n}") for n in (0, 1, 2)}
-    shipped = report.SeedSet("models/seeds/hrl", bundles, "pretrained/hrl-v0", 1, "same model files", cells)
-    lines = report.seed_spread_lines({"hrl": shipped}, ["nominal", "dense"], 200, 1_000_000, "runs/report")
+    shipped = report_seeds.SeedSet(
+        "models/seeds/hrl", bundles, "pretrained/hrl-v0", 1, "same model files", cells
+    )
+    lines = report_seeds.seed_spread_lines(
+        {"hrl": shipped}, ["nominal", "dense"], 200, 1_000_000, "runs/report"
+    )
     text = "\n".join(lines)
     assert lines[0] == "## Spread over training seeds"
-    assert report.MEDIAN_SEED_RULE in text and "200 episodes" in text and "1000000 + i" in text
+    assert report_seeds.MEDIAN_SEED_RULE in text and "200 episodes" in text and "1000000 + i" in text
     assert "### `hrl`: 3 training seeds (`models/seeds/hrl`)" in text
     assert (
         "`seed-1` (same model files)" in text and "Median seed by nominal success: `seed-1` (96.0 %)" in text
@@ -143,16 +147,20 @@ def test_seed_spread_section() -> None:
     assert "| | `seed-1` (shipped) | 96.0 [91.0, 100.0] | 0.0 [0.0, 5.0] |" in text
     assert sum(line.startswith("| | `seed-") for line in lines) == 6  # one row per seed and scenario
     other = shipped._replace(shipped_seed=2)
-    text = "\n".join(report.seed_spread_lines({"hrl": other}, ["nominal"], 200, 1_000_000, "runs/report"))
+    text = "\n".join(
+        report_seeds.seed_spread_lines({"hrl": other}, ["nominal"], 200, 1_000_000, "runs/report")
+    )
     assert "**the rule does not hold**" in text
     tied = shipped._replace(shipped_seed=2, cells={**cells, (2, "nominal"): _cell(0.96, 0.0)})
-    text = "\n".join(report.seed_spread_lines({"hrl": tied}, ["nominal"], 200, 1_000_000, "runs/report"))
+    text = "\n".join(
+        report_seeds.seed_spread_lines({"hrl": tied}, ["nominal"], 200, 1_000_000, "runs/report")
+    )
     assert "`seed-1` (96.0 %); the rule holds (the shipped seed ties with it)." in text
     dense = {key: cell for key, cell in cells.items() if key[1] == "dense"}
     none = shipped._replace(shipped_seed=None, shipped_how="none of the seed bundles", cells=dense)
-    text = "\n".join(report.seed_spread_lines({"hrl": none}, ["dense"], 200, 1_000_000, "runs/report"))
+    text = "\n".join(report_seeds.seed_spread_lines({"hrl": none}, ["dense"], 200, 1_000_000, "runs/report"))
     assert "Shipped bundle `pretrained/hrl-v0`: none of the seed bundles." in text and "n/a" in text
-    assert report.seed_spread_lines({}, ["nominal"], 200, 1_000_000, "runs/report") == []
+    assert report_seeds.seed_spread_lines({}, ["nominal"], 200, 1_000_000, "runs/report") == []
 
 
 # ============================================================================ end to end
@@ -188,7 +196,7 @@ def test_report_with_seed_bundles_writes_the_section_and_reuses_its_cache(
 
 
 def test_decision_targets_by_hand() -> None:
-    from evaluate.report import decision_targets
+    from evaluate.report_targets import decision_targets
 
     def cell(**metrics: dict) -> dict:
         return {"summary": {"metrics": metrics}}
