@@ -236,3 +236,14 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert finished_stage(out / "car_following", "car_following", changed, "QuadraticQ") is None
     (out / "gap_adjustment" / "model.zip").unlink()
     assert finished_stage(out / "gap_adjustment", "gap_adjustment", args, "QuadraticQ") is None
+    # a retrained module: the decision layer over it is trained again too
+    rerun = subprocess.run(
+        [*command, "--verbose", "0", "--resume"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert "car_following: reusing" in rerun.stdout
+    assert "gap_adjustment: reusing" not in rerun.stdout and "decision: reusing" not in rerun.stdout

@@ -7,8 +7,9 @@ lane-changing situations, and then train the decision-making layer while holding
 the controller layer fixed." Writes ``<out>/car_following``, ``<out>/gap_adjustment``,
 ``<out>/decision`` (each with its logs) and the agent bundle ``<out>/bundle`` (with a copy of the
 logs under ``logs/<stage>/``); ``--resume`` reuses a stage already finished in ``<out>`` (its
-``model.zip`` and a ``run.json`` with the same seed, preset, algorithm, budget and env config), so an
-interrupted pipeline continues where it stopped; ``--install`` copies
+``model.zip`` and a ``run.json`` with the same seed, preset, algorithm, budget and env config; the
+decision layer only if both modules were reused too), so an interrupted pipeline continues where it
+stopped; ``--install`` copies
 the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is how the shipped
 pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget to that many
 steps each (for quick runs).
@@ -120,8 +121,8 @@ def main() -> None:
     for stage in MODULE_STAGES:
         steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
 
-    # 3. The decision layer over the frozen modules.
-    done = finished_stage(out / "decision", "decision", args, "DQN") if ns.resume else None
+    # 3. The decision layer over the frozen modules (reused only over the same, reused, modules).
+    done = finished_stage(out / "decision", "decision", args, "DQN") if ns.resume and not jobs else None
     if done is not None:
         decision_path, seconds["decision"] = done
         print(f"decision: reusing {decision_path} (--resume)")

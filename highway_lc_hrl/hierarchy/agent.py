@@ -115,12 +115,11 @@ class LongitudinalModule:
         #: How many leading features of an observation the model reads (eq. (1)'s).
         self.features = int(shape[0]) if shape else 0
         self._greedy: QuadraticQPolicy | None = None
-        policy = getattr(model, "policy", None)
-        if isinstance(model, QuadraticQ) and isinstance(policy, QuadraticQPolicy):
+        if isinstance(model, QuadraticQ) and isinstance(model.policy, QuadraticQPolicy):
             # The frozen module is asked once per control step: skip SB3's per-call set-up
             # (training-mode switch, observation checks and reshapes) and run only the B head.
-            policy.set_training_mode(False)
-            self._greedy = policy
+            model.policy.set_training_mode(False)
+            self._greedy = model.policy
 
     def __call__(self, observation: np.ndarray) -> float:
         """The module's deterministic acceleration [m/s^2] for one observation.
