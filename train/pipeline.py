@@ -9,7 +9,9 @@ the controller layer fixed." Writes ``<out>/car_following``, ``<out>/gap_adjustm
 logs under ``logs/<stage>/``); ``--resume`` reuses a stage already finished in ``<out>`` (its
 ``model.zip`` and a ``run.json`` with the same seed, preset, algorithm, budget and env config; the
 decision layer only if both modules were reused too), so an interrupted pipeline continues where it
-stopped; ``--install`` copies
+stopped; ``--modules-from BUNDLE`` takes the two modules of an existing bundle (trained with the
+same seed and module algorithm) and trains only the decision layer over them, for a decision-layer
+setting that the modules' tasks do not read; ``--install`` copies
 the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is how the shipped
 pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget to that many
 steps each (for quick runs).
@@ -21,30 +23,36 @@ import json
 import multiprocessing
 import shlex
 import shutil
+from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from stable_baselines3 import DQN
 
-from highway_lc_hrl.files import pretrained_path
+from highway_lc_hrl.files import pretrained_path, sha256
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from highway_lc_hrl.hierarchy.agent import ALGORITHMS
+from highway_lc_hrl.hierarchy.agent import ALGORITHMS, BundleError
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
 
 
-def finished_stage(out: Path, stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float] | None:
+def finished_stage(
+    out: Path, stage: str, args: TrainArgs, algorithm: str, modules: Mapping[str, str] | None = None
+) -> tuple[Path, float] | None:
     """The model and training time of ``stage`` if ``out`` holds a finished run of it with these settings.
 
     A stage counts as finished when ``out/model.zip`` and ``out/run.json`` exist and the run's seed,
-    preset, ``--total-timesteps``, ``--n-envs``, algorithm and env config are this run's.
+    preset, ``--total-timesteps``, ``--n-envs``, algorithm and env config are this run's (and, for
+    the decision layer, the frozen modules it was trained over).
 
     :param out: the stage's directory (``<pipeline out>/<stage>``).
     :param stage: ``car_following``, ``gap_adjustment`` or ``decision``.
     :param args: this run's arguments.
     :param algorithm: the stage's learner (``QuadraticQ``, ``TD3``, ``DQN``).
+    :param modules: the decision layer's module files by stage, as recorded in its ``run.json``.
     :returns: (model path, seconds it took) or None when the stage must be trained.
     """
     model, record = out / "model.zip", out / "run.json"
@@ -60,8 +68,49 @@ def finished_stage(out: Path, stage: str, args: TrainArgs, algorithm: str) -> tu
         and recorded.get("total_timesteps") == args.total_timesteps
         and recorded.get("n_envs") == args.n_envs
         and run.get("env_config") == settings_for(args, stage, algorithm).env_config
+        and (modules is None or run.get("modules") == dict(modules))
     )
     return (model, round(float(run.get("seconds", 0.0)), 1)) if same else None
+
+
+def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[str, Path], dict[str, Any]]:
+    """The two modules of an existing bundle, for a pipeline that trains only the decision layer.
+
+    :param bundle: the bundle directory (``manifest.json`` and its parts).
+    :param args: this run's arguments; the bundle's modules must have been trained with its seed.
+    :param algorithm: this run's ``--module-algorithm``; the bundle's must be the same.
+    :returns: (module file by stage, the bundle's provenance: path, command, parts' SHA-256, the
+        modules' training steps and seconds).
+    :raises BundleError: when the bundle is missing or broken.
+    :raises ValueError: when its seed or module algorithm is not this run's.
+    """
+    manifest = HierarchicalAgent.read_manifest(bundle)
+    metadata = manifest.get("metadata", {})
+    if metadata.get("module_algorithm") != algorithm:
+        raise ValueError(
+            f"--modules-from {str(bundle)!r}: its modules are {metadata.get('module_algorithm')!r}, "
+            f"not --module-algorithm {algorithm!r}"
+        )
+    if metadata.get("seed") != args.seed:
+        raise ValueError(
+            f"--modules-from {str(bundle)!r}: its modules were trained with seed {metadata.get('seed')!r}, "
+            f"not --seed {args.seed}"
+        )
+    parts = manifest["parts"]
+    paths = {stage: bundle / parts[stage]["file"] for stage in MODULE_STAGES}
+    for stage, path in paths.items():
+        if sha256(path) != parts[stage]["sha256"]:
+            raise BundleError(f"--modules-from {str(bundle)!r}: {path.name} does not match its SHA-256")
+    provenance = {
+        "bundle": str(bundle),
+        "command": metadata.get("command"),
+        "sha256": {stage: parts[stage]["sha256"] for stage in MODULE_STAGES},
+        "training_steps": {stage: metadata.get("training_steps", {}).get(stage) for stage in MODULE_STAGES},
+        "training_seconds": {
+            stage: metadata.get("training_seconds", {}).get(stage) for stage in MODULE_STAGES
+        },
+    }
+    return paths, provenance
 
 
 def _timed_module(stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
@@ -93,16 +142,31 @@ def main() -> None:
         action="store_true",
         help="reuse the stages already finished in --out with the same seed, preset and settings",
     )
+    parser.add_argument(
+        "--modules-from",
+        default=None,
+        help="bundle whose two modules (same seed, module algorithm) to reuse: train only the decision layer",
+    )
     ns = parser.parse_args()
     args = args_from(ns, default_out="runs/pipeline")
     out = Path(args.out)
     seconds: dict[str, float] = {}
     steps: dict[str, int] = {}
+    extra: dict[str, Any] = {}
 
-    # 1-2. The adjustment modules, independent of each other: in two processes with --parallel.
+    # 1-2. The adjustment modules, independent of each other: in two processes with --parallel
+    # (or those of --modules-from).
     paths: dict[str, Path] = {}
     jobs = []
-    for stage in MODULE_STAGES:
+    if ns.modules_from is not None:
+        try:
+            paths, extra["modules_from"] = bundle_modules(Path(ns.modules_from), args, ns.module_algorithm)
+        except ValueError as exc:  # BundleError included
+            parser.error(str(exc))
+        for stage in MODULE_STAGES:
+            print(f"{stage}: reusing {paths[stage]} (--modules-from)")
+            seconds[stage] = extra["modules_from"]["training_seconds"][stage]
+    for stage in MODULE_STAGES if ns.modules_from is None else ():
         done = finished_stage(out / stage, stage, args, ns.module_algorithm) if ns.resume else None
         if done is not None:
             paths[stage], seconds[stage] = done
@@ -119,10 +183,19 @@ def main() -> None:
         for job in jobs:
             paths[job[0]], seconds[job[0]] = _timed_module(*job)
     for stage in MODULE_STAGES:
-        steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
+        steps[stage] = (
+            extra["modules_from"]["training_steps"][stage]
+            if ns.modules_from is not None
+            else args.total_timesteps or settings_for(args, stage).total_timesteps
+        )
 
     # 3. The decision layer over the frozen modules (reused only over the same, reused, modules).
-    done = finished_stage(out / "decision", "decision", args, "DQN") if ns.resume and not jobs else None
+    module_files = {stage: str(paths[stage]) for stage in MODULE_STAGES}
+    done = (
+        finished_stage(out / "decision", "decision", args, "DQN", module_files)
+        if ns.resume and not jobs
+        else None
+    )
     if done is not None:
         decision_path, seconds["decision"] = done
         print(f"decision: reusing {decision_path} (--resume)")
@@ -151,19 +224,23 @@ def main() -> None:
             + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
             + (f" --module-algorithm {ns.module_algorithm}" if ns.module_algorithm != "QuadraticQ" else "")
             + (" --parallel" if ns.parallel else "")
-            + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else ""),
+            + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else "")
+            + (f" --modules-from {shlex.quote(str(ns.modules_from))}" if ns.modules_from else ""),
             "module_algorithm": ns.module_algorithm,
             "seed": args.seed,
             "preset": args.preset,
             "training_steps": steps,
             "training_seconds": seconds,
+            **extra,
         },
     )
     bundle = agent.save(out / "bundle")
     # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
     for stage in (*MODULE_STAGES, "decision"):
+        from_bundle = ns.modules_from is not None and stage in MODULE_STAGES
+        logs = Path(ns.modules_from) / "logs" / stage if from_bundle else out / stage / "logs"
         for name in ("episodes.csv", "losses.csv", "progress.csv"):
-            source = out / stage / "logs" / name
+            source = logs / name
             if source.is_file():
                 (bundle / "logs" / stage).mkdir(parents=True, exist_ok=True)
                 shutil.copy2(source, bundle / "logs" / stage / name)
