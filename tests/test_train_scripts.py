@@ -247,3 +247,43 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     )
     assert "car_following: reusing" in rerun.stdout
     assert "gap_adjustment: reusing" not in rerun.stdout and "decision: reusing" not in rerun.stdout
+
+    # --modules-from: the bundle's modules, untouched, under a decision layer trained with another
+    # env config; the provenance is in the metadata; a bundle of another seed is refused
+    held = tmp_path / "held"
+    config = '{"gap_selection": "held"}'
+    subprocess.run(
+        [
+            *command[:-1],
+            str(held),
+            "--verbose",
+            "0",
+            "--modules-from",
+            str(out / "bundle"),
+            "--env-config",
+            config,
+        ],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    source, agent = HierarchicalAgent.load(out / "bundle"), HierarchicalAgent.load(held / "bundle")
+    assert not (held / "car_following").exists() and not (held / "gap_adjustment").exists()
+    for stage in ("car_following", "gap_adjustment"):
+        ours = getattr(agent, f"{stage}_model").policy.state_dict()
+        theirs = getattr(source, f"{stage}_model").policy.state_dict()
+        assert ours.keys() == theirs.keys() and all(th.equal(ours[k], theirs[k]) for k in ours)
+        assert agent.metadata["training_seconds"][stage] == source.metadata["training_seconds"][stage]
+    assert agent.env_config["gap_selection"] == "held" and source.env_config["gap_selection"] != "held"
+    assert agent.metadata["modules_from"]["bundle"] == str(out / "bundle")
+    assert f"--modules-from {out / 'bundle'}" in agent.metadata["command"]
+    assert (held / "bundle" / "logs" / "car_following" / "episodes.csv").is_file()
+    refused = subprocess.run(
+        [*command[:-1], str(tmp_path / "other"), "--seed", "1", "--modules-from", str(out / "bundle")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert refused.returncode == 2 and "trained with seed 0, not --seed 1" in refused.stderr
