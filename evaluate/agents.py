@@ -298,7 +298,7 @@ class _FlatDQNEvalAgent(EvalAgent):
         from stable_baselines3 import DQN
         from stable_baselines3.dqn.policies import DQNPolicy
 
-        from highway_lc_hrl.hierarchy.agent import BundleError
+        from highway_lc_hrl.hierarchy.bundle import BundleError
 
         try:
             self.model = DQN.load(model, device="cpu")

@@ -146,7 +146,7 @@ def evaluate(
     start = time.perf_counter()
     results = run_episodes(agent, scenario, episodes, seed, noise_std, overrides, progress)
     seconds = time.perf_counter() - start
-    from highway_lc_hrl.hierarchy.agent import package_versions
+    from highway_lc_hrl.hierarchy.bundle import package_versions
 
     data: dict[str, Any] = {
         "format_version": FORMAT_VERSION,

@@ -49,7 +49,7 @@ from evaluate.core import ResetPolicyOnReset, record_videos, source_fingerprint
 from highway_lc_hrl.envs.events import STRESS_EVENTS
 from highway_lc_hrl.envs.scenario import feasible_distance
 from highway_lc_hrl.envs.scenarios import SCENARIOS
-from highway_lc_hrl.hierarchy.agent import BundleError
+from highway_lc_hrl.hierarchy.bundle import BundleError
 from highway_lc_hrl.metrics import EpisodeMetrics, run_episode
 
 #: Default seed of evaluation 0 (disjoint from training and from ``python -m evaluate``'s default).

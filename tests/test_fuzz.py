@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
 from highway_lc_hrl.hierarchy import HierarchicalAgent, LaneChangeDecisionEnv
-from highway_lc_hrl.hierarchy.agent import BundleError
+from highway_lc_hrl.hierarchy.bundle import BundleError
 
 FUZZ = settings(
     max_examples=60,

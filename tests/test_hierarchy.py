@@ -23,7 +23,7 @@ from highway_lc_hrl.hierarchy import (
     MacroStepError,
     MacroStepWrapper,
 )
-from highway_lc_hrl.hierarchy.agent import BundleError
+from highway_lc_hrl.hierarchy.bundle import BundleError
 from highway_lc_hrl.hierarchy.smdp_buffer import SMDPReplayBuffer
 
 CONFIG = {"decision_period": 4, "gamma": 0.9, "duration": 6.0}
@@ -452,7 +452,7 @@ def test_bundle_trained_at_another_noise_level_loads(models: tuple, tmp_path: Pa
 def test_bundle_package_versions_are_recorded_and_a_mismatch_warned(models: tuple, tmp_path: Path) -> None:
     import warnings
 
-    from highway_lc_hrl.hierarchy.agent import BundleVersionWarning, package_versions
+    from highway_lc_hrl.hierarchy.bundle import BundleVersionWarning, package_versions
 
     HierarchicalAgent(*models, env_config=CONFIG).save(tmp_path / "b")
     manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
@@ -476,7 +476,7 @@ def test_bundle_package_versions_are_recorded_and_a_mismatch_warned(models: tupl
 def test_shipped_bundles_load_without_a_version_warning(name: str, decision_space: str) -> None:
     import warnings
 
-    from highway_lc_hrl.hierarchy.agent import BundleVersionWarning
+    from highway_lc_hrl.hierarchy.bundle import BundleVersionWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", BundleVersionWarning)

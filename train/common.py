@@ -146,7 +146,7 @@ class EnvFactory:
     :param config: the env config (``config=`` of ``gym.make``).
     :param modules: for ``lane-change-decision-v0``: the frozen longitudinal modules, paths of the
         ``car_following`` and ``gap_adjustment`` models (loaded in the process that builds the env).
-    :param module_algorithm: the modules' class, a key of ``highway_lc_hrl.hierarchy.agent.ALGORITHMS``.
+    :param module_algorithm: the modules' class, a key of ``highway_lc_hrl.hierarchy.bundle.ALGORITHMS``.
     """
 
     def __init__(
@@ -167,7 +167,7 @@ class EnvFactory:
         kwargs: dict[str, Any] = {}
         if self.modules is not None:
             from highway_lc_hrl.hierarchy import LongitudinalModule
-            from highway_lc_hrl.hierarchy.agent import ALGORITHMS
+            from highway_lc_hrl.hierarchy.bundle import ALGORITHMS
 
             cls = ALGORITHMS[self.module_algorithm]
             for name, path in self.modules.items():

@@ -27,7 +27,7 @@ from highway_lc_hrl.baselines import FlatLaneChangeEnv
 from highway_lc_hrl.envs.config import merge_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
 from highway_lc_hrl.files import pretrained_path, sha256
-from highway_lc_hrl.hierarchy.agent import package_versions
+from highway_lc_hrl.hierarchy.bundle import package_versions
 from train.common import (
     EnvFactory,
     TrainArgs,

@@ -33,7 +33,7 @@ from stable_baselines3 import DQN
 
 from highway_lc_hrl.files import pretrained_path, sha256
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from highway_lc_hrl.hierarchy.agent import ALGORITHMS, BundleError
+from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, BundleError
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module

@@ -14,11 +14,7 @@ each part); :meth:`HierarchicalAgent.load` checks all of it and names the part t
 corrupt. :meth:`HierarchicalAgent.pretrained` loads the bundle shipped in the package.
 
 What :meth:`HierarchicalAgent.load` checks, each failure a :class:`BundleError` naming the part or
-manifest entry: the manifest's format and version; ``env_config`` present and a JSON object; for
-each part an entry with a ``file`` that is a bare file name inside the bundle (no directories, no
-``..``, no absolute path), an existing file, a matching SHA-256, a declared algorithm among
-:data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or torch raise is
-caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused); the
+manifest entry: the manifest and the parts (:mod:`highway_lc_hrl.hierarchy.bundle`); the
 models' spaces against the env the ``env_config`` builds (observation space, the ``Box``
 acceleration range, ``Discrete(n)`` decisions of the config's ``decision_space``). A bundle
 written before a config key existed gets the behaviour of that time (:data:`LEGACY_DEFAULTS`).
@@ -31,10 +27,6 @@ without one).
 from __future__ import annotations
 
 import copy
-import importlib.metadata
-import json
-import platform
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,50 +34,39 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3 import DQN, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.dqn.policies import DQNPolicy
-from stable_baselines3.sac.policies import SACPolicy
-from stable_baselines3.td3.policies import TD3Policy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
 from highway_lc_hrl.envs.observation import CANDIDATE_FEATURES
-from highway_lc_hrl.files import pretrained_path, sha256
+from highway_lc_hrl.files import pretrained_path
+from highway_lc_hrl.hierarchy.bundle import (
+    ALGORITHMS,
+    LEGACY_DEFAULTS,
+    PARTS,
+    PRETRAINED_NAME,
+    BundleError,
+    BundleVersionWarning,
+    load_parts,
+    package_versions,
+    read_manifest,
+    warn_on_version_mismatch,
+    write_bundle,
+)
 
-BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
-BUNDLE_VERSION = 1
-MANIFEST = "manifest.json"
-PARTS = ("decision", "car_following", "gap_adjustment")
-#: Config keys added after bundles were first shipped, with the behaviour bundles had before them
-#: (a bundle's ``env_config`` holds every key of its time).
-LEGACY_DEFAULTS: dict[str, Any] = {
-    "decision_space": "paper",
-    "withdraw_on_decision": True,
-    "jerk_limit": None,
-    "gap_selection": "every_decision",
-    "lateral_acceleration_limit": None,
-}
-#: Algorithms a bundle part may hold, by the name stored in the manifest.
-ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
-#: The policy base class each algorithm's zip must hold.
-POLICY_CLASSES: dict[str, type[BasePolicy]] = {
-    "DQN": DQNPolicy,
-    "QuadraticQ": QuadraticQPolicy,
-    "TD3": TD3Policy,
-    "SAC": SACPolicy,
-}
-PRETRAINED_NAME = "hrl-v0"
-_VERSIONED_PACKAGES = ("highway-lc-hrl", "highway-env", "gymnasium", "stable-baselines3", "torch", "numpy")
-
-
-class BundleError(ValueError):
-    """A bundle directory is missing a part, or a part is corrupt or inconsistent."""
-
-
-class BundleVersionWarning(UserWarning):
-    """A bundle was saved with package versions other than the installed ones."""
+#: Re-exported: the bundle format's names, where they were before :mod:`highway_lc_hrl.hierarchy.bundle`.
+__all__ = [
+    "ALGORITHMS",
+    "LEGACY_DEFAULTS",
+    "PARTS",
+    "PRETRAINED_NAME",
+    "AgentState",
+    "BundleError",
+    "BundleVersionWarning",
+    "HierarchicalAgent",
+    "LongitudinalModule",
+    "package_versions",
+]
 
 
 @dataclass
@@ -143,17 +124,6 @@ class LongitudinalModule:
         return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
 
 
-def package_versions() -> dict[str, str]:
-    """Installed versions of the packages a bundle depends on (and Python's)."""
-    versions = {"python": platform.python_version()}
-    for name in _VERSIONED_PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
-
-
 def _box_text(space: Any, features: int | None = None) -> str:
     """A one-line description of a space (of a ``Box``'s first ``features`` dimensions)."""
     from gymnasium import spaces
@@ -164,13 +134,6 @@ def _box_text(space: Any, features: int | None = None) -> str:
     low = np.array2string(space.low[:k], precision=3, max_line_width=1_000_000)
     high = np.array2string(space.high[:k], precision=3, max_line_width=1_000_000)
     return f"Box(shape ({k},), low {low}, high {high})"
-
-
-def _algorithm_name(model: BaseAlgorithm) -> str:
-    for name, cls in ALGORITHMS.items():
-        if type(model) is cls:
-            return name
-    raise ValueError(f"cannot bundle a {type(model).__name__}; supported: {sorted(ALGORITHMS)}")
 
 
 class HierarchicalAgent:
@@ -381,106 +344,27 @@ class HierarchicalAgent:
 
     # ------------------------------------------------------------------ bundles
     def save(self, directory: str | Path, optimizer_state: bool = False) -> Path:
-        """Write the bundle (three model zips + ``manifest.json``) into ``directory``.
+        """Write the bundle (three model zips + ``manifest.json``) into ``directory``
+        (:func:`~highway_lc_hrl.hierarchy.bundle.write_bundle`).
 
         :param optimizer_state: keep the optimisers' moment estimates in the zips (needed only to
             resume training a part; a bundle is for acting, and without them each QuadraticQ part is
             about half the size).
         :return: the directory.
         """
-        path = Path(directory)
-        path.mkdir(parents=True, exist_ok=True)
-        parts: dict[str, Any] = {}
-        for part, model in zip(PARTS, self._models(), strict=True):
-            file = path / f"{part}.zip"
-            optimizers = _optimizers(model)
-            saved = [optimizer.state_dict() for optimizer in optimizers]
-            if not optimizer_state:
-                for optimizer in optimizers:
-                    optimizer.state.clear()
-            try:
-                model.save(file)
-            finally:
-                for optimizer, state in zip(optimizers, saved, strict=True):
-                    optimizer.load_state_dict(state)
-            parts[part] = {"file": file.name, "algorithm": _algorithm_name(model), "sha256": sha256(file)}
-        manifest = {
-            "format": BUNDLE_FORMAT,
-            "format_version": BUNDLE_VERSION,
-            "packages": package_versions(),
-            "env_config": _jsonable(self.env_config),
-            "parts": parts,
-            "metadata": _jsonable(self.metadata),
-        }
-        (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-        return path
+        return write_bundle(directory, self._models(), self.env_config, self.metadata, optimizer_state)
 
     def _models(self) -> tuple[BaseAlgorithm, BaseAlgorithm, BaseAlgorithm]:
         return self.decision_model, self.car_following_model, self.gap_adjustment_model
 
     @classmethod
     def read_manifest(cls, directory: str | Path) -> dict[str, Any]:
-        """The parsed and checked ``manifest.json`` of a bundle.
+        """The parsed and checked ``manifest.json`` of a bundle
+        (:func:`~highway_lc_hrl.hierarchy.bundle.read_manifest`).
 
         :raises BundleError: naming the missing or invalid entry.
         """
-        path = Path(directory)
-        if not path.is_dir():
-            raise BundleError(f"bundle directory {str(path)!r} does not exist")
-        manifest_path = path / MANIFEST
-        if not manifest_path.is_file():
-            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is missing")
-        try:
-            manifest = json.loads(manifest_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not valid JSON ({exc})") from exc
-        if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
-            raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not a {BUNDLE_FORMAT} manifest")
-        if manifest.get("format_version") != BUNDLE_VERSION:
-            raise BundleError(
-                f"bundle {str(path)!r}: format_version {manifest.get('format_version')!r} is not supported "
-                f"(this package reads version {BUNDLE_VERSION})"
-            )
-        if not isinstance(manifest.get("env_config"), dict):
-            raise BundleError(
-                f"bundle {str(path)!r}: the manifest's env_config must be a JSON object (the config the "
-                f"agent was trained with), got {manifest.get('env_config')!r}"
-            )
-        packages = manifest.get("packages")
-        if packages is not None and not (
-            isinstance(packages, dict) and all(isinstance(v, str) for v in packages.values())
-        ):
-            raise BundleError(
-                f"bundle {str(path)!r}: the manifest's packages must map package names to version "
-                f"strings, got {packages!r}"
-            )
-        parts = manifest.get("parts")
-        for part in PARTS:
-            if not isinstance(parts, dict) or not isinstance(parts.get(part), dict):
-                raise BundleError(f"bundle {str(path)!r}: the manifest has no entry for part {part!r}")
-            entry = parts[part]
-            if not isinstance(entry.get("algorithm"), str) or entry["algorithm"] not in ALGORITHMS:
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} has unknown algorithm {entry.get('algorithm')!r}; "
-                    f"supported: {sorted(ALGORITHMS)}"
-                )
-            file = entry.get("file")
-            if (
-                not isinstance(file, str)
-                or file in ("", ".", "..")
-                or Path(file).name != file
-                or "\\" in file
-                or Path(file).is_absolute()
-            ):
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} file {file!r} must be a bare file name inside "
-                    "the bundle directory (no directories, '..' or absolute paths)"
-                )
-            if not isinstance(entry.get("sha256"), str):
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} has no sha256 string, got {entry.get('sha256')!r}"
-                )
-        return manifest
+        return read_manifest(directory)
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu") -> HierarchicalAgent:
@@ -492,39 +376,10 @@ class HierarchicalAgent:
             model zip) or inconsistent; the message names it.
         """
         path = Path(directory)
-        manifest = cls.read_manifest(path)
-        _warn_on_version_mismatch(path, manifest.get("packages"))
-        models = []
-        for part in PARTS:
-            entry = manifest["parts"][part]
-            file = path / entry["file"]
-            if not file.is_file():
-                raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is missing")
-            if file.resolve().parent != path.resolve():
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} ({file.name}) resolves outside the bundle "
-                    f"directory, to {str(file.resolve())!r}"
-                )
-            if sha256(file) != entry["sha256"]:
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)"
-                )
-            name = entry["algorithm"]
-            try:
-                model = ALGORITHMS[name].load(file, device=device)
-            except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} ({file.name}) cannot be loaded as {name}: "
-                    f"{type(exc).__name__}: {exc}"
-                ) from exc
-            if not isinstance(model.policy, POLICY_CLASSES[name]):
-                raise BundleError(
-                    f"bundle {str(path)!r}: part {part!r} ({file.name}) is declared {name} in the manifest "
-                    f"but holds a {type(model.policy).__name__}, not a {POLICY_CLASSES[name].__name__}"
-                )
-            models.append(model)
+        manifest = read_manifest(path)
+        warn_on_version_mismatch(path, manifest.get("packages"))
+        decision, car_following, gap_adjustment = load_parts(path, manifest, device)
         try:
-            decision, car_following, gap_adjustment = models
             return cls(
                 decision,
                 car_following,
@@ -550,59 +405,3 @@ class HierarchicalAgent:
     def pretrained(cls, name: str = PRETRAINED_NAME, device: str = "cpu") -> HierarchicalAgent:
         """The shipped pretrained agent (``python -m train.pipeline`` made it; see its manifest)."""
         return cls.load(cls.pretrained_path(name), device=device)
-
-
-def _release_series(version: str) -> str:
-    """``major.minor`` of a version string (the whole string when it has no such prefix)."""
-    parts = version.split("+")[0].split(".")
-    return ".".join(parts[:2]) if len(parts) >= 2 else version
-
-
-def _warn_on_version_mismatch(path: Path, recorded: Mapping[str, str] | None) -> None:
-    """Warn (:class:`BundleVersionWarning`) when a bundle's recorded package versions differ from ours.
-
-    Only the release series counts (major.minor: ``1.12.1`` and ``1.12.2`` agree, ``2.13.0+cpu`` and
-    ``2.13.0`` too); patch releases do not change the saved formats or the models' behaviour.
-
-    :param path: the bundle directory (named in the warning).
-    :param recorded: the manifest's ``packages`` (None: saved without versions; no warning).
-    """
-    if not recorded:
-        return
-    installed = package_versions()
-    differing = {
-        name: (recorded[name], installed[name])
-        for name in sorted(recorded)
-        if name in installed and _release_series(recorded[name]) != _release_series(installed[name])
-    }
-    if differing:
-        listed = ", ".join(f"{name} {saved} (installed {now})" for name, (saved, now) in differing.items())
-        warnings.warn(
-            f"bundle {str(path)!r} was saved with other package versions: {listed}; "
-            "it may load or act differently",
-            BundleVersionWarning,
-            stacklevel=3,
-        )
-
-
-def _optimizers(model: BaseAlgorithm) -> list[th.optim.Optimizer]:
-    """Every optimiser of an SB3 model (DQN/QuadraticQ: the policy's; TD3/SAC: actor and critic)."""
-    found: list[th.optim.Optimizer] = []
-    for owner in (model.policy, getattr(model, "actor", None), getattr(model, "critic", None)):
-        optimizer = getattr(owner, "optimizer", None) if owner is not None else None
-        if isinstance(optimizer, th.optim.Optimizer) and all(optimizer is not o for o in found):
-            found.append(optimizer)
-    return found
-
-
-def _jsonable(value: Any) -> Any:
-    """A JSON-serialisable copy (tuples to lists, numpy scalars to Python)."""
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, th.Tensor):
-        return value.tolist()
-    return value
