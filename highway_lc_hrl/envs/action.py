@@ -87,7 +87,7 @@ def decision_count(decision_space: str) -> int:
 
     :raises ValueError: for an unknown decision space.
     """
-    from highway_lc_hrl.safety.executor import DECISION_SPACES
+    from highway_lc_hrl.safety.settings import DECISION_SPACES
 
     if decision_space not in DECISION_SPACES:
         raise ValueError(f"decision_space must be one of {tuple(DECISION_SPACES)}, got {decision_space!r}")

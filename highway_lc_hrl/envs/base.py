@@ -55,9 +55,10 @@ from highway_lc_hrl.envs.scenario import (
 from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.road.network import SEGMENT_NODES
 from highway_lc_hrl.safety.corridor import TrackedVehicle
-from highway_lc_hrl.safety.executor import PHASES, ExecutorSettings, LaneChangeExecutor, Phase
+from highway_lc_hrl.safety.executor import LaneChangeExecutor
 from highway_lc_hrl.safety.fault import Collision, classify_collision
 from highway_lc_hrl.safety.rss import lateral_gap, longitudinal_gap
+from highway_lc_hrl.safety.settings import PHASES, ExecutorSettings, Phase
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 from highway_lc_hrl.vehicle.traffic import StalledCar

@@ -19,8 +19,8 @@ import numpy as np
 
 from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
-from highway_lc_hrl.safety.executor import Phase
 from highway_lc_hrl.safety.gaps import CANDIDATES
+from highway_lc_hrl.safety.settings import Phase
 
 __all__ = ["GapAcceptancePolicy", "critical_gap", "critical_lag_gap", "critical_lead_gap"]
 

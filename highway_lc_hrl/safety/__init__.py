@@ -3,24 +3,20 @@ executor that applies them, and fault attribution of collisions.
 
 - :mod:`~highway_lc_hrl.safety.rss`: RSS closed forms (pure functions).
 - :mod:`~highway_lc_hrl.safety.corridor`: lane claims of every vehicle over a short prediction.
-- :mod:`~highway_lc_hrl.safety.executor`: :class:`LaneChangeExecutor`, phases and rules.
+- :mod:`~highway_lc_hrl.safety.executor`: :class:`LaneChangeExecutor`, its rules and guard.
+- :mod:`~highway_lc_hrl.safety.settings`: :class:`ExecutorSettings`, :class:`GuardParameters`, :class:`Phase`.
 - :mod:`~highway_lc_hrl.safety.fault`: :func:`classify_collision`.
 """
 
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
-from highway_lc_hrl.safety.executor import (
-    PHASES,
-    ExecutorSettings,
-    GuardParameters,
-    LaneChangeExecutor,
-    Phase,
-)
+from highway_lc_hrl.safety.executor import LaneChangeExecutor
 from highway_lc_hrl.safety.fault import Collision, classify_collision, contact_kind
 from highway_lc_hrl.safety.rss import (
     RSSParameters,
     lateral_safe_distance,
     longitudinal_safe_distance,
 )
+from highway_lc_hrl.safety.settings import PHASES, ExecutorSettings, GuardParameters, Phase
 
 __all__ = [
     "PHASES",

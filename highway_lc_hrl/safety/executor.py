@@ -60,9 +60,6 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 from highway_env.road.road import LaneIndex, Road
@@ -71,126 +68,28 @@ from highway_lc_hrl.control.quintic import path_speed_limit
 from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
+from highway_lc_hrl.safety.settings import (
+    DECISION_SPACES,
+    ENVELOPE_JERK,
+    GAP_SELECTIONS,
+    PHASES,
+    ExecutorSettings,
+    GuardParameters,
+    Phase,
+)
 from highway_lc_hrl.vehicle.ego import LaneChangeState
 
-
-class Phase(StrEnum):
-    """Lane-change phase of an episode (see the module docstring)."""
-
-    FOLLOWING = "following"
-    ADJUSTING = "adjusting"
-    EXECUTING = "executing"
-    ABORTING = "aborting"
-    COMPLETED = "completed"
-
-
-PHASES: tuple[str, ...] = tuple(p.value for p in Phase)
-
-#: Decision spaces: their number of decisions (see the module docstring).
-DECISION_SPACES: dict[str, int] = {"paper": 2, "gaps": 1 + len(CANDIDATES)}
-#: When a decision naming a gap resolves it again (config ``gap_selection``; see the module docstring).
-GAP_SELECTIONS: tuple[str, ...] = ("held", "every_decision")
-#: Jerk [m/s^3] at which the lateral envelope lets the ego ease off before its speed bound (ISO
-#: 15622's ACC bound, as ``jerk_limit``'s default).
-ENVELOPE_JERK = 2.5
-
-
-@dataclass(frozen=True, slots=True)
-class GuardParameters:
-    """The IDM bound of the guard (config ``safety_guard``).
-
-    :param time_headway: desired time headway T [s].
-    :param minimum_gap: jam distance s_0, bumper to bumper [m].
-    :param comfort_deceleration: comfortable deceleration b [m/s^2].
-    :param emergency_deceleration: the automatic emergency brake [m/s^2]: the guard commands
-        ``-emergency_deceleration`` (beyond the action box) while braking at the proper response's
-        ``b_min`` would not avoid a vehicle ahead that keeps its present deceleration.
-    """
-
-    time_headway: float = 1.0
-    minimum_gap: float = 2.0
-    comfort_deceleration: float = 3.0
-    emergency_deceleration: float = 8.0
-
-
-@dataclass(frozen=True, slots=True)
-class ExecutorSettings:
-    """What the executor reads of an env config.
-
-    :param minimum_distance: d_0 of eq. (5) [m].
-    :param lane_change_time_gap: tau_g of the start rule [s].
-    :param abort_unsafe_lane_change: whether unsafe manoeuvres are aborted.
-    :param acceleration_range: (min, max) commanded acceleration [m/s^2].
-    :param perception_distance: vehicles farther than this [m] impose nothing on the start rule.
-    :param guard: the IDM guard, or ``None`` for no longitudinal guard at all (neither the IDM
-        bound nor the RSS proper response; the RSS start and abort rules still apply).
-    :param rss: the RSS parameters, or ``None`` for the paper's rules only.
-    :param prediction_horizon: H of the corridor prediction [s].
-    :param policy_frequency: control steps per second [Hz].
-    :param far_lane_caution: with ``rss``, the start also needs every vehicle of the lane beyond
-        the target lane at the RSS longitudinal distance (it could merge into the target lane at the
-        same time as the ego).
-    :param decision_space: ``paper`` or ``gaps`` (:data:`DECISION_SPACES`).
-    :param withdraw_on_decision: a decision 0 withdraws a lane change that runs (before the lane
-        line), as the paper's decision layer could; else only the safety rules abort.
-    :param gap_selection: when a decision naming a gap resolves it again (:data:`GAP_SELECTIONS`).
-    :param lateral_acceleration_limit: the lateral acceleration [m/s^2] the guard keeps a running
-        manoeuvre within by bounding the speed (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`),
-        or ``None`` for no such bound.
-    """
-
-    minimum_distance: float = 5.0
-    lane_change_time_gap: float = 0.5
-    abort_unsafe_lane_change: bool = True
-    acceleration_range: tuple[float, float] = (-5.0, 5.0)
-    perception_distance: float = 300.0
-    guard: GuardParameters | None = field(default_factory=GuardParameters)
-    rss: rss.RSSParameters | None = field(default_factory=rss.RSSParameters)
-    prediction_horizon: float = 2.0
-    policy_frequency: float = 10.0
-    far_lane_caution: bool = True
-    decision_space: str = "gaps"
-    withdraw_on_decision: bool = False
-    gap_selection: str = "every_decision"
-    lateral_acceleration_limit: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.decision_space not in DECISION_SPACES:
-            raise ValueError(
-                f"decision_space must be one of {tuple(DECISION_SPACES)}, got {self.decision_space!r}"
-            )
-        if self.gap_selection not in GAP_SELECTIONS:
-            raise ValueError(f"gap_selection must be one of {GAP_SELECTIONS}, got {self.gap_selection!r}")
-        limit = self.lateral_acceleration_limit
-        if limit is not None and not (isinstance(limit, int | float) and math.isfinite(limit) and limit > 0):
-            raise ValueError(f"lateral_acceleration_limit must be > 0 m/s^2 or None, got {limit!r}")
-
-    @classmethod
-    def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:
-        """The settings of a validated env config."""
-        guard = config["safety_guard"]
-        rss_config = config["rss"]
-        low, high = config["acceleration_range"]
-        return cls(
-            minimum_distance=float(config["minimum_distance"]),
-            lane_change_time_gap=float(config["lane_change_time_gap"]),
-            abort_unsafe_lane_change=bool(config["abort_unsafe_lane_change"]),
-            acceleration_range=(float(low), float(high)),
-            perception_distance=float(config["observation"]["perception_distance"]),
-            guard=None if guard is None else GuardParameters(**{k: float(v) for k, v in guard.items()}),
-            rss=None if rss_config is None else rss.RSSParameters.from_config(rss_config),
-            prediction_horizon=float(config["prediction_horizon"]),
-            policy_frequency=float(config["policy_frequency"]),
-            far_lane_caution=bool(config["far_lane_caution"]),
-            decision_space=str(config["decision_space"]),
-            withdraw_on_decision=bool(config["withdraw_on_decision"]),
-            gap_selection=str(config["gap_selection"]),
-            lateral_acceleration_limit=(
-                None
-                if config["lateral_acceleration_limit"] is None
-                else float(config["lateral_acceleration_limit"])
-            ),
-        )
+#: Re-exported: the settings and phases of :mod:`highway_lc_hrl.safety.settings`, where they were before.
+__all__ = [
+    "DECISION_SPACES",
+    "ENVELOPE_JERK",
+    "GAP_SELECTIONS",
+    "PHASES",
+    "ExecutorSettings",
+    "GuardParameters",
+    "LaneChangeExecutor",
+    "Phase",
+]
 
 
 def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
