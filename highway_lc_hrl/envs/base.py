@@ -40,7 +40,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 
 from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
-from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
+from highway_lc_hrl.envs.config import default_config, merge_config
 from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents, active_events
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements, candidate_gap_features
 from highway_lc_hrl.envs.scenario import (
@@ -52,6 +52,7 @@ from highway_lc_hrl.envs.scenario import (
     VehicleSpec,
     sample_scenario,
 )
+from highway_lc_hrl.envs.validation import validate_config
 from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.road.network import SEGMENT_NODES
 from highway_lc_hrl.safety.corridor import TrackedVehicle

@@ -37,8 +37,9 @@ import numpy as np
 
 from highway_lc_hrl.envs.action import MetaAction, NoAction, ParsedAction
 from highway_lc_hrl.envs.base import LaneChangeBaseEnv
-from highway_lc_hrl.envs.config import flat_lane_change_config, validate_flat_lane_change_config
+from highway_lc_hrl.envs.config import flat_lane_change_config
 from highway_lc_hrl.envs.scenario import VehicleSpec
+from highway_lc_hrl.envs.validation import validate_flat_lane_change_config
 from highway_lc_hrl.safety.executor import LaneChangeExecutor
 from highway_lc_hrl.safety.settings import Phase
 from highway_lc_hrl.vehicle.baseline_egos import MetaActionEgo, MobilEgo, TrackedEgo, lane_tuple

@@ -157,7 +157,8 @@ class HierarchicalAgent:
         env_config: Mapping[str, Any] | None = None,
         metadata: Mapping[str, Any] | None = None,
     ) -> None:
-        from highway_lc_hrl.envs.config import default_config, merge_config, validate_config
+        from highway_lc_hrl.envs.config import default_config, merge_config
+        from highway_lc_hrl.envs.validation import validate_config
 
         config = default_config()
         merge_config(config, env_config)
