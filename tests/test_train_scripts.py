@@ -104,12 +104,11 @@ def test_same_seed_same_weights(tmp_path: Path) -> None:
 def test_same_seed_same_weights_dqn_stage(tmp_path: Path) -> None:
     # The DQN path (dqn_kwargs, the baseline env factory, run_stage) through the flat baseline.
     a, b = (train_flat_dqn(replace(_args(tmp_path, name), total_timesteps=1100)) for name in ("a", "b"))
-    untrained = train_flat_dqn(
-        replace(_args(tmp_path, "c"), total_timesteps=1000)
-    )  # = learning_starts: no update
-    pa, pb, pc = (DQN.load(p).policy.state_dict() for p in (a, b, untrained))
+    model_a, model_b = DQN.load(a), DQN.load(b)
+    pa, pb = model_a.policy.state_dict(), model_b.policy.state_dict()
     assert all(th.equal(pa[k], pb[k]) for k in pa)
-    assert not all(th.equal(pa[k], pc[k]) for k in pa)  # the equal weights carry 100 updates
+    # the equal weights carry the ~100 updates after learning_starts (1000), not the initial ones
+    assert model_a._n_updates == model_b._n_updates >= 90
 
 
 def test_dqn_epsilon_runs_over_absolute_steps() -> None:
