@@ -19,7 +19,7 @@ from highway_lc_hrl.safety.gaps import CANDIDATES
 
 
 class Phase(StrEnum):
-    """Lane-change phase of an episode (see the module docstring)."""
+    """Lane-change phase of an episode (described in :mod:`highway_lc_hrl.safety.executor`)."""
 
     FOLLOWING = "following"
     ADJUSTING = "adjusting"
@@ -30,9 +30,10 @@ class Phase(StrEnum):
 
 PHASES: tuple[str, ...] = tuple(p.value for p in Phase)
 
-#: Decision spaces: their number of decisions (see the module docstring).
+#: Decision spaces: their number of decisions (described in :mod:`highway_lc_hrl.safety.executor`).
 DECISION_SPACES: dict[str, int] = {"paper": 2, "gaps": 1 + len(CANDIDATES)}
-#: When a decision naming a gap resolves it again (config ``gap_selection``; see the module docstring).
+#: When a decision naming a gap resolves it again (config ``gap_selection``; see
+#: :mod:`highway_lc_hrl.safety.executor`).
 GAP_SELECTIONS: tuple[str, ...] = ("held", "every_decision")
 #: Jerk [m/s^3] at which the lateral envelope lets the ego ease off before its speed bound (ISO
 #: 15622's ACC bound, as ``jerk_limit``'s default).
