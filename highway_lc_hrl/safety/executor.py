@@ -27,8 +27,9 @@ Decisions (:data:`DECISION_SPACES`, config ``decision_space``):
     adjust to the gap beside.
   - ``held``: only when the decision changes, or while no gap is held, so that "the gap behind"
     stays the same gap while the ego drops back into it; a named candidate that does not exist
-    keeps the lane for as long as it is named and does not exist. It becomes the default with the
-    next retrained bundles (``docs/paper-mapping.md``, "Held gaps and the lateral envelope").
+    keeps the lane for as long as it is named and does not exist. Decision layers retrained
+    with it corner more gently but complete fewer lane changes in dense traffic, so it is not the
+    default (``docs/paper-mapping.md``, "Held gaps and the lateral envelope").
 
 In both, a decision 0 withdraws a running lane change only with ``withdraw_on_decision`` (the
 paper's reading, off by default): otherwise only the safety rules below abort.
