@@ -200,19 +200,22 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert "python -m train.pipeline" in agent.metadata["command"]
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
 
+    def resume() -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [*command, "--verbose", "0", "--resume"],
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
     # --resume reuses every finished stage with the same settings, and only those
     models = {
         stage: (out / stage / "model.zip").read_bytes()
         for stage in ("car_following", "gap_adjustment", "decision")
     }
-    rerun = subprocess.run(
-        [*command, "--verbose", "0", "--resume"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    rerun = resume()
     for stage, data in models.items():
         assert f"{stage}: reusing" in rerun.stdout
         assert (out / stage / "model.zip").read_bytes() == data
@@ -236,14 +239,7 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     (out / "gap_adjustment" / "model.zip").unlink()
     assert finished_stage(out / "gap_adjustment", "gap_adjustment", args, "QuadraticQ") is None
     # a retrained module: the decision layer over it is trained again too
-    rerun = subprocess.run(
-        [*command, "--verbose", "0", "--resume"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    rerun = resume()
     assert "car_following: reusing" in rerun.stdout
     assert "gap_adjustment: reusing" not in rerun.stdout and "decision: reusing" not in rerun.stdout
 

@@ -31,9 +31,9 @@ from typing import Any
 
 from stable_baselines3 import DQN
 
-from highway_lc_hrl.files import pretrained_path, sha256
+from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, BundleError
+from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, part_file
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
@@ -81,7 +81,8 @@ def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[
     :param algorithm: this run's ``--module-algorithm``; the bundle's must be the same.
     :returns: (module file by stage, the bundle's provenance: path, command, parts' SHA-256, the
         modules' training steps and seconds).
-    :raises BundleError: when the bundle is missing or broken.
+    :raises BundleError: when the bundle or a module's file is missing or broken
+        (:func:`~highway_lc_hrl.hierarchy.bundle.part_file`).
     :raises ValueError: when its seed or module algorithm is not this run's.
     """
     manifest = HierarchicalAgent.read_manifest(bundle)
@@ -97,10 +98,7 @@ def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[
             f"not --seed {args.seed}"
         )
     parts = manifest["parts"]
-    paths = {stage: bundle / parts[stage]["file"] for stage in MODULE_STAGES}
-    for stage, path in paths.items():
-        if sha256(path) != parts[stage]["sha256"]:
-            raise BundleError(f"--modules-from {str(bundle)!r}: {path.name} does not match its SHA-256")
+    paths = {stage: part_file(bundle, manifest, stage) for stage in MODULE_STAGES}
     provenance = {
         "bundle": str(bundle),
         "command": metadata.get("command"),
@@ -160,19 +158,23 @@ def main() -> None:
     jobs = []
     if ns.modules_from is not None:
         try:
-            paths, extra["modules_from"] = bundle_modules(Path(ns.modules_from), args, ns.module_algorithm)
+            paths, provenance = bundle_modules(Path(ns.modules_from), args, ns.module_algorithm)
         except ValueError as exc:  # BundleError included
             parser.error(str(exc))
+        extra["modules_from"] = provenance
         for stage in MODULE_STAGES:
             print(f"{stage}: reusing {paths[stage]} (--modules-from)")
-            seconds[stage] = extra["modules_from"]["training_seconds"][stage]
-    for stage in MODULE_STAGES if ns.modules_from is None else ():
-        done = finished_stage(out / stage, stage, args, ns.module_algorithm) if ns.resume else None
-        if done is not None:
-            paths[stage], seconds[stage] = done
-            print(f"{stage}: reusing {done[0]} (--resume)")
-        else:
-            jobs.append((stage, replace(args, out=str(out / stage)), ns.module_algorithm))
+            seconds[stage] = provenance["training_seconds"][stage]
+            steps[stage] = provenance["training_steps"][stage]
+    else:
+        for stage in MODULE_STAGES:
+            done = finished_stage(out / stage, stage, args, ns.module_algorithm) if ns.resume else None
+            if done is not None:
+                paths[stage], seconds[stage] = done
+                print(f"{stage}: reusing {done[0]} (--resume)")
+            else:
+                jobs.append((stage, replace(args, out=str(out / stage)), ns.module_algorithm))
+            steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
     if ns.parallel and len(jobs) > 1:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
@@ -182,12 +184,6 @@ def main() -> None:
     else:
         for job in jobs:
             paths[job[0]], seconds[job[0]] = _timed_module(*job)
-    for stage in MODULE_STAGES:
-        steps[stage] = (
-            extra["modules_from"]["training_steps"][stage]
-            if ns.modules_from is not None
-            else args.total_timesteps or settings_for(args, stage).total_timesteps
-        )
 
     # 3. The decision layer over the frozen modules (reused only over the same, reused, modules).
     module_files = {stage: str(paths[stage]) for stage in MODULE_STAGES}

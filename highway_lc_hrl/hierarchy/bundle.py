@@ -1,15 +1,15 @@
 """Agent bundles on disk: a directory of three SB3 model zips and a checked ``manifest.json``.
 
 :func:`write_bundle` writes one (format version, package versions, env config, metadata, SHA-256
-of each part); :func:`read_manifest` parses and checks its manifest and :func:`load_parts` its
-model zips, each failure a :class:`BundleError` naming the part or manifest entry: the manifest's
-format and version; ``env_config`` present and a JSON object; for each part an entry with a
-``file`` that is a bare file name inside the bundle (no directories, no ``..``, no absolute path),
-an existing file, a matching SHA-256, a declared algorithm among :data:`ALGORITHMS`, a zip that the
-algorithm loads (anything SB3, zipfile, pickle or torch raise is caught) and whose policy is that
-algorithm's (a DQN declared for a QuadraticQ zip is refused). The manifest's ``packages`` are
-compared with the installed versions (:func:`warn_on_version_mismatch`). What a bundle *means*
-(the agent, its spaces against its env config) is
+of each part); :func:`read_manifest` parses and checks its manifest, :func:`part_file` one part's
+file and :func:`load_parts` its model zips, each failure a :class:`BundleError` naming the part or
+manifest entry: the manifest's format and version; ``env_config`` present and a JSON object; for
+each part an entry with a ``file`` that is a bare file name inside the bundle (no directories, no
+``..``, no absolute path), an existing file, a matching SHA-256, a declared algorithm among
+:data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or torch raise is
+caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused). The
+manifest's ``packages`` are compared with the installed versions (:func:`warn_on_version_mismatch`).
+What a bundle *means* (the agent, its spaces against its env config) is
 :class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`'s.
 """
 
@@ -201,6 +201,29 @@ def read_manifest(directory: str | Path) -> dict[str, Any]:
     return manifest
 
 
+def part_file(directory: str | Path, manifest: Mapping[str, Any], part: str) -> Path:
+    """The checked file of one part of a bundle whose manifest :func:`read_manifest` checked.
+
+    :param directory: the bundle directory.
+    :param manifest: its checked manifest.
+    :param part: one of :data:`PARTS`.
+    :raises BundleError: for a missing file, one that resolves outside the bundle, or a SHA-256
+        mismatch.
+    """
+    path = Path(directory)
+    file = path / manifest["parts"][part]["file"]
+    if not file.is_file():
+        raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is missing")
+    if file.resolve().parent != path.resolve():
+        raise BundleError(
+            f"bundle {str(path)!r}: part {part!r} ({file.name}) resolves outside the bundle "
+            f"directory, to {str(file.resolve())!r}"
+        )
+    if sha256(file) != manifest["parts"][part]["sha256"]:
+        raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)")
+    return file
+
+
 def load_parts(
     directory: str | Path, manifest: Mapping[str, Any], device: str = "cpu"
 ) -> list[BaseAlgorithm]:
@@ -215,20 +238,8 @@ def load_parts(
     path = Path(directory)
     models = []
     for part in PARTS:
-        entry = manifest["parts"][part]
-        file = path / entry["file"]
-        if not file.is_file():
-            raise BundleError(f"bundle {str(path)!r}: part {part!r} ({file.name}) is missing")
-        if file.resolve().parent != path.resolve():
-            raise BundleError(
-                f"bundle {str(path)!r}: part {part!r} ({file.name}) resolves outside the bundle "
-                f"directory, to {str(file.resolve())!r}"
-            )
-        if sha256(file) != entry["sha256"]:
-            raise BundleError(
-                f"bundle {str(path)!r}: part {part!r} ({file.name}) is corrupt (SHA-256 mismatch)"
-            )
-        name = entry["algorithm"]
+        file = part_file(path, manifest, part)
+        name = manifest["parts"][part]["algorithm"]
         try:
             model = ALGORITHMS[name].load(file, device=device)
         except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
