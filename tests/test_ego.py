@@ -254,6 +254,25 @@ def test_step_is_highway_envs_bicycle_model():
         assert ego.lane_index == stock.lane_index
 
 
+def test_a_braking_ego_stops_at_zero_within_the_frame():
+    """highway-env's ``clip_actions`` lets a braking vehicle dip below 0 m/s for one frame before it
+    corrects (the stock ``Vehicle`` below); the ego stops at 0, and its telemetry records the
+    braking actually applied."""
+    road, ego = make_ego(1.0)
+    stock = Vehicle(road, [50.0, 20.0], 0.0, 1.0)
+    stock.MIN_SPEED = 0.0
+    stock_speeds = []
+    for _ in range(15):
+        stock.act({"steering": 0.0, "acceleration": -5.0})
+        stock.step(1.0 / 15)
+        stock_speeds.append(stock.speed)
+    assert min(stock_speeds) < -0.1  # the stock class reverses for a frame
+    drive(road, ego, 1.0, 15, acceleration=-5.0)
+    record = ego.telemetry.as_arrays()
+    assert record["speed"].min() == 0.0 and ego.speed == 0.0
+    assert record["acceleration"][0] == -5.0 and record["acceleration"].min() >= -5.0
+
+
 def test_state_machine_and_errors():
     road, ego = make_ego(30.0, W, lanes=3, keep=1)
     assert ego.lane_change_state == "idle" and ego.reference is None

@@ -509,3 +509,33 @@ def test_module_fast_path_gives_exactly_the_models_predictions(models: tuple) ->
     obs_t = th.as_tensor(rng.uniform(-1, 1, (5, 7)).astype(np.float32))
     with th.no_grad():
         assert th.equal(cf.policy.q_net(obs_t), cf.policy.q_net.coefficients(obs_t)[1])
+
+
+def test_amend_env_config_changes_an_executor_setting_and_says_so(models: tuple, tmp_path: Path) -> None:
+    from highway_lc_hrl.hierarchy.bundle import amend_env_config
+
+    bundle = tmp_path / "b"
+    HierarchicalAgent(*models, env_config={**CONFIG, "lateral_acceleration_limit": None}).save(bundle)
+    before = (bundle / "manifest.json").read_text()
+    for changes, reason, match in (
+        ({"decision_period": 2}, "x", "cannot be amended"),
+        ({}, "x", "no changes"),
+        ({"lateral_acceleration_limit": 3.0}, " ", "reason"),
+        ({"lateral_acceleration_limit": -1.0}, "x", "lateral_acceleration_limit"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            amend_env_config(bundle, changes, reason)
+    assert (bundle / "manifest.json").read_text() == before  # nothing half-written
+    amend_env_config(bundle, {"lateral_acceleration_limit": 3.0}, "measured")
+    loaded = HierarchicalAgent.load(bundle)  # the parts' SHA-256 still match
+    assert loaded.env_config["lateral_acceleration_limit"] == 3.0
+    record = json.loads((bundle / "manifest.json").read_text())["metadata"]["env_config_amendments"]
+    assert record == [
+        {"changes": {"lateral_acceleration_limit": {"from": None, "to": 3.0}}, "reason": "measured"}
+    ]
+
+
+def test_shipped_bundle_runs_with_the_lateral_envelope_it_records() -> None:
+    agent = HierarchicalAgent.pretrained()
+    assert agent.env_config["lateral_acceleration_limit"] == 3.0
+    assert agent.metadata["env_config_amendments"][0]["changes"]["lateral_acceleration_limit"]["from"] is None

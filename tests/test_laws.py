@@ -21,6 +21,7 @@ from highway_lc_hrl.vehicle.laws import (
     idm_acceleration_array,
     idm_desired_gap,
     idm_desired_gap_array,
+    stopping_acceleration,
 )
 
 
@@ -124,3 +125,10 @@ def test_eq18_sin_form_is_the_angle_form() -> None:
         )
     # sin(alpha) = 0.3, l_d = 10, L = 5: atan(2 * 5 * 0.3 / 10) = atan(0.3).
     assert pure_pursuit_steering_sin(0.3, 10.0, 5.0) == pytest.approx(math.atan(0.3))
+
+
+def test_stopping_acceleration_stops_at_zero_and_never_reverses() -> None:
+    assert stopping_acceleration(-8.0, 0.2, 0.1) == pytest.approx(-2.0)  # 0.2 m/s gone in one 0.1 s step
+    assert stopping_acceleration(-8.0, 5.0, 0.1) == -8.0  # far from a stop: unchanged
+    assert stopping_acceleration(-8.0, -0.1, 0.1) == 0.0  # a negative speed counts as 0
+    assert stopping_acceleration(1.5, 0.0, 0.1) == 1.5  # never touches a positive command

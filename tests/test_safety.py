@@ -302,6 +302,35 @@ def test_rear_end_long_after_the_ego_entered_the_lane_is_the_followers_fault() -
     assert (c.kind, c.at_fault) == ("rear", False)
 
 
+def test_hitting_a_fresh_wreck_is_not_at_fault_but_a_wreck_long_stopped_is() -> None:
+    """A traffic car that crashed into a third one stops within about a second (harder than RSS
+    lets a leader brake): hit within the response window of that crash, the ego is not at fault;
+    later, the wreck is a stopped obstacle and the usual rules apply."""
+    corridor = Corridor(_road(), lane(2))
+    e, o = object(), object()
+    ego = _state(e, 0.0, 0.0, 20.0, {2})
+    wreck = _state(o, 4.9, 0.0, 0.0, {2})
+    c = classify_collision(ego, wreck, {2: 0.0}, {2: 0.0}, corridor, 5.1, other_crashed_at=2.8)
+    assert (c.kind, c.at_fault) == ("front", False) and "crashed into a third" in c.reason
+    c = classify_collision(ego, wreck, {2: 0.0}, {2: 0.0}, corridor, 6.0, other_crashed_at=2.8)
+    assert (c.kind, c.at_fault) == ("front", True)  # 3.2 s after: the ego had time to stop
+    # the other crashing in the same step (into the ego) is not a wreck of an earlier crash
+    c = classify_collision(ego, wreck, {2: 0.0}, {2: 0.0}, corridor, 5.1, other_crashed_at=5.1)
+    assert c.at_fault
+
+
+def test_executor_records_when_a_vehicle_was_first_seen_crashed() -> None:
+    road = _road()
+    ego = _ego(road, 1, 0.0)
+    car = _car(road, 1, 40.0)
+    executor = _executor(road, ego, 1, 2)
+    assert executor.crash_time(car) is None
+    car.crashed = True
+    executor.refresh(1.5)
+    executor.refresh(2.0)
+    assert executor.crash_time(car) == 1.5
+
+
 def test_required_deceleration_worked_by_hand() -> None:
     from highway_lc_hrl.safety.rss import required_deceleration
 

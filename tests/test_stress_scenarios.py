@@ -274,6 +274,47 @@ def test_cut_in_front_moves_a_target_lane_car_into_the_ego_lane_ahead() -> None:
     assert env.measurements.dx_leader == pytest.approx(leader.position[0] - env.vehicle.position[0])
 
 
+def test_cut_in_front_merges_only_where_the_ego_lane_is_clear() -> None:
+    """The event never sends a target-lane car into the ego's leader (report seed 1000169 of
+    ``mixed`` did before): a car with an ego-lane vehicle between it and the ego, or one too close
+    ahead of it, is not a candidate."""
+    from highway_lc_hrl.envs.events import merge_is_clear
+    from highway_lc_hrl.safety.corridor import TrackedVehicle
+
+    def state(s: float, v: float = 20.0) -> TrackedVehicle:
+        return TrackedVehicle(object(), s, 0.0, v, 0.0, 5.0, 2.0, frozenset({1}), False)
+
+    candidate = state(30.0)
+    assert merge_is_clear(candidate, [], 0.0)
+    assert merge_is_clear(candidate, [state(30.0 + 5.0 + 10.0)], 0.0)  # bumper gap 10 m = 0.5 s
+    assert not merge_is_clear(candidate, [state(30.0 + 5.0 + 9.9)], 0.0)
+    # closing at 5 m/s on the car ahead: 10 m + 2 s x 5 m/s
+    assert merge_is_clear(candidate, [state(30.0 + 5.0 + 20.0, 15.0)], 0.0)
+    assert not merge_is_clear(candidate, [state(30.0 + 5.0 + 19.9, 15.0)], 0.0)
+    assert not merge_is_clear(candidate, [state(17.0)], 0.0)  # the ego's leader is in between
+    assert merge_is_clear(candidate, [state(-20.0)], 0.0)  # behind the ego: not in the way
+
+    # in the env: the ego's leader 20 m ahead, the target leader 30 m ahead: no cut-in behind the
+    # leader; with the leader 80 m ahead the same car cuts in
+    for leader_distance, expected in ((20.0, False), (80.0, True)):
+        config = {
+            **SAFE_GAP,
+            "cut_in_front": {"time_range": [0.0, 0.0], "distance_range": [10.0, 80.0]},
+            "initial_condition": {
+                **SAFE_GAP["initial_condition"],
+                "gap_length": 60.0,
+                "leader_distance": leader_distance,
+            },
+        }
+        env = LaneChangeEnv(config=config)
+        env.reset(seed=0)
+        target_leader = env.target_leader
+        assert target_leader.position[0] - env.vehicle.position[0] == pytest.approx(30.0, abs=1.0)
+        for _ in range(3):
+            env.step(_act(0))
+        assert (env.roles.get("cut_in_front") is target_leader) is expected
+
+
 def test_mixed_draws_one_or_two_events_per_episode() -> None:
     env = LaneChangeEnv(config=scenario_config("mixed"))
     drawn = []

@@ -610,6 +610,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             executor.corridor,
             self.time,
             role=roles.get(id(other.vehicle), "other"),
+            other_crashed_at=executor.crash_time(other.vehicle),
         )
 
     # ------------------------------------------------------------------ rewards

@@ -87,7 +87,7 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "jerk_limit": 2.5,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
-    "lateral_acceleration_limit": None,  # [m/s^2] the guard bounds the speed on a running
+    "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
     # manoeuvre's path so that its lateral acceleration stays within this (3: ISO 11270); None: off
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)

@@ -18,8 +18,9 @@ due. The presets of :mod:`highway_lc_hrl.envs.scenarios` combine them.
   ``time_range`` [s].
 - ``cut_in_front`` ``{time_range, distance_range}``: from a time drawn in ``time_range`` [s], the
   first time a target-lane vehicle is ahead of the ego by a centre distance within
-  ``distance_range`` [m] while the ego keeps its lane of origin, that vehicle moves into the ego's
-  lane just ahead of it.
+  ``distance_range`` [m] while the ego keeps its lane of origin, and its merge is clear (no other
+  vehicle of the ego's lane in between, a short but safe bumper gap to the one ahead,
+  :func:`merge_is_clear`), that vehicle moves into the ego's lane just ahead of it.
 - ``stalled_vehicle`` ``{distance_range}``: the ego's leader is a stopped car (a highway-env
   ``Obstacle`` of car size) at a distance drawn in ``distance_range`` [m] (placed by the sampler).
 
@@ -34,6 +35,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from highway_lc_hrl.envs.scenario import CUT_IN
+from highway_lc_hrl.safety.corridor import TrackedVehicle
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
 if TYPE_CHECKING:
@@ -167,6 +169,7 @@ class StressEvents:
         assert executor is not None
         low, high = (float(v) for v in self.config["cut_in_front"]["distance_range"])
         ego_s = executor.ego_state.s
+        origin = [v for v in executor.tracked if executor.origin_number in v.lanes]
         candidates = [
             v
             for v in executor.tracked
@@ -174,6 +177,7 @@ class StressEvents:
             and v.lanes == frozenset({executor.target_number})
             and low <= v.s - ego_s <= high
             and hasattr(v.vehicle, "target_lane_index")
+            and merge_is_clear(v, origin, ego_s)
         ]
         if not candidates:
             return
@@ -181,3 +185,37 @@ class StressEvents:
         vehicle.target_lane_index = env.ego_lane_index
         env.roles.setdefault("cut_in_front", vehicle)
         entry.update(state="done", vehicle=vehicle)
+
+
+#: Time headway [s] a ``cut_in_front`` vehicle keeps at least to the ego-lane vehicle it merges behind.
+CUT_IN_FRONT_HEADWAY = 0.5
+#: Time [s] over which its closing speed on that vehicle counts: a highway-env vehicle follows the
+#: vehicles of its new lane only once its ``lane_index`` switches, about half-way through its lane change.
+CUT_IN_FRONT_CLOSING_TIME = 2.0
+
+
+def merge_is_clear(candidate: TrackedVehicle, origin: list[TrackedVehicle], ego_s: float) -> bool:
+    """Whether ``candidate`` can merge into the ego's lane just ahead of the ego without hitting
+    another vehicle of that lane: no vehicle of the lane is between the ego and the candidate, and
+    the first one ahead of the candidate (if any) is ahead by a bumper gap of at least
+    ``CUT_IN_FRONT_HEADWAY * v + CUT_IN_FRONT_CLOSING_TIME * max(v - v_ahead, 0)`` (a short headway,
+    not a forced crash; its IDM takes over once it is in the lane).
+
+    :param candidate: the target-lane vehicle, in the executor's lane frame.
+    :param origin: the vehicles claiming the ego's lane (the ego excluded).
+    :param ego_s: the ego's longitudinal centre [m].
+    """
+    ahead = None
+    for other in origin:
+        if other.vehicle is candidate.vehicle:
+            continue
+        if ego_s <= other.s <= candidate.s:
+            return False
+        if other.s > candidate.s and (ahead is None or other.s < ahead.s):
+            ahead = other
+    if ahead is None:
+        return True
+    gap = ahead.s - candidate.s - 0.5 * (ahead.length + candidate.length)
+    speed = max(candidate.v_lon, 0.0)
+    closing = max(speed - ahead.v_lon, 0.0)
+    return gap >= CUT_IN_FRONT_HEADWAY * speed + CUT_IN_FRONT_CLOSING_TIME * closing

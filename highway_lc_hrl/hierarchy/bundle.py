@@ -1,16 +1,17 @@
 """Agent bundles on disk: a directory of three SB3 model zips and a checked ``manifest.json``.
 
-:func:`write_bundle` writes one (format version, package versions, env config, metadata, SHA-256
-of each part); :func:`read_manifest` parses and checks its manifest, :func:`part_file` one part's
-file and :func:`load_parts` its model zips, each failure a :class:`BundleError` naming the part or
-manifest entry: the manifest's format and version; ``env_config`` present and a JSON object; for
-each part an entry with a ``file`` that is a bare file name inside the bundle (no directories, no
-``..``, no absolute path), an existing file, a matching SHA-256, a declared algorithm among
-:data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or torch raise is
-caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is refused). The
-manifest's ``packages`` are compared with the installed versions (:func:`warn_on_version_mismatch`).
-What a bundle *means* (the agent, its spaces against its env config) is
-:class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`'s.
+:func:`write_bundle` writes one (format version, package versions, env config, metadata, SHA-256 of
+each part); :func:`amend_env_config` changes an executor setting of an existing bundle and records
+the change in its metadata; :func:`read_manifest` parses and checks its manifest, :func:`part_file`
+one part's file and :func:`load_parts` its model zips, each failure a :class:`BundleError` naming
+the part or manifest entry: the manifest's format and version; ``env_config`` present and a JSON
+object; for each part an entry with a ``file`` that is a bare file name inside the bundle (no
+directories, no ``..``, no absolute path), an existing file, a matching SHA-256, a declared
+algorithm among :data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or
+torch raise is caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is
+refused). The manifest's ``packages`` are compared with the installed versions
+(:func:`warn_on_version_mismatch`). What a bundle *means* (the agent, its spaces against its env
+config) is :class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`'s.
 """
 
 from __future__ import annotations
@@ -135,6 +136,53 @@ def write_bundle(
     }
     (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return path
+
+
+#: Keys :func:`amend_env_config` may change: settings of the executor (the safety layer) that act
+#: on the command after the models, not what the models observe or output.
+AMENDABLE_KEYS = ("lateral_acceleration_limit",)
+
+
+def amend_env_config(directory: str | Path, changes: Mapping[str, Any], reason: str) -> dict[str, Any]:
+    """Change executor settings of an existing bundle's ``env_config`` (its models untouched), and
+    append ``{"changes": {key: {"from", "to"}}, "reason"}`` to its metadata's
+    ``env_config_amendments``, so the bundle says it runs with a setting it was not trained with.
+
+    :param directory: the bundle.
+    :param changes: key -> new value, keys among :data:`AMENDABLE_KEYS`.
+    :param reason: why, with the measurement behind it (kept in the manifest).
+    :return: the new manifest.
+    :raises ValueError: for a key outside :data:`AMENDABLE_KEYS`, an empty reason, or a value the
+        env's config validation refuses (nothing is written then).
+    :raises BundleError: for a bundle that does not read.
+    """
+    from highway_lc_hrl.envs.config import default_config, merge_config
+    from highway_lc_hrl.envs.validation import validate_config
+
+    path = Path(directory)
+    manifest = read_manifest(path)
+    unknown = sorted(set(changes) - set(AMENDABLE_KEYS))
+    if unknown:
+        raise ValueError(
+            f"amend_env_config: keys {unknown} cannot be amended; allowed: {list(AMENDABLE_KEYS)}"
+        )
+    if not changes:
+        raise ValueError("amend_env_config: no changes given")
+    if not reason.strip():
+        raise ValueError("amend_env_config: a reason is required")
+    current = {**LEGACY_DEFAULTS, **manifest["env_config"]}
+    config = default_config()
+    merge_config(config, {**current, **changes})
+    validate_config(config)
+    record = {
+        "changes": {key: {"from": current.get(key), "to": jsonable(value)} for key, value in changes.items()},
+        "reason": reason,
+    }
+    manifest["env_config"] = {**manifest["env_config"], **jsonable(dict(changes))}
+    metadata = manifest.setdefault("metadata", {})
+    metadata.setdefault("env_config_amendments", []).append(record)
+    (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    return manifest
 
 
 def read_manifest(directory: str | Path) -> dict[str, Any]:

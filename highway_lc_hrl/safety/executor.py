@@ -173,6 +173,8 @@ class LaneChangeExecutor:
         self.time = 0.0
         #: For each vehicle (by ``id``), the time [s] since which it claims each lane number.
         self.claims: dict[int, dict[int, float]] = {}
+        #: For each vehicle (by ``id``) seen crashed, the first refresh time [s] it was.
+        self.crash_times: dict[int, float] = {}
         self._nominal_duration = float(ego.planned_lane_change_duration(self.target))
         self.tracked: list[TrackedVehicle] = []
         self.ego_state: TrackedVehicle
@@ -207,6 +209,8 @@ class LaneChangeExecutor:
         for t in (*self.tracked, self.ego_state):
             previous = self.claims.get(id(t.vehicle), {})
             self.claims[id(t.vehicle)] = {k: previous.get(k, self.time) for k in t.lanes}
+            if getattr(t.vehicle, "crashed", False):
+                self.crash_times.setdefault(id(t.vehicle), self.time)
 
     def neighbours(self, lane: LaneIndex) -> tuple[TrackedVehicle | None, TrackedVehicle | None]:
         """The nearest claimers of ``lane`` ahead of and behind the ego (front, rear)."""
@@ -623,6 +627,10 @@ class LaneChangeExecutor:
             self.proper_response = True
 
     # ------------------------------------------------------------------ reporting
+    def crash_time(self, vehicle: Any) -> float | None:
+        """The first time [s] ``vehicle`` was seen crashed, or None."""
+        return self.crash_times.get(id(vehicle))
+
     def claim_times(self, vehicle: Any) -> dict[int, float]:
         """Lane number -> time [s] since which ``vehicle`` claims that lane (a copy)."""
         return dict(self.claims.get(id(vehicle), {}))

@@ -4,6 +4,10 @@ The rule (written in ``docs/paper-mapping.md``, "Fault attribution"), in order:
 
 1. **stopped ego**: the ego drove slower than ``stopped_speed`` (0.5 m/s): not at fault
    (nuPlan's ``STOPPED_EGO_COLLISION``).
+   **wreck**: the other vehicle had crashed into a third one less than ``response_window`` before
+   (a crashed highway-env vehicle stops within about a second, far harder than the
+   ``max_braking`` RSS lets a leader brake, so the ego's safe distance did not cover it): not at
+   fault. Later than that the wreck is a stopped obstacle like any other and the rules below apply.
 2. **who entered the shared lane last**: the *contact lane* is the lane both vehicles claim
    (:mod:`~highway_lc_hrl.safety.corridor`: in it, or moving into it); if several, the one nearest
    to the midpoint of the two centres; if none, the lane nearest to that midpoint. The vehicle
@@ -87,6 +91,7 @@ def classify_collision(
     role: str = "other",
     stopped_speed: float = STOPPED_SPEED,
     response_window: float = RESPONSE_WINDOW,
+    other_crashed_at: float | None = None,
 ) -> Collision:
     """Classify a collision between the ego and ``other`` (see the module docstring).
 
@@ -99,6 +104,8 @@ def classify_collision(
     :param role: the other vehicle's role.
     :param stopped_speed: [m/s].
     :param response_window: [s].
+    :param other_crashed_at: the time [s] ``other`` was first seen crashed (into a third vehicle)
+        before this collision, or None.
     """
     mid = 0.5 * (ego.y + other.y)
     shared = set(ego_claims) & set(other_claims)
@@ -109,6 +116,19 @@ def classify_collision(
     kind = contact_kind(ego, other)
     if abs(ego.v_lon) < stopped_speed:
         return Collision(role, "stopped_ego", False, "the ego was stopped", time, lane)
+    if (
+        other_crashed_at is not None
+        and other_crashed_at < time
+        and time - other_crashed_at <= response_window
+    ):
+        return Collision(
+            role,
+            kind,
+            False,
+            f"the other vehicle had crashed into a third one {time - other_crashed_at:.1f} s before",
+            time,
+            lane,
+        )
     t_ego = ego_claims.get(lane, time)
     t_other = other_claims.get(lane, time)
     if t_other > t_ego:

@@ -38,7 +38,7 @@ from highway_lc_hrl.control.pure_pursuit import (
     wrap_angle,
 )
 from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
-from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step
+from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step, stopping_acceleration
 from highway_lc_hrl.vehicle.manoeuvre import LANE_CHANGE_STATES, LaneChangeState, ManoeuvreState
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 
@@ -111,7 +111,8 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
     WIDTH: float = 2.0
     MAX_STEERING_ANGLE: float = math.pi / 3
     #: No reversing on a highway: highway-env's ``clip_actions`` stops braking below this speed
-    #: [m/s] (its default, -40 m/s, would let a braking ego drive backwards).
+    #: [m/s] (its default, -40 m/s, would let a braking ego drive backwards); at 0, a braking step
+    #: also stops at 0 within the frame (:func:`~highway_lc_hrl.vehicle.laws.stopping_acceleration`).
     MIN_SPEED: float = 0.0
 
     # State set by highway-env's RoadObject / Vehicle constructors (declared for the type checker).
@@ -516,6 +517,11 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         :param dt: integration step [s].
         """
         self.clip_actions()
+        if self.MIN_SPEED >= 0.0 and not self.crashed:
+            # no reversing: a braking step stops at 0 within the frame
+            self.action["acceleration"] = stopping_acceleration(
+                self.action["acceleration"], float(self.speed), dt
+            )
         delta_f = self.action["steering"]
         acc = self.action["acceleration"]
         heading0 = float(self.heading)

@@ -11,7 +11,8 @@ change to a law is a change in one place:
   (highway-env's ``not_zero`` on the gap, a floor on ``s*``), never in the law.
 - **Kinematic bicycle** of highway-env's ``Vehicle.step`` (about the centre, ``l_f = l_r =
   LENGTH / 2``): :func:`bicycle_rates` and :func:`bicycle_step`, and the array twin
-  :func:`bicycle_step_array`.
+  :func:`bicycle_step_array`; :func:`stopping_acceleration` keeps a braking step from driving the
+  speed below 0 (highway-env's ``clip_actions`` corrects a negative speed only on the next frame).
 
 The scalar functions use ``math`` on Python floats (the hot paths call them per vehicle and per
 frame); the array twins use numpy with the same operations in the same order, so both agree to
@@ -182,6 +183,19 @@ def bicycle_step(
     """
     _, vx, vy, yaw_rate = bicycle_rates(speed, heading, steering, length)
     return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt, vx, vy, yaw_rate
+
+
+def stopping_acceleration(acceleration: float, speed: float, dt: float) -> float:
+    """A braking command limited so that one Euler step of ``dt`` stops at 0 and never reverses.
+
+    :param acceleration: the commanded acceleration [m/s^2].
+    :param speed: the speed before the step [m/s] (a negative one counts as 0).
+    :param dt: step [s], > 0.
+    :return: ``max(acceleration, -max(speed, 0) / dt)`` for a braking command, else ``acceleration``.
+    """
+    if acceleration >= 0.0:
+        return acceleration
+    return max(acceleration, -max(speed, 0.0) / dt)
 
 
 def bicycle_step_array(

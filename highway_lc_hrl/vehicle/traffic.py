@@ -18,7 +18,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
-from highway_lc_hrl.vehicle.laws import bicycle_step, idm_acceleration, idm_desired_gap
+from highway_lc_hrl.vehicle.laws import bicycle_step, idm_acceleration, idm_desired_gap, stopping_acceleration
 
 _TWO_PI = 2.0 * math.pi
 _QUARTER_PI = math.pi / 4.0
@@ -219,9 +219,11 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         """
         self.timer += dt
         self.clip_actions()
-        if self.acceleration_override is not None and self.action["acceleration"] < 0.0:
+        if self.acceleration_override is not None:
             # a scripted brake (a stress event) stops the car within the frame, it never reverses
-            self.action["acceleration"] = max(self.action["acceleration"], -max(float(self.speed), 0.0) / dt)
+            self.action["acceleration"] = stopping_acceleration(
+                self.action["acceleration"], float(self.speed), dt
+            )
         position = self.position
         x, y = position.tolist()
         x, y, heading, speed, _, _, _ = bicycle_step(
