@@ -137,3 +137,26 @@ def test_gap_env_returns_r_a_and_collision_penalty_once() -> None:
             break
     assert info["crashed"] and terminated
     assert penalties.count(env.config["collision_reward"]) == 1
+
+
+def test_reward_terms_of_a_hand_built_state() -> None:
+    from highway_lc_hrl.envs.config import default_config
+    from highway_lc_hrl.envs.observation import Measurements
+
+    m = Measurements(40.0, 30.0, 20.0, 25.0, 1.0, 24.0, 26.0, 23.0, True, True, True)
+    c = default_config()
+    terms = R.reward_terms(m, c, 4.5, previous_acceleration=0.5, crashed_now=True, completed_now=False)
+    d_ego = R.desired_following_distance(
+        25.0, c["reaction_time"], c["braking_deceleration"], c["safety_threshold"]
+    )
+    assert terms["desired_following_distance"] == pytest.approx(d_ego)
+    assert terms["car_following"] == pytest.approx(
+        R.car_following_reward(40.0, d_ego, 25.0, 24.0, c["car_following_reward_weights"])[2]
+    )
+    assert terms["desired_target_distance"] == pytest.approx(
+        R.desired_target_distance(25.0, 30.0, 26.0, 4.5, c["reaction_time"], c["minimum_distance"])
+    )
+    assert terms["comfort"] == pytest.approx(R.comfort_reward(1.0, 0.5, c["comfort_reward_weights"]))
+    assert terms["collision"] == float(c["collision_reward"]) != 0.0 and terms["lane_change"] == 0.0
+    done = R.reward_terms(m, c, 4.5, previous_acceleration=0.5, crashed_now=False, completed_now=True)
+    assert done["collision"] == 0.0 and done["lane_change"] == float(c["lane_change_reward"])

@@ -352,3 +352,18 @@ def test_emergency_brake_beyond_the_action_box_for_a_hard_braking_car_ahead() ->
     assert executor.guard_bound() >= -5.0 and executor.emergency_brakes == 0
     ahead.action = {"steering": 0.0, "acceleration": -9.0}  # a crash ahead: it stops within 2.2 m
     assert executor.guard_bound() == pytest.approx(-8.0) and executor.emergency_brakes == 1
+
+
+def test_classify_ego_collision_finds_the_deepest_crashed_partner() -> None:
+    from highway_lc_hrl.safety.fault import classify_ego_collision
+
+    road = _road()
+    ego = _ego(road, 1, 0.0, speed=20.0)
+    leader = _car(road, 1, 4.0, speed=10.0)  # overlapping the ego's footprint
+    wreck = _car(road, 1, 60.0, speed=0.0)  # an earlier crash far ahead
+    executor = _executor(road, ego, 1, 2)
+    assert classify_ego_collision(executor, {}, 1.0).reason == "no other vehicle found"
+    ego.crashed = leader.crashed = wreck.crashed = True
+    executor.refresh(1.0)
+    c = classify_ego_collision(executor, {"leader": leader}, 1.0)
+    assert (c.role, c.kind, c.at_fault) == ("leader", "front", True)

@@ -41,8 +41,8 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.config import default_config, merge_config
-from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents, active_events
-from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements, candidate_gap_features
+from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents
+from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements, measure
 from highway_lc_hrl.envs.scenario import (
     CUT_IN,
     EGO,
@@ -52,13 +52,10 @@ from highway_lc_hrl.envs.scenario import (
     VehicleSpec,
     sample_scenario,
 )
+from highway_lc_hrl.envs.scene import build_road, episode_config, segment_lane_index, spawn_pose
 from highway_lc_hrl.envs.validation import validate_config
-from highway_lc_hrl.road import FastRoad, straight_road_network
-from highway_lc_hrl.road.network import SEGMENT_NODES
-from highway_lc_hrl.safety.corridor import TrackedVehicle
 from highway_lc_hrl.safety.executor import LaneChangeExecutor
-from highway_lc_hrl.safety.fault import Collision, classify_collision
-from highway_lc_hrl.safety.rss import lateral_gap, longitudinal_gap
+from highway_lc_hrl.safety.fault import Collision, classify_ego_collision
 from highway_lc_hrl.safety.settings import PHASES, ExecutorSettings, Phase
 from highway_lc_hrl.vehicle.ego import PurePursuitEgo
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
@@ -69,12 +66,6 @@ __all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
 #: A per-frame callback: called with the env after every simulation frame (see
 #: :meth:`LaneChangeBaseEnv.add_frame_callback`).
 FrameCallback = Callable[["LaneChangeBaseEnv"], None]
-
-
-def _footprint_separation(a: TrackedVehicle, b: TrackedVehicle) -> float:
-    """The larger of the longitudinal and lateral gaps between two footprints [m]: <= 0 when they
-    overlap (the more negative, the deeper), > 0 apart."""
-    return max(longitudinal_gap(a.s, a.length, b.s, b.length), lateral_gap(a.y, a.width, b.y, b.width))
 
 
 class LaneChangeBaseEnv(AbstractEnv):
@@ -221,9 +212,9 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.control_steps = 0
         self.time = 0.0
         #: This episode's config (see :meth:`_episode_config`).
-        self.episode_config = self._episode_config()
+        self.episode_config = episode_config(self.config, self.np_random)
         self.scenario: Scenario = sample_scenario(self.episode_config, self.np_random, PurePursuitEgo.LENGTH)
-        self._create_road(self.scenario)
+        self.road = build_road(self.episode_config, self.scenario, self.np_random)
         self._create_vehicles(self.scenario)
         self.executor = self.EXECUTOR_CLASS(
             self.road,
@@ -257,31 +248,9 @@ class LaneChangeBaseEnv(AbstractEnv):
         if not executor.select_gap(choice):
             executor.select_gap("beside")
 
-    def _create_road(self, scenario: Scenario) -> None:
-        perception = float(self.config["observation"]["perception_distance"])
-        xs = [spec.x for spec in scenario.vehicles]
-        start = min(xs) - perception
-        # Lanes reach past every vehicle's travel over the episode, so that nobody drives off a lane.
-        travel = 50.0 * float(self.config["duration"])
-        end = max(float(self.config["segment_length"]), max(xs)) + perception + travel
-        network = straight_road_network(
-            lanes_count=int(self.config["lanes_count"]),
-            lane_width=float(self.config["lane_width"]),
-            length=end - start,
-            speed_limit=self.config["speed_limit"],
-            x_start=start,
-        )
-        road_class = FastRoad if self.config["fast_simulation"] else Road
-        self.road = road_class(
-            network=network,
-            np_random=self.np_random,
-            record_history=self.config["show_trajectories"],
-            neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"],
-        )
-
     def lane_index(self, lane: int) -> LaneIndex:
         """Road-network index of lane ``lane`` of the segment."""
-        return (SEGMENT_NODES[0], SEGMENT_NODES[1], int(lane))
+        return segment_lane_index(lane)
 
     def _create_vehicles(self, scenario: Scenario) -> None:
         # validate_config checked that it is an IDMVehicle subclass (LaneKeeping one for scripted events)
@@ -389,29 +358,14 @@ class LaneChangeBaseEnv(AbstractEnv):
         """Control step at which the lane change completed."""
         return self._executor().lane_change_end_step
 
-    # ------------------------------------------------------------------ stress events
-    def _episode_config(self) -> dict[str, Any]:
-        """This episode's config: ``self.config`` with the lanes mirrored (``mirror_lanes``, with
-        probability 1/2) and only the events of this episode on (``stress_mix``). Draws from the
-        env's generator only when those keys are set."""
-        config = dict(self.config)
-        if config["mirror_lanes"] and self.np_random.random() < 0.5:
-            config["ego_lane"] = 2 * int(config["target_lane"]) - int(config["ego_lane"])
-        events = active_events(config, self.np_random)
-        for name in STRESS_EVENTS:
-            if name not in events:
-                config[name] = None
-        return config
-
+    # ------------------------------------------------------------------ the vehicles
     def spawn_pose(self, spec: VehicleSpec) -> tuple[np.ndarray, float]:
-        """Where a scenario vehicle starts: its lane's centre at ``spec.x`` and the lane's heading.
+        """Where a scenario vehicle starts (:func:`~highway_lc_hrl.envs.scene.spawn_pose`).
 
         :param spec: the vehicle's initial state.
         :return: (position [m], heading [rad]).
         """
-        lane = self.road.network.get_lane(self.lane_index(spec.lane))
-        s = lane.local_coordinates(np.array([spec.x, 0.0]))[0]
-        return lane.position(s, 0.0), float(lane.heading_at(s))
+        return spawn_pose(self.road, spec.lane, spec.x)
 
     def _make_ego(self, spec: VehicleSpec) -> PurePursuitEgo:
         position, heading = self.spawn_pose(spec)
@@ -456,49 +410,15 @@ class LaneChangeBaseEnv(AbstractEnv):
         return getattr(self.vehicle, "telemetry", None) if self.vehicle is not None else None
 
     # ------------------------------------------------------------------ measurements, eq. (1)
-    def _longitudinal(self, lane_index: LaneIndex, vehicle: Any) -> float:
-        lane = self.road.network.get_lane(lane_index)
-        return float(lane.local_coordinates(vehicle.position)[0])
-
     def _measure(self) -> None:
-        """The relative state of eq. (1) from the executor's tracked vehicles (true state)."""
-        executor = self._executor()
-        ego = self.vehicle
-        perception = float(self.config["observation"]["perception_distance"])
-        v_ego = float(ego.speed)
-        a_ego = float(getattr(ego, "acceleration_command", ego.action.get("acceleration", 0.0)))
-        s_ego = executor.ego_state.s
-
-        front, _ = executor.neighbours(self.leader_lane_index)
-        dx_leader, v_leader, leader_present = perception, v_ego, False
-        if front is not None and abs(front.s - s_ego) <= perception:
-            dx_leader, v_leader, leader_present = front.s - s_ego, float(front.vehicle.speed), True
-
-        gap = executor.observed_gap()
-        self.gap_front = None if gap.front is None else gap.front.vehicle
-        self.gap_rear = None if gap.rear is None else gap.rear.vehicle
-        dx_target, v_target, target_present = perception, v_ego, False
-        if gap.front is not None:
-            dx_target, v_target, target_present = gap.front.s - s_ego, float(gap.front.vehicle.speed), True
-        dx_follow, v_follow, follower_present = perception, v_ego, False
-        if gap.rear is not None:
-            dx_follow, v_follow, follower_present = s_ego - gap.rear.s, float(gap.rear.vehicle.speed), True
-        candidates: tuple[float, ...] = ()
-        if self.observation_type.candidate_gaps:
-            candidates = candidate_gap_features(executor.candidates(), s_ego, v_ego, perception)
-        self.measurements = Measurements(
-            dx_leader=dx_leader,
-            dx_target=dx_target,
-            dx_follow=dx_follow,
-            v_ego=v_ego,
-            a_ego=a_ego,
-            v_leader=v_leader,
-            v_target=v_target,
-            v_follow=v_follow,
-            leader_present=leader_present,
-            target_present=target_present,
-            follower_present=follower_present,
-            candidates=candidates,
+        """The relative state of eq. (1) from the executor's tracked vehicles (true state;
+        :func:`~highway_lc_hrl.envs.observation.measure`)."""
+        self.measurements, self.gap_front, self.gap_rear = measure(
+            self._executor(),
+            self.vehicle,
+            self.leader_lane_index,
+            float(self.config["observation"]["perception_distance"]),
+            self.observation_type.candidate_gaps,
         )
 
     # ------------------------------------------------------------------ the control step
@@ -547,7 +467,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.time = self.control_steps / float(self.config["policy_frequency"])
         executor.refresh(self.time)
         if self.vehicle.crashed and not self._crashed_before:
-            self.collision = self._classify_collision()
+            self.collision = classify_ego_collision(executor, self.roles, self.time)
         executor.update(self.control_steps)
         self._measure()
         if self.events:
@@ -589,83 +509,18 @@ class LaneChangeBaseEnv(AbstractEnv):
         """t of eq. (5) [s] (:attr:`LaneChangeExecutor.manoeuvre_duration`)."""
         return self._executor().manoeuvre_duration
 
-    def _classify_collision(self) -> Collision:
-        """Classify the ego's collision of this step (:func:`~highway_lc_hrl.safety.classify_collision`)."""
-        executor = self._executor()
-        ego = executor.ego_state
-        crashed = [t for t in executor.tracked if getattr(t.vehicle, "crashed", False)]
-        # the partner is the crashed vehicle whose footprint is nearest to (deepest in) contact with
-        # the ego's: others may be wrecks of an earlier collision nearby
-        other = min(crashed, key=lambda t: _footprint_separation(ego, t)) if crashed else None
-        if other is None:  # crashed into something the road does not list: the ego's doing
-            return Collision(
-                "other", "front", True, "no other vehicle found", self.time, executor.origin_number
-            )
-        roles = {id(v): role for role, v in self.roles.items()}
-        return classify_collision(
-            ego,
-            other,
-            executor.claim_times(self.vehicle),
-            executor.claim_times(other.vehicle),
-            executor.corridor,
-            self.time,
-            role=roles.get(id(other.vehicle), "other"),
-            other_crashed_at=executor.crash_time(other.vehicle),
-        )
-
     # ------------------------------------------------------------------ rewards
     def _rewards(self, action: Any) -> dict[str, float]:
-        """Every reward term of eq. (4)-(13) for the current state (copied to ``info["rewards"]``)."""
-        m = self.measurements
-        c = self.config
-        tau, a, d_t, d0 = (
-            float(c[k])
-            for k in ("reaction_time", "braking_deceleration", "safety_threshold", "minimum_distance")
+        """Every reward term of eq. (4)-(13) for the current state (copied to ``info["rewards"]``;
+        :func:`~highway_lc_hrl.envs.rewards.reward_terms`)."""
+        return rewards.reward_terms(
+            self.measurements,
+            self.config,
+            self.manoeuvre_duration,
+            self._previous_acceleration,
+            crashed_now=bool(self.vehicle.crashed) and not self._crashed_before,
+            completed_now=self._executor().completed_now,
         )
-        d_ego = rewards.desired_following_distance(m.v_ego, tau, a, d_t)
-        cf_dis, cf_dv, r_c = rewards.car_following_reward(
-            m.dx_leader, d_ego, m.v_ego, m.v_leader, c["car_following_reward_weights"]
-        )
-        ga_dis, ga_dv, r_a = rewards.gap_adjustment_reward(
-            m.dx_leader,
-            m.dx_target,
-            m.dx_follow,
-            m.v_ego,
-            m.v_leader,
-            m.v_target,
-            c["gap_adjustment_reward_weights"],
-            m.follower_present,
-        )
-        d_target = rewards.desired_target_distance(
-            m.v_ego, m.dx_target, m.v_target, self.manoeuvre_duration, tau, d0
-        )
-        common = {
-            "d_ego": d_ego,
-            "dx_leader": m.dx_leader,
-            "v_ego": m.v_ego,
-            "v_leader": m.v_leader,
-            "d_target": d_target,
-            "d_gap": m.d_gap,
-            "v_target": m.v_target,
-            "weights": c["decision_reward_weights"],
-        }
-        crashed_now = bool(self.vehicle.crashed) and not self._crashed_before
-        comfort = rewards.comfort_reward(m.a_ego, self._previous_acceleration, c["comfort_reward_weights"])
-        return {
-            "car_following_distance": cf_dis,  # eq. (8)
-            "car_following_speed": cf_dv,  # eq. (9)
-            "car_following": r_c,  # eq. (10)
-            "gap_adjustment_distance": ga_dis,  # eq. (11)
-            "gap_adjustment_speed": ga_dv,  # eq. (12)
-            "gap_adjustment": r_a,  # eq. (13)
-            "desired_following_distance": d_ego,  # eq. (6)
-            "desired_target_distance": d_target,  # eq. (5)
-            "decision_not_now": rewards.decision_reward(0, **common),  # eq. (4), a_I = 0
-            "decision_now": rewards.decision_reward(1, **common),  # eq. (4), a_I = 1
-            "comfort": comfort,  # not in the paper, see rewards.comfort_reward
-            "collision": float(c["collision_reward"]) if crashed_now else 0.0,
-            "lane_change": float(c["lane_change_reward"]) if self._executor().completed_now else 0.0,
-        }
 
     def _reward(self, action: Any) -> float:
         terms = self._rewards(action)

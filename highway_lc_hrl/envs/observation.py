@@ -74,6 +74,11 @@ from highway_env.vehicle.kinematics import Vehicle
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap
 
 if TYPE_CHECKING:
+    from highway_env.road.road import LaneIndex
+
+    from highway_lc_hrl.safety.executor import LaneChangeExecutor
+
+if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 
 SPEED_SCALE = float(Vehicle.MAX_SPEED)  # [m/s]
@@ -167,6 +172,62 @@ class Measurements:
     def d_gap(self) -> float:
         """Length of the target gap, ``x_target_leader - x_target_follower`` [m]."""
         return self.dx_target + self.dx_follow
+
+
+def measure(
+    executor: LaneChangeExecutor,
+    ego: Any,
+    leader_lane: LaneIndex,
+    perception: float,
+    with_candidates: bool,
+) -> tuple[Measurements, Any, Any]:
+    """The relative state of eq. (1) from the executor's tracked vehicles (true state).
+
+    :param executor: the episode's executor, refreshed after the step.
+    :param ego: the ego vehicle.
+    :param leader_lane: the lane whose front vehicle is the leader (the ego lane, the target lane
+        once changed).
+    :param perception: perception distance [m]; an absent vehicle reads as described in the
+        module docstring.
+    :param with_candidates: whether to describe the candidate gaps too.
+    :return: (the measurements, the target gap's front vehicle or None, its rear vehicle or None).
+    """
+    v_ego = float(ego.speed)
+    a_ego = float(getattr(ego, "acceleration_command", ego.action.get("acceleration", 0.0)))
+    s_ego = executor.ego_state.s
+
+    front, _ = executor.neighbours(leader_lane)
+    dx_leader, v_leader, leader_present = perception, v_ego, False
+    if front is not None and abs(front.s - s_ego) <= perception:
+        dx_leader, v_leader, leader_present = front.s - s_ego, float(front.vehicle.speed), True
+
+    gap = executor.observed_gap()
+    dx_target, v_target, target_present = perception, v_ego, False
+    if gap.front is not None:
+        dx_target, v_target, target_present = gap.front.s - s_ego, float(gap.front.vehicle.speed), True
+    dx_follow, v_follow, follower_present = perception, v_ego, False
+    if gap.rear is not None:
+        dx_follow, v_follow, follower_present = s_ego - gap.rear.s, float(gap.rear.vehicle.speed), True
+    candidates: tuple[float, ...] = ()
+    if with_candidates:
+        candidates = candidate_gap_features(executor.candidates(), s_ego, v_ego, perception)
+    measurements = Measurements(
+        dx_leader=dx_leader,
+        dx_target=dx_target,
+        dx_follow=dx_follow,
+        v_ego=v_ego,
+        a_ego=a_ego,
+        v_leader=v_leader,
+        v_target=v_target,
+        v_follow=v_follow,
+        leader_present=leader_present,
+        target_present=target_present,
+        follower_present=follower_present,
+        candidates=candidates,
+    )
+    front_vehicle = None if gap.front is None else gap.front.vehicle
+    rear_vehicle = None if gap.rear is None else gap.rear.vehicle
+    return measurements, front_vehicle, rear_vehicle
 
 
 class LaneChangeObservation(ObservationType):

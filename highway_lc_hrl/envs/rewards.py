@@ -12,9 +12,17 @@ Conventions (see ``docs/paper-mapping.md``):
   eq. (8)-(9)) and its second as ``w3 (d_gap - d_target) - w4 |v_ego - v_target|``: the text says a
   lane change should be preferred when "the gap d_gap is big enough", so the reward must grow with
   the margin of the available gap over the required one.
+
+:func:`reward_terms` evaluates every term for one control step (the env's ``info["rewards"]``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from highway_lc_hrl.envs.observation import Measurements
 
 
 def desired_following_distance(
@@ -184,3 +192,70 @@ def comfort_reward(
     w_a, w_j = weights
     change = acceleration - previous_acceleration
     return -w_a * acceleration * acceleration - w_j * change * change
+
+
+def reward_terms(
+    m: Measurements,
+    config: Mapping[str, Any],
+    manoeuvre_duration: float,
+    previous_acceleration: float,
+    crashed_now: bool,
+    completed_now: bool,
+) -> dict[str, float]:
+    """Every reward term of eq. (4)-(13), the comfort term and the episode events, for one step.
+
+    :param m: the relative state of eq. (1) after the step (true state).
+    :param config: the env config (reward weights, ``reaction_time`` tau [s],
+        ``braking_deceleration`` a [m/s^2], ``safety_threshold`` d_t [m], ``minimum_distance`` d_0
+        [m], ``collision_reward``, ``lane_change_reward``).
+    :param manoeuvre_duration: t of eq. (5) [s].
+    :param previous_acceleration: the previous step's command [m/s^2].
+    :param crashed_now: whether the ego crashed in this step.
+    :param completed_now: whether the lane change completed in this step.
+    :return: term name -> value (the equation of each in the comments).
+    """
+    tau, a, d_t, d0 = (
+        float(config[k])
+        for k in ("reaction_time", "braking_deceleration", "safety_threshold", "minimum_distance")
+    )
+    d_ego = desired_following_distance(m.v_ego, tau, a, d_t)
+    cf_dis, cf_dv, r_c = car_following_reward(
+        m.dx_leader, d_ego, m.v_ego, m.v_leader, config["car_following_reward_weights"]
+    )
+    ga_dis, ga_dv, r_a = gap_adjustment_reward(
+        m.dx_leader,
+        m.dx_target,
+        m.dx_follow,
+        m.v_ego,
+        m.v_leader,
+        m.v_target,
+        config["gap_adjustment_reward_weights"],
+        m.follower_present,
+    )
+    d_target = desired_target_distance(m.v_ego, m.dx_target, m.v_target, manoeuvre_duration, tau, d0)
+    common = {
+        "d_ego": d_ego,
+        "dx_leader": m.dx_leader,
+        "v_ego": m.v_ego,
+        "v_leader": m.v_leader,
+        "d_target": d_target,
+        "d_gap": m.d_gap,
+        "v_target": m.v_target,
+        "weights": config["decision_reward_weights"],
+    }
+    comfort = comfort_reward(m.a_ego, previous_acceleration, config["comfort_reward_weights"])
+    return {
+        "car_following_distance": cf_dis,  # eq. (8)
+        "car_following_speed": cf_dv,  # eq. (9)
+        "car_following": r_c,  # eq. (10)
+        "gap_adjustment_distance": ga_dis,  # eq. (11)
+        "gap_adjustment_speed": ga_dv,  # eq. (12)
+        "gap_adjustment": r_a,  # eq. (13)
+        "desired_following_distance": d_ego,  # eq. (6)
+        "desired_target_distance": d_target,  # eq. (5)
+        "decision_not_now": decision_reward(0, **common),  # eq. (4), a_I = 0
+        "decision_now": decision_reward(1, **common),  # eq. (4), a_I = 1
+        "comfort": comfort,  # not in the paper, see comfort_reward
+        "collision": float(config["collision_reward"]) if crashed_now else 0.0,
+        "lane_change": float(config["lane_change_reward"]) if completed_now else 0.0,
+    }

@@ -25,14 +25,22 @@ The rule (written in ``docs/paper-mapping.md``, "Fault attribution"), in order:
 The kind of contact follows nuPlan's categories: ``front`` (the other is ahead of the ego),
 ``rear`` (behind), ``lateral`` (side by side: the footprints overlap more along the lane than
 across it), and ``stopped_ego``.
+
+:func:`classify_collision` is the rule on two tracked states; :func:`classify_ego_collision` finds
+the ego's partner among an executor's tracked vehicles and applies it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle
+from highway_lc_hrl.safety.rss import lateral_gap, longitudinal_gap
+
+if TYPE_CHECKING:
+    from highway_lc_hrl.safety.executor import LaneChangeExecutor
 
 #: Speed [m/s] below which the ego counts as stopped.
 STOPPED_SPEED = 0.5
@@ -147,4 +155,39 @@ def classify_collision(
         return Collision(role, kind, False, "the ego was hit from behind in its lane", time, lane)
     return Collision(
         role, kind, True, f"the ego hit a vehicle {'ahead' if kind == 'front' else 'beside it'}", time, lane
+    )
+
+
+def footprint_separation(a: TrackedVehicle, b: TrackedVehicle) -> float:
+    """The larger of the longitudinal and lateral gaps between two footprints [m]: <= 0 when they
+    overlap (the more negative, the deeper), > 0 apart."""
+    return max(longitudinal_gap(a.s, a.length, b.s, b.length), lateral_gap(a.y, a.width, b.y, b.width))
+
+
+def classify_ego_collision(executor: LaneChangeExecutor, roles: Mapping[str, Any], time: float) -> Collision:
+    """Classify the ego's collision of this control step from the executor's tracking.
+
+    The partner is the crashed vehicle whose footprint is nearest to (deepest in) contact with the
+    ego's: others may be wrecks of an earlier collision nearby. A collision with nothing the road
+    lists is the ego's doing.
+
+    :param executor: the episode's executor, refreshed after the step.
+    :param roles: role name -> vehicle (the scenario's roles).
+    :param time: the episode time [s].
+    """
+    ego = executor.ego_state
+    crashed = [t for t in executor.tracked if getattr(t.vehicle, "crashed", False)]
+    if not crashed:
+        return Collision("other", "front", True, "no other vehicle found", time, executor.origin_number)
+    other = min(crashed, key=lambda t: footprint_separation(ego, t))
+    by_id = {id(v): role for role, v in roles.items()}
+    return classify_collision(
+        ego,
+        other,
+        executor.claim_times(ego.vehicle),
+        executor.claim_times(other.vehicle),
+        executor.corridor,
+        time,
+        role=by_id.get(id(other.vehicle), "other"),
+        other_crashed_at=executor.crash_time(other.vehicle),
     )
