@@ -79,6 +79,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "decision_space",
     "withdraw_on_decision",
     "jerk_limit",
+    "deceleration_limit",
     "gap_selection",
     "lateral_acceleration_limit",
     "policy_frequency",

@@ -320,6 +320,7 @@ def test_a_bundle_from_before_the_gaps_space_loads_as_the_paper_agent(tmp_path: 
         "jerk_limit",
         "gap_selection",
         "lateral_acceleration_limit",
+        "deceleration_limit",
     ):
         del manifest["env_config"][key]
     (path / "manifest.json").write_text(json.dumps(manifest))
@@ -328,6 +329,7 @@ def test_a_bundle_from_before_the_gaps_space_loads_as_the_paper_agent(tmp_path: 
     assert loaded.env_config["withdraw_on_decision"] is True and loaded.env_config["jerk_limit"] is None
     assert loaded.env_config["gap_selection"] == "every_decision"
     assert loaded.env_config["lateral_acceleration_limit"] is None
+    assert loaded.env_config["deceleration_limit"] is None
     with pytest.raises(ValueError, match="Discrete\\(4\\)"):
         HierarchicalAgent(agent.decision_model, agent.car_following_model, agent.gap_adjustment_model)
 
@@ -354,6 +356,27 @@ def test_jerk_limit_rate_limits_the_command_but_not_the_guard() -> None:
     close.reset(seed=0)
     close.step(np.array([0.0], dtype=np.float32))
     assert close.vehicle.acceleration_command < -1.0
+
+
+def test_deceleration_limit_floors_the_command_but_not_the_guard() -> None:
+    ic = {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 25.0}
+    config = {"vehicles_count": 3, "initial_condition": ic, "jerk_limit": None, "deceleration_limit": 3.0}
+    env = CarFollowingEnv(config=config)
+    env.reset(seed=0)
+    env.step(np.array([-5.0], dtype=np.float32))
+    assert env.vehicle.acceleration_command == pytest.approx(-3.0)
+    env.step(np.array([2.0], dtype=np.float32))
+    assert env.vehicle.acceleration_command == pytest.approx(2.0)  # accelerating is untouched
+    # the guard still brakes beyond it: a slow leader 30 m ahead
+    close = CarFollowingEnv(
+        config={**config, "initial_condition": {**ic, "leader_distance": 30.0, "leader_speed": 5.0}}
+    )
+    close.reset(seed=0)
+    close.step(np.array([0.0], dtype=np.float32))
+    assert close.vehicle.acceleration_command < -3.0
+    for bad in (0.0, -1.0, 25.0):
+        with pytest.raises(ValueError, match="deceleration_limit"):
+            CarFollowingEnv(config={"deceleration_limit": bad})
 
 
 def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:

@@ -747,6 +747,7 @@ FREE_ROAD = {
     "initial_condition": {"leader_distance": 250.0, "leader_speed": 30.0, "ego_speed": 30.0},
     "duration": 6.0,
     "jerk_limit": None,  # the test commands steps of acceleration
+    "deceleration_limit": None,
 }
 
 

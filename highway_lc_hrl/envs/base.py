@@ -475,15 +475,20 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._run_frame_callbacks()  # the control step's last frame, its bookkeeping done
 
     def rate_limited(self, acceleration: float) -> float:
-        """The commanded acceleration after the actuator's rate limit (config ``jerk_limit`` J).
+        """The commanded acceleration after the actuator's comfort limits: its braking floor
+        (config ``deceleration_limit`` D) and its rate limit (config ``jerk_limit`` J).
 
-        ``a`` is kept within ``a_prev +- J / policy_frequency`` of the previous applied command
-        (ISO 15622's ACC jerk bound; the guard, which may brake harder at once, acts after it).
-        Without ``jerk_limit`` the command is returned unchanged.
+        ``a`` is first kept at ``>= -D`` (ISO 15622: an ACC brakes within its comfort authority, the
+        safety layer beyond it), then within ``a_prev +- J / policy_frequency`` of the previous
+        applied command (ISO 15622's ACC jerk bound). The guard, which may brake harder at once,
+        acts after both. A limit set to None is off.
 
         :param acceleration: the policy's command [m/s^2], already validated.
-        :return: the rate-limited command [m/s^2].
+        :return: the limited command [m/s^2].
         """
+        floor = self.config["deceleration_limit"]
+        if floor is not None:
+            acceleration = max(acceleration, -float(floor))
         limit = self.config["jerk_limit"]
         if limit is None:
             return acceleration

@@ -247,6 +247,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _choice(config, "initial_gap", ("random", "behind", "beside", "ahead"))
     if config["jerk_limit"] is not None:
         _positive(config, "jerk_limit")
+    if config["deceleration_limit"] is not None:
+        _positive(config, "deceleration_limit")
     _choice(config, "gap_selection", ("held", "every_decision"))
     if config["lateral_acceleration_limit"] is not None:
         _positive(config, "lateral_acceleration_limit")
