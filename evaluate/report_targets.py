@@ -118,6 +118,10 @@ def decision_targets(
     return lines
 
 
+#: Evaluations per falsification run the safety-layer issue's target asks for.
+FALSIFY_TARGET_BUDGET = 2000
+
+
 def safety_targets(
     results: Mapping[tuple[str, str], Mapping[str, Any]],
     falsified: Mapping[tuple[str, str], Mapping[str, Any]],
@@ -177,6 +181,11 @@ def safety_targets(
         if agent != "hrl":
             continue
         rate = d["at_fault_collisions"] / d["evaluations"]
+        check(
+            d["evaluations"] >= FALSIFY_TARGET_BUDGET,
+            f"falsification of `hrl` on `{scenario}` with the target's budget of {FALSIFY_TARGET_BUDGET} "
+            f"evaluations: {d['evaluations']}",
+        )
         check(
             rate <= 0.01,
             f"falsification of `hrl` on `{scenario}`: at-fault collisions found <= 1 %: {100 * rate:.1f} %",

@@ -230,3 +230,25 @@ def test_decision_targets_by_hand() -> None:
         "- **not met**: `hrl` nominal mean per-episode peak longitudinal jerk (0.5 s) <= 2.5 m/s^3: 3.10"
         in text
     )
+
+
+def test_safety_targets_check_the_falsification_budget() -> None:
+    from evaluate.report_targets import FALSIFY_TARGET_BUDGET, safety_targets
+
+    def run(evaluations: int, at_fault: int) -> dict:
+        return {
+            "evaluations": evaluations,
+            "at_fault_collisions": at_fault,
+            "cases": [],
+            "cases_reproduced": 0,
+        }
+
+    text = "\n".join(safety_targets({}, {("hrl", "cut-in"): run(1000, 0), ("hrl", "mixed"): run(2000, 30)}))
+    budget = f"with the target's budget of {FALSIFY_TARGET_BUDGET}"
+    assert f"- **not met**: falsification of `hrl` on `cut-in` {budget}" in text
+    assert "- met: falsification of `hrl` on `cut-in`: at-fault collisions found <= 1 %: 0.0 %" in text
+    assert (
+        f"- met: falsification of `hrl` on `mixed` with the target's budget of {FALSIFY_TARGET_BUDGET}"
+        in text
+    )
+    assert "- **not met**: falsification of `hrl` on `mixed`: at-fault collisions found <= 1 %: 1.5 %" in text

@@ -85,7 +85,7 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # ("every_decision", what the shipped bundles were trained with) or only when it changes ("held")
     "initial_gap": "random",  # gaps, adjusting start: "random" candidate, or "behind"/"beside"/"ahead"
     "jerk_limit": 2.5,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622
-    "deceleration_limit": 2.5,  # [m/s^2] floor -D of the commanded a_E before the guard (None: off)
+    "deceleration_limit": None,  # [m/s^2] floor -D of the commanded a_E before the guard (None: off)
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
