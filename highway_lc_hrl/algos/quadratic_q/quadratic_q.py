@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -19,107 +18,18 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
+from highway_lc_hrl.algos.quadratic_q.checks import (
+    MAX_ACTION_MAGNITUDE,
+    NonFiniteError,
+    check_action_space,
+    check_hyperparameters,
+    is_finite,
+)
 from highway_lc_hrl.algos.quadratic_q.policies import MlpPolicy, QuadraticQNetwork, QuadraticQPolicy
 
 __all__ = ["MAX_ACTION_MAGNITUDE", "NonFiniteError", "QuadraticQ"]
 
 SelfQuadraticQ = TypeVar("SelfQuadraticQ", bound="QuadraticQ")
-
-#: Largest accepted ``|low|`` and ``|high|`` of the action box [env action units]. The TD loss squares
-#: rewards that typically scale with the squared action; beyond this, float32 overflows within a few
-#: hundred steps (a ``Box(+-1e30)`` diverged to NaN in 120).
-MAX_ACTION_MAGNITUDE = 1e6
-
-
-class NonFiniteError(ValueError):
-    """A NaN or infinite observation, reward, loss or gradient met by :class:`QuadraticQ`."""
-
-
-def _is_finite(value: Any) -> bool:
-    """Whether every entry of an observation (array or dict of arrays) or reward array is finite."""
-    if isinstance(value, dict):
-        return all(_is_finite(v) for v in value.values())
-    array = np.asarray(value)
-    return array.dtype.kind not in "fc" or bool(np.isfinite(array).all())
-
-
-def _check_action_space(action_space: spaces.Space | None) -> None:
-    """Raise a clear error for action spaces QuadraticQ cannot handle.
-
-    :param action_space: the env's action space (None while loading without an env: nothing to check)
-    """
-    if action_space is None:
-        return
-    if not isinstance(action_space, spaces.Box):
-        raise TypeError(
-            f"QuadraticQ needs a continuous gymnasium.spaces.Box action space, got {action_space} "
-            f"({type(action_space).__name__}). For discrete actions use DQN."
-        )
-    if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
-        raise ValueError(
-            f"QuadraticQ needs a bounded Box action space (finite low and high), got {action_space}: "
-            "the greedy action B(s) is bounded to the box."
-        )
-    low, high = np.asarray(action_space.low, np.float64), np.asarray(action_space.high, np.float64)
-    if np.any(np.abs(low) > MAX_ACTION_MAGNITUDE) or np.any(np.abs(high) > MAX_ACTION_MAGNITUDE):
-        raise ValueError(
-            f"QuadraticQ accepts action bounds of magnitude <= {MAX_ACTION_MAGNITUDE:g} "
-            f"(MAX_ACTION_MAGNITUDE), got low {low.min():g}, high {high.max():g}: rescale the env's actions"
-        )
-    if np.any(high <= low):
-        raise ValueError(
-            f"QuadraticQ needs high > low in every action dimension, got {action_space} "
-            "(a zero-width dimension cannot be rescaled to [-1, 1])"
-        )
-
-
-def _is_int(value: Any) -> bool:
-    """Whether ``value`` is an integer, or a float with an integral value (yaml's ``!!float 3e5``)."""
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, numbers.Integral):
-        return True
-    return isinstance(value, float) and value.is_integer()
-
-
-def _is_real(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isnan(float(value))
-
-
-def _check_hyperparameters(**params: Any) -> None:
-    """Validate the numeric hyperparameters, naming the offending parameter and value.
-
-    :param params: hyperparameters by name
-    """
-
-    def require(name: str, ok: bool, requirement: str) -> None:
-        if not ok:
-            raise ValueError(f"{name} must be {requirement}, got {params[name]!r}")
-
-    lr = params["learning_rate"]
-    require(
-        "learning_rate", callable(lr) or (_is_real(lr) and 0.0 < float(lr) < math.inf), "> 0 or a schedule"
-    )
-    for name in ("buffer_size", "batch_size", "target_update_interval", "exploration_steps"):
-        require(name, _is_int(params[name]) and int(params[name]) > 0, "a positive int")
-    require(
-        "learning_starts", _is_int(params["learning_starts"]) and int(params["learning_starts"]) >= 0, ">= 0"
-    )
-    require(
-        "gradient_steps",
-        _is_int(params["gradient_steps"]) and int(params["gradient_steps"]) >= -1,
-        "an int >= -1 (-1: as many as env steps collected)",
-    )
-    require("tau", _is_real(params["tau"]) and 0.0 < float(params["tau"]) <= 1.0, "in (0, 1]")
-    require("gamma", _is_real(params["gamma"]) and 0.0 <= float(params["gamma"]) <= 1.0, "in [0, 1]")
-    for name in ("exploration_initial_eps", "exploration_final_eps"):
-        require(name, _is_real(params[name]) and 0.0 <= float(params[name]) <= 1.0, "a probability in [0, 1]")
-    require(
-        "max_grad_norm",
-        _is_real(params["max_grad_norm"]) and float(params["max_grad_norm"]) > 0.0,
-        "> 0 (float('inf') disables clipping)",
-    )
-    require("loss", params["loss"] in ("mse", "huber"), "'mse' or 'huber'")
 
 
 class QuadraticQ(OffPolicyAlgorithm):
@@ -235,7 +145,7 @@ class QuadraticQ(OffPolicyAlgorithm):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        _check_hyperparameters(
+        check_hyperparameters(
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -255,7 +165,7 @@ class QuadraticQ(OffPolicyAlgorithm):
         exploration_steps = int(exploration_steps)
         # Check the action space before SB3 does (it asserts), so that the error names the problem.
         env = maybe_make_env(env, verbose)
-        _check_action_space(getattr(env, "action_space", None))
+        check_action_space(getattr(env, "action_space", None))
         super().__init__(
             policy,
             env,
@@ -284,7 +194,7 @@ class QuadraticQ(OffPolicyAlgorithm):
             support_multi_env=True,
         )
         # Without an env (``load`` without one) the space arrives later, with the saved data.
-        _check_action_space(getattr(self, "action_space", None))
+        check_action_space(getattr(self, "action_space", None))
         self.target_update_interval = target_update_interval
         self.exploration_initial_eps = float(exploration_initial_eps)
         self.exploration_final_eps = float(exploration_final_eps)
@@ -300,7 +210,7 @@ class QuadraticQ(OffPolicyAlgorithm):
             self._setup_model()
 
     def _setup_model(self) -> None:
-        _check_action_space(self.action_space)
+        check_action_space(self.action_space)
         super()._setup_model()
         self._create_aliases()
         # Copy running stats (batch norm), as SB3's DQN does (GH issue #996).
@@ -335,7 +245,7 @@ class QuadraticQ(OffPolicyAlgorithm):
         )
         # ``num_timesteps`` may just have been reset: epsilon follows it.
         self.exploration_rate = self.exploration_schedule(self.num_timesteps)
-        if self._last_obs is not None and not _is_finite(self._last_obs):
+        if self._last_obs is not None and not is_finite(self._last_obs):
             raise NonFiniteError(f"the env's reset observation is not finite: {self._last_obs!r}")
         return result
 
@@ -362,7 +272,7 @@ class QuadraticQ(OffPolicyAlgorithm):
                 ),
                 ("terminal observation", terminal),
             ):
-                if value is not None and not _is_finite(value):
+                if value is not None and not is_finite(value):
                     raise NonFiniteError(
                         f"env {i} returned a non-finite {what} at env step {self.num_timesteps}: {value!r}; "
                         "QuadraticQ refuses it (one NaN would spread to every parameter)"
@@ -484,7 +394,7 @@ class QuadraticQ(OffPolicyAlgorithm):
         :return: the action(s) in [low, high] and ``state``
         :raises ValueError: for a NaN or infinite observation
         """
-        if not _is_finite(observation):
+        if not is_finite(observation):
             raise ValueError(f"QuadraticQ.predict needs a finite observation, got {observation!r}")
         actions, state = self.policy.predict(observation, state, episode_start, deterministic=True)
         if not deterministic:
