@@ -211,10 +211,10 @@ class LaneChangeBaseEnv(AbstractEnv):
     def _reset(self) -> None:
         self.control_steps = 0
         self.time = 0.0
-        #: This episode's config (see :meth:`_episode_config`).
+        #: This episode's config (:func:`~highway_lc_hrl.envs.scene.episode_config`).
         self.episode_config = episode_config(self.config, self.np_random)
         self.scenario: Scenario = sample_scenario(self.episode_config, self.np_random, PurePursuitEgo.LENGTH)
-        self.road = build_road(self.episode_config, self.scenario, self.np_random)
+        self._create_road(self.scenario)
         self._create_vehicles(self.scenario)
         self.executor = self.EXECUTOR_CLASS(
             self.road,
@@ -247,6 +247,10 @@ class LaneChangeBaseEnv(AbstractEnv):
             choice = existing[int(self.np_random.integers(len(existing)))]
         if not executor.select_gap(choice):
             executor.select_gap("beside")
+
+    def _create_road(self, scenario: Scenario) -> None:
+        """highway-env's road hook: the episode's road (:func:`~highway_lc_hrl.envs.scene.build_road`)."""
+        self.road = build_road(self.episode_config, scenario, self.np_random)
 
     def lane_index(self, lane: int) -> LaneIndex:
         """Road-network index of lane ``lane`` of the segment."""

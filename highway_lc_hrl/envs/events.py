@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 from highway_lc_hrl.envs.scenario import CUT_IN
 from highway_lc_hrl.safety.corridor import TrackedVehicle
+from highway_lc_hrl.safety.rss import longitudinal_gap
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
 if TYPE_CHECKING:
@@ -215,7 +216,7 @@ def merge_is_clear(candidate: TrackedVehicle, origin: list[TrackedVehicle], ego_
             ahead = other
     if ahead is None:
         return True
-    gap = ahead.s - candidate.s - 0.5 * (ahead.length + candidate.length)
+    gap = longitudinal_gap(candidate.s, candidate.length, ahead.s, ahead.length)
     speed = max(candidate.v_lon, 0.0)
     closing = max(speed - ahead.v_lon, 0.0)
     return gap >= CUT_IN_FRONT_HEADWAY * speed + CUT_IN_FRONT_CLOSING_TIME * closing

@@ -76,10 +76,8 @@ from highway_lc_hrl.safety.gaps import CANDIDATES, Gap
 if TYPE_CHECKING:
     from highway_env.road.road import LaneIndex
 
-    from highway_lc_hrl.safety.executor import LaneChangeExecutor
-
-if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+    from highway_lc_hrl.safety.executor import LaneChangeExecutor
 
 SPEED_SCALE = float(Vehicle.MAX_SPEED)  # [m/s]
 #: Physical bound on |speed| used for the observation space [m/s]: highway-env lets a speed overshoot
