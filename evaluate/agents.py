@@ -82,6 +82,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "deceleration_limit",
     "gap_selection",
     "lateral_acceleration_limit",
+    "lane_change_retime_tolerance",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

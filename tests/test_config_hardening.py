@@ -31,6 +31,7 @@ BAD = [
     ({"car_following_reward_weights": [1e308, 0.1]}, r"'car_following_reward_weights' weights must be in"),
     ({"minimum_distance": 1e5}, r"'minimum_distance' must be in \[0.0, 50.0\] m"),
     ({"vehicles_count": "8"}, r"'vehicles_count' must be a number"),
+    ({"lane_change_retime_tolerance": 0.0}, r"'lane_change_retime_tolerance' must be in \[0.001, 1.0\]"),
 ]
 
 

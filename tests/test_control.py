@@ -409,3 +409,10 @@ def test_peak_abs_over_the_rest_of_a_quintic() -> None:
     late = q.peak_abs("y", 2, t_from=3.5)
     assert late == pytest.approx(abs(q.acceleration(3.5)[1])) and late < whole
     assert q.peak_abs("y", 2, t_from=9.0) == pytest.approx(0.0, abs=1e-9)  # clipped to t_t
+
+
+def test_quintic_end_lateral_position_and_planned_speed():
+    traj = QuinticTrajectory(2.0, 6.0, (10.0, 20.0, 0.0), (90.0, 20.0, 0.0), (0.5, 0.1, 0.0), (3.5, 0.0, 0.0))
+    assert traj.end_y == pytest.approx(3.5)
+    assert traj.planned_speed == pytest.approx(20.0)
+    assert traj.planned_speed == pytest.approx(traj.velocity(traj.t_i)[0])

@@ -345,11 +345,12 @@ def test_vehicle_compatibility():
     copy.deepcopy(ego).step(0.1)
 
 
+@pytest.mark.parametrize("retime", [None, 0.05])
 @pytest.mark.parametrize("acceleration", [-1.5, 2.0])
-def test_speed_changes_during_the_lane_change_keep_the_path(acceleration):
+def test_speed_changes_during_the_lane_change_keep_the_path(acceleration, retime):
     """The target point is selected on the path y(x): the adjustment module's acceleration changes the
-    pace along the path, not the lateral tracking."""
-    road, ego = make_ego(25.0)
+    pace along the path (re-timed or not), not the lateral tracking."""
+    road, ego = make_ego(25.0, retime_tolerance=retime)
     ego.act({"acceleration": acceleration})
     ego.start_lane_change(lane(1))
     t0 = ego.time
@@ -432,3 +433,50 @@ def test_moving_average_jerk_definition():
     assert recorder.columns["lateral_acceleration"][-1] == pytest.approx((1.6 - 0.9) / 0.1)
     recorder.clear()
     assert len(recorder) == 0 and recorder.summary() == {}
+
+
+def _accelerating_lane_change(retime, acceleration, speed=15.0):
+    road, ego = make_ego(speed, retime_tolerance=retime)
+    ego.act({"acceleration": acceleration})
+    reference = ego.start_lane_change(lane(1))
+    durations = []
+    for _ in range(100):
+        drive(road, ego, 0.1, 10, acceleration=acceleration, frames_per_action=1)
+        durations.append(ego.manoeuvre_duration)
+        if not ego.lane_change_active:
+            break
+    assert ego.lane_change_state == "completed"
+    figures = manoeuvre_figures(ego, reference.t_i, ego.lane_change_end_time)
+    return ego, reference, figures, durations
+
+
+def test_retiming_keeps_the_planned_lateral_acceleration_when_the_ego_speeds_up():
+    """15 -> 24 m/s during a 4.5 s lane change: on the path planned at 15 m/s the lateral
+    acceleration grows with (v / v_p)^2; re-timed, it stays the planned one (in time), the
+    manoeuvre ends sooner (it covers the path faster) and ``manoeuvre_duration`` stays the planned
+    duration."""
+    kept, reference, kept_figures, _ = _accelerating_lane_change(None, 2.0)
+    planned = reference.peak_abs("y", 2)
+    assert kept.retimes == 0
+    assert kept_figures["peak_acc"] > 1.5 * planned
+    retimed, reference, figures, durations = _accelerating_lane_change(0.02, 2.0)
+    assert retimed.retimes >= 3
+    assert figures["peak_acc"] <= 1.15 * planned
+    assert figures["rms"] <= MAX_RMS
+    assert retimed.lane_change_end_time <= reference.t_t + 0.5
+    assert all(d == pytest.approx(reference.duration) for d in durations[:-1])
+    assert retimed.manoeuvre_duration is None  # settled
+
+
+def test_retiming_leaves_a_constant_speed_lane_change_alone():
+    kept, _, _, _ = _accelerating_lane_change(None, 0.0)
+    retimed, _, _, _ = _accelerating_lane_change(0.02, 0.0)
+    assert retimed.retimes == 0
+    np.testing.assert_array_equal(kept.telemetry.as_arrays()["y"], retimed.telemetry.as_arrays()["y"])
+
+
+@pytest.mark.parametrize("value", [0.0, -0.1, math.nan])
+def test_retime_tolerance_validation(value):
+    road = Road(network=straight_road_network(), np_random=np.random.RandomState(0))
+    with pytest.raises(ValueError, match="retime_tolerance"):
+        PurePursuitEgo(road, [0.0, 0.0], 0.0, 20.0, retime_tolerance=value)

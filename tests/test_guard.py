@@ -82,13 +82,14 @@ def test_guard_config_is_merged_and_validated() -> None:
         CarFollowingEnv(config={"safety_guard": {"headway": 1.0}})
 
 
-def _slow_start(limit: float | None) -> tuple[LaneChangeEnv, float, list[float]]:
+def _slow_start(limit: float | None, retime: float | None = None) -> tuple[LaneChangeEnv, float, list[float]]:
     """A lane change started at 4 m/s into an empty gap, commanding full throttle all along."""
     config = {
         "vehicles_count": 3,
         "record_trajectory": True,
         "jerk_limit": None,
         "lateral_acceleration_limit": limit,
+        "lane_change_retime_tolerance": retime,
         "initial_condition": {
             "ego_speed": 4.0,
             "leader_speed": 30.0,
@@ -126,3 +127,13 @@ def test_lateral_envelope_keeps_a_slow_lane_change_within_its_limit() -> None:
     assert env.executor is not None and env.executor.lateral_envelope_bound() == 5.0  # done: free
     with pytest.raises(ValueError, match="lateral_acceleration_limit"):
         LaneChangeEnv(config={"lateral_acceleration_limit": -1.0})
+
+
+def test_retiming_keeps_a_slow_lane_change_gentle_without_the_envelope() -> None:
+    """Re-timed to the driven speed (the default), the same full-throttle slow start stays near
+    its planned lateral acceleration with no envelope at all."""
+    free, free_peak, _ = _slow_start(None)
+    retimed, peak, bounds = _slow_start(None, retime=0.02)
+    assert free_peak > 3.5 and peak < 1.5
+    assert all(b == 5.0 for b in bounds)
+    assert retimed.vehicle.retimes > 0 and free.vehicle.retimes == 0

@@ -320,6 +320,16 @@ class QuinticTrajectory:
         """``x(t_i)`` [m]."""
         return self._cx[0]
 
+    @property
+    def end_y(self) -> float:
+        """``y(t_t)`` [m]."""
+        return _horner(self._cy, self.duration)
+
+    @property
+    def planned_speed(self) -> float:
+        """``dx/dt(t_i)`` [m/s]: the longitudinal speed the reference starts with."""
+        return self._dcx[0]
+
     def time_at_x(self, x: float) -> float:
         """The time at which the reference passes longitudinal position ``x``.
 

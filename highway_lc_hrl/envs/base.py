@@ -381,6 +381,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             speed=spec.speed,
             target_lane_index=self.lane_index(spec.lane),
             lane_change_duration=self.config["lane_change_duration"],
+            retime_tolerance=self.config["lane_change_retime_tolerance"],
             telemetry=bool(self.config["record_trajectory"]),
         )
 

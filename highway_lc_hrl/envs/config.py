@@ -90,6 +90,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
     # manoeuvre's path so that its lateral acceleration stays within this (3: ISO 11270); None: off
+    "lane_change_retime_tolerance": 0.02,  # [-] re-time a running manoeuvre's path when the speed
+    # departs from its planned speed by more than this fraction (None: keep the path of the start)
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
@@ -328,6 +330,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "jerk_limit": (0.1, 1000.0, "m/s^3"),
     "deceleration_limit": (0.1, 20.0, "m/s^2"),
     "lateral_acceleration_limit": (0.1, 100.0, "m/s^2"),
+    "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),

@@ -294,7 +294,8 @@ class LaneChangeExecutor:
         rest at the lane centre at construction)."""
         reference = getattr(self.ego, "reference", None)
         if reference is not None:
-            return float(reference.duration)
+            # as planned at the start: a re-timed reference covers only the rest of the manoeuvre
+            return float(getattr(self.ego, "manoeuvre_duration", None) or reference.duration)
         return self._nominal_duration
 
     def can_plan(self) -> bool:
@@ -538,7 +539,7 @@ class LaneChangeExecutor:
         reference = getattr(self.ego, "reference", None)
         if limit is None or reference is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
             return high
-        planned_speed = max(float(reference.velocity(reference.t_i)[0]), 0.0)
+        planned_speed = max(float(reference.planned_speed), 0.0)
         remaining_peak = float(reference.peak_abs("y", 2, t_from=float(self.ego.time)))
         v_max = path_speed_limit(planned_speed, remaining_peak, limit)
         if math.isinf(v_max):

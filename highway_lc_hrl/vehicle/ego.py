@@ -91,6 +91,14 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         speeds up on it (the path is tracked whatever the speed); ``None`` for no such bound. It
         binds below about 12.7 m/s (the default 4.5 s at 57 m) and never beyond
         ``max_lane_change_duration``.
+    :param retime_tolerance: relative departure of the longitudinal speed from the one the running
+        manoeuvre's path was planned with (``|v - v_p| > retime_tolerance * v_p``) at which the rest
+        of the manoeuvre is re-timed: the same lateral profile in time from the ego's point on the
+        path, stretched in ``x`` to the current speed, so the lateral acceleration stays the planned
+        one in time instead of growing with ``(v / v_p)^2`` on a path the ego drives faster than
+        planned (:meth:`retime_reference`). Never in the last ``min_retime_time``.
+        ``None``: the path planned at the start is kept (the tracked ``y(x)`` of eq. (14)-(16)).
+    :param min_retime_time: no re-timing with less than this of the manoeuvre left [s].
     :param lookahead_gain: look-ahead time ``k`` of ``l_d = clip(k v, lookahead_min, lookahead_max)`` [s].
     :param lookahead_min: smallest look-ahead [m], > ``LENGTH / 2``.
     :param lookahead_max: largest look-ahead [m].
@@ -152,6 +160,8 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         max_steering_angle: float = MAX_STEERING_ANGLE,
         acceleration_range: tuple[float, float] | None = None,
         min_lane_change_speed: float = 1.0,
+        retime_tolerance: float | None = 0.02,
+        min_retime_time: float = 1.0,
         telemetry: bool | EgoTelemetry = False,
     ) -> None:
         super().__init__(road, position, heading, speed)
@@ -203,12 +213,20 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         else:
             self.acceleration_range = None
         self.min_lane_change_speed = _positive("min_lane_change_speed", min_lane_change_speed)
+        self.retime_tolerance: float | None = (
+            None if retime_tolerance is None else _positive("retime_tolerance", retime_tolerance)
+        )
+        self.min_retime_time = _positive("min_retime_time", min_retime_time)
 
         self.target_lane_index: LaneIndex | None = target_lane_index or self.lane_index
         if self.target_lane_index is not None and self.road is not None:
             self._lane_of(self.target_lane_index)  # validates the index
         self.init_manoeuvre_state()  # the state API of ManoeuvreState; the time [s] advanced by step
         self._reference: QuinticTrajectory | None = None
+        #: Duration [s] of the running manoeuvre as planned when it started (kept by re-timing).
+        self.manoeuvre_duration: float | None = None
+        #: Number of re-timings of manoeuvres since construction (``retime_tolerance``).
+        self.retimes = 0
         self.acceleration_command = 0.0
         self.target_point: tuple[float, float] = (float(self.position[0]), float(self.position[1]))
         self.action = {"steering": 0.0, "acceleration": 0.0}
@@ -300,6 +318,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
                     lo, hi = self.acceleration_range
                     acc = lo if acc < lo else hi if acc > hi else acc
                 self.acceleration_command = acc
+        self.retime_reference()
         self.action = {"steering": self.steering_control(), "acceleration": self.acceleration_command}
 
     def lookahead(self) -> float:
@@ -461,6 +480,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         self.begin_manoeuvre(self.target_lane_index, target_lane_index)
         self.target_lane_index = target_lane_index
         self._reference = reference
+        self.manoeuvre_duration = reference.duration
         return reference
 
     def abort_lane_change(self, emergency: bool = False) -> QuinticTrajectory:
@@ -477,8 +497,52 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True, emergency=emergency)
         self.target_lane_index = self.origin_lane_index
         self._reference = reference
+        self.manoeuvre_duration = reference.duration
         self.begin_abort()
         return reference
+
+    def retime_reference(self) -> bool:
+        """Re-time the running manoeuvre to the current speed if it departed from the planned one
+        by more than ``retime_tolerance`` (see the class docstring); called by :meth:`act`.
+
+        The rest of the manoeuvre keeps its lateral profile in time from where the ego is on the
+        path: with ``tau`` the reference's time at the ego's ``x``, the new reference runs the old
+        one's ``y(tau + s)`` (the same quintic, from its state at ``tau`` to the lane centre) over
+        ``s`` in ``[0, t_t - tau]``, at the current speed in ``x``. A faster ego therefore ends
+        sooner, with the planned lateral acceleration. A lane change (not an abort) may also be
+        shortened to the duration the comfort policy gives from that state at the current speed,
+        never lengthened: one planned long for a slow start (``design_speed``) ends sooner once the
+        ego is faster.
+
+        :return: whether the reference was replaced.
+        """
+        ref = self._reference
+        tolerance = self.retime_tolerance
+        if ref is None or tolerance is None:
+            return False
+        planned = ref.planned_speed
+        vx = float(self.speed) * math.cos(float(self.heading))
+        if abs(vx - planned) <= tolerance * planned or vx < self.min_lane_change_speed:
+            return False
+        x = float(self.position[0])
+        tau = min(max(ref.time_at_x(x), ref.t_i), ref.t_t)
+        remaining = ref.t_t - tau
+        if remaining < self.min_retime_time:
+            return False
+        _, y = ref.position(tau)
+        _, vy = ref.velocity(tau)
+        _, ay = ref.acceleration(tau)
+        if self._state == LaneChangeState.ACTIVE:
+            # a lane change planned long for a slow start (design_speed) may end sooner once faster
+            policy = self._duration((y, vy, ay), ref.end_y, abort=False, longitudinal_speed=vx)
+            remaining = max(min(remaining, policy), self.min_retime_time)
+        t0 = self.time
+        x_end = x + vx * remaining
+        self._reference = QuinticTrajectory(
+            t0, t0 + remaining, (x, vx, 0.0), (x_end, vx, 0.0), (y, vy, ay), (ref.end_y, 0.0, 0.0)
+        )
+        self.retimes += 1
+        return True
 
     def _update_lane_change_state(self) -> None:
         ref = self._reference
@@ -493,6 +557,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         ):
             self.settle_manoeuvre()
             self._reference = None
+            self.manoeuvre_duration = None
 
     def reference_point(self) -> tuple[float, float]:
         """The point of the tracked path at the centre's longitudinal position.
