@@ -23,6 +23,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
@@ -31,6 +32,7 @@ from _quadratic_q_lqr_env import ScalarLQREnv, solve_discounted_lqr
 
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q import QuadraticQPolicy
+from highway_lc_hrl.algos.quadratic_q.quadratic_q import polyak
 
 th.set_num_threads(1)
 
@@ -436,6 +438,21 @@ def test_target_network_updates() -> None:
     soft.learn(150)
     target, online = soft.q_net_target.c_net[-1].bias, soft.q_net.c_net[-1].bias
     assert target.item() != online.item() and target.item() != -60.0
+
+
+@pytest.mark.parametrize("tau", [0.005, 0.1, 1.0])
+def test_polyak_is_sb3s_polyak_update_bit_for_bit(tau: float) -> None:
+    gen = th.Generator().manual_seed(0)
+    params = [th.randn(shape, generator=gen) for shape in ((150, 7), (150,), (1, 150), (1,))]
+    ours = [th.randn(p.shape, generator=gen) for p in params]
+    sb3 = [t.clone() for t in ours]
+    for _ in range(3):
+        polyak(params, ours, tau)
+        polyak_update(params, sb3, tau)
+    for a, b in zip(ours, sb3, strict=True):
+        assert th.equal(a, b)
+    with pytest.raises(ValueError, match="2 parameters for 1 targets"):
+        polyak(params[:2], ours[:1], tau)
 
 
 # ------------------------------------------------------------------------------------------ bad input

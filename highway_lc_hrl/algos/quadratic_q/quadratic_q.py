@@ -15,7 +15,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
+from stable_baselines3.common.utils import get_parameters_by_name
 from torch.nn import functional as F
 
 from highway_lc_hrl.algos.quadratic_q.checks import (
@@ -30,6 +30,21 @@ from highway_lc_hrl.algos.quadratic_q.policies import MlpPolicy, QuadraticQNetwo
 __all__ = ["MAX_ACTION_MAGNITUDE", "NonFiniteError", "QuadraticQ"]
 
 SelfQuadraticQ = TypeVar("SelfQuadraticQ", bound="QuadraticQ")
+
+
+def polyak(parameters: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
+    """``target <- (1 - tau) target + tau parameter`` for every pair, in place: the arithmetic of
+    SB3's ``polyak_update`` (multiply, then add with ``alpha=tau``), in two fused list operations.
+
+    :param parameters: the online tensors
+    :param targets: the target tensors, in the same order and shapes
+    :param tau: the Polyak coefficient in (0, 1]
+    """
+    if len(parameters) != len(targets):
+        raise ValueError(f"polyak: {len(parameters)} parameters for {len(targets)} targets")
+    with th.no_grad():
+        th._foreach_mul_(targets, 1.0 - tau)
+        th._foreach_add_(targets, parameters, alpha=tau)
 
 
 class QuadraticQ(OffPolicyAlgorithm):
@@ -216,6 +231,9 @@ class QuadraticQ(OffPolicyAlgorithm):
         # Copy running stats (batch norm), as SB3's DQN does (GH issue #996).
         self.batch_norm_stats = get_parameters_by_name(self.q_net, ["running_"])
         self.batch_norm_stats_target = get_parameters_by_name(self.q_net_target, ["running_"])
+        # The parameter lists, once: loading replaces their values in place, not the tensors.
+        self._q_parameters = list(self.q_net.parameters())
+        self._q_target_parameters = list(self.q_net_target.parameters())
         self.exploration_rate = self.exploration_schedule(self.num_timesteps)
 
     def _create_aliases(self) -> None:
@@ -294,10 +312,8 @@ class QuadraticQ(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
 
-        losses: list[float] = []
-        a_means: list[float] = []
-        b_means: list[float] = []
-        c_means: list[float] = []
+        # per step: loss, mean A, mean B, mean C (read back once at the end: no host sync per step)
+        statistics: list[th.Tensor] = []
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
@@ -316,37 +332,38 @@ class QuadraticQ(OffPolicyAlgorithm):
             else:
                 loss = F.mse_loss(current_q, target_q)
 
-            loss_value = loss.item()
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            grad_norm = th.nn.utils.clip_grad_norm_(self._q_parameters, self.max_grad_norm)
+            loss_value, grad_norm_value = (float(v) for v in th.stack((loss.detach(), grad_norm)).tolist())
             if not math.isfinite(loss_value):
                 raise NonFiniteError(
                     f"the TD loss is {loss_value} at gradient step {self._n_updates + 1} (env step "
                     f"{self.num_timesteps}); the parameters were not updated"
                 )
-            self.policy.optimizer.zero_grad()
-            loss.backward()
-            grad_norm = th.nn.utils.clip_grad_norm_(self.policy.q_net.parameters(), self.max_grad_norm)
-            if not math.isfinite(float(grad_norm)):
+            if not math.isfinite(grad_norm_value):
                 raise NonFiniteError(
-                    f"the gradient norm is {float(grad_norm)} at gradient step {self._n_updates + 1} "
+                    f"the gradient norm is {grad_norm_value} at gradient step {self._n_updates + 1} "
                     f"(env step {self.num_timesteps}); the parameters were not updated"
                 )
             self.policy.optimizer.step()
 
             self._n_updates += 1
             if self._n_updates % self.target_update_interval == 0:
-                polyak_update(self.q_net.parameters(), self.q_net_target.parameters(), self.tau)
-                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+                polyak(self._q_parameters, self._q_target_parameters, self.tau)
+                if self.batch_norm_stats:
+                    polyak(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
-            losses.append(loss_value)
-            a_means.append(a.mean().item())
-            b_means.append(b.mean().item())
-            c_means.append(c.mean().item())
+            with th.no_grad():
+                statistics.append(th.stack((loss.detach(), a.mean(), b.mean(), c.mean())))
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/loss", float(np.mean(losses)))
-        self.logger.record("train/A_mean", float(np.mean(a_means)))
-        self.logger.record("train/B_mean", float(np.mean(b_means)))
-        self.logger.record("train/C_mean", float(np.mean(c_means)))
+        if statistics:
+            losses, a_means, b_means, c_means = th.stack(statistics).T.tolist()
+            self.logger.record("train/loss", float(np.mean(losses)))
+            self.logger.record("train/A_mean", float(np.mean(a_means)))
+            self.logger.record("train/B_mean", float(np.mean(b_means)))
+            self.logger.record("train/C_mean", float(np.mean(c_means)))
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed python, numpy, torch, the env, the action space and the exploration generator.
