@@ -236,6 +236,8 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert finished_stage(out / "car_following", "car_following", args, "TD3") is None
     changed = replace(args, env_config={"jerk_limit": 1.0})
     assert finished_stage(out / "car_following", "car_following", changed, "QuadraticQ") is None
+    overridden = replace(args, overrides={"car_following.algo.learning_rate": 1e-3})
+    assert finished_stage(out / "car_following", "car_following", overridden, "QuadraticQ") is None
     (out / "gap_adjustment" / "model.zip").unlink()
     assert finished_stage(out / "gap_adjustment", "gap_adjustment", args, "QuadraticQ") is None
     # a retrained module: the decision layer over it is trained again too
@@ -282,3 +284,55 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
         timeout=300,
     )
     assert refused.returncode == 2 and "trained with seed 0, not --seed 1" in refused.stderr
+
+
+def test_set_overrides_preset_keys_and_names_bad_ones(tmp_path: Path) -> None:
+    base = stage_settings("fast", "gap_adjustment")
+    settings = stage_settings(
+        "fast",
+        "gap_adjustment",
+        overrides={
+            "gap_adjustment.algo.learning_rate": 1e-3,
+            "gap_adjustment.algo.policy_kwargs.initial_c": -10.0,
+            "gap_adjustment.total_timesteps": 7,
+            "env.vehicles_count": 5,
+        },
+    )
+    assert settings.algo["learning_rate"] == 1e-3 and base.algo["learning_rate"] == 5e-4
+    assert settings.algo["policy_kwargs"]["initial_c"] == -10.0
+    assert settings.algo["policy_kwargs"]["net_arch"] == base.algo["policy_kwargs"]["net_arch"]
+    assert settings.total_timesteps == 7 and settings.env_config["vehicles_count"] == 5
+    for key, match in [
+        ("learning_rate", "expected '<section>.<key>'"),
+        ("gap.algo.learning_rate", "unknown section 'gap'"),
+        ("gap_adjustment.algos.learning_rate", "unknown stage key 'algos'"),
+        ("gap_adjustment.algo", "name a key inside 'algo'"),
+        ("gap_adjustment.total_timesteps.x", "holds a number"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            stage_settings("fast", "gap_adjustment", overrides={key: 1})
+    with pytest.raises(ValueError, match="'total_timesteps' must be an int >= 1"):
+        stage_settings("fast", "gap_adjustment", overrides={"gap_adjustment.total_timesteps": 0})
+    # the command line: --set KEY=VALUE (YAML value), recorded in run.json
+    out = tmp_path / "cf"
+    command = [sys.executable, "-m", "train.car_following", "--total-timesteps", "50", "--out", str(out)]
+    subprocess.run(
+        [
+            *command,
+            "--verbose",
+            "0",
+            "--set",
+            "car_following.algo.learning_starts=10",
+            "--set",
+            "env.vehicles_count=4",
+        ],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    run = json.loads((out / "run.json").read_text())
+    assert run["args"]["overrides"] == {"car_following.algo.learning_starts": 10, "env.vehicles_count": 4}
+    assert run["hyperparameters"]["learning_starts"] == 10 and run["env_config"]["vehicles_count"] == 4
+    bad = subprocess.run([*command, "--set", "nokey"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "expected KEY=VALUE" in bad.stderr

@@ -23,6 +23,7 @@ from typing import Any
 
 import gymnasium as gym
 import torch as th
+import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
 from stable_baselines3.common.logger import configure
@@ -53,6 +54,9 @@ class TrainArgs:
     :param verbose: SB3 verbosity.
     :param env_config: env config keys merged over every stage's preset ``env`` (``--env-config``),
         e.g. ``{"decision_space": "paper"}`` for the paper's binary decision.
+    :param overrides: preset keys set over the preset file (``--set KEY=VALUE``), dotted:
+        ``gap_adjustment.algo.learning_rate``, ``decision.total_timesteps``, ``env.vehicles_count``
+        (:func:`train.presets.apply_overrides`).
     """
 
     seed: int = 0
@@ -68,6 +72,7 @@ class TrainArgs:
     device: str = "cpu"
     verbose: int = 1
     env_config: dict[str, Any] = field(default_factory=dict)
+    overrides: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -92,7 +97,27 @@ def argument_parser(description: str) -> argparse.ArgumentParser:
         default={},
         help='JSON object of env config keys over the preset\'s, e.g. \'{"decision_space": "paper"}\'',
     )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        type=_override,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a preset key over the preset file (YAML value), e.g. gap_adjustment.algo.learning_rate=1e-3",
+    )
     return p
+
+
+def _override(text: str) -> tuple[str, Any]:
+    """``--set KEY=VALUE``: a dotted preset key and a YAML value."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        raise argparse.ArgumentTypeError(f"{key}: value {value!r} is not YAML: {exc}") from exc
 
 
 def _json_object(text: str) -> dict[str, Any]:
@@ -114,7 +139,7 @@ def settings_for(args: TrainArgs, stage: str, algorithm: str = "QuadraticQ") -> 
 
     :raises ValueError: for an unknown stage.
     """
-    settings = stage_settings(args.preset, stage, algorithm)
+    settings = stage_settings(args.preset, stage, algorithm, args.overrides)
     env_config = copy.deepcopy(settings.env_config)
     for key, value in args.env_config.items():  # nested dicts (observation, rss, ...) key by key
         if isinstance(value, Mapping) and isinstance(env_config.get(key), Mapping):
@@ -128,6 +153,8 @@ def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:
     """:class:`TrainArgs` from parsed options (unknown extras go to ``extra``)."""
     known = {f for f in TrainArgs.__dataclass_fields__ if f != "extra"}
     values = {k: v for k, v in vars(namespace).items() if k in known}
+    if "overrides" in values:
+        values["overrides"] = dict(values["overrides"])
     extra = {k: v for k, v in vars(namespace).items() if k not in known}
     if values.get("out") is None:
         values["out"] = default_out
@@ -282,8 +309,13 @@ class LossLogCallback(CsvLogCallback):
         return True
 
 
-def callbacks(args: TrainArgs, out: Path, eval_env_fn: Callable[[], gym.Env] | None) -> CallbackList:
-    """Fig. 6 logs, plus evaluation (best model kept) and checkpoints when asked for."""
+def callbacks(
+    args: TrainArgs,
+    out: Path,
+    eval_env_fn: Callable[[], gym.Env] | None,
+    extra: BaseCallback | None = None,
+) -> CallbackList:
+    """Fig. 6 logs, plus evaluation (best model kept) and checkpoints when asked for, and ``extra``."""
     items: list[BaseCallback] = [
         EpisodeLogCallback(out / "logs" / "episodes.csv"),
         LossLogCallback(out / "logs" / "losses.csv"),
@@ -304,6 +336,8 @@ def callbacks(args: TrainArgs, out: Path, eval_env_fn: Callable[[], gym.Env] | N
         )
     if args.checkpoint_freq > 0:
         items.append(CheckpointCallback(save_freq=args.checkpoint_freq, save_path=str(out / "checkpoints")))
+    if extra is not None:
+        items.append(extra)
     return CallbackList(items)
 
 
@@ -330,6 +364,7 @@ def run_stage(
     total_timesteps: int,
     eval_env_fn: Callable[[], gym.Env] | None,
     record: Mapping[str, Any],
+    callback: BaseCallback | None = None,
 ) -> Path:
     """Learn, save ``<out>/model.zip`` and write ``<out>/run.json``: the tail every stage shares.
 
@@ -343,6 +378,7 @@ def run_stage(
     :param total_timesteps: learner steps.
     :param eval_env_fn: builds the evaluation env (``--eval-freq``), or ``None``.
     :param record: what else ``run.json`` holds (env id and config, algorithm, hyperparameters, ...).
+    :param callback: one more SB3 callback (a sweep's reporter, ...), called after the others.
     :returns: the saved model's path.
     """
     out = Path(args.out)
@@ -350,7 +386,7 @@ def run_stage(
     with Timer() as timer:
         model.learn(
             total_timesteps=total_timesteps,
-            callback=callbacks(args, out, eval_env_fn),
+            callback=callbacks(args, out, eval_env_fn, callback),
             progress_bar=args.progress_bar,
             tb_log_name=stage,
         )

@@ -17,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
 
 from highway_lc_hrl.hierarchy import SMDPReplayBuffer
 from train.common import (
@@ -34,7 +35,11 @@ from train.presets import STAGES, dqn_kwargs
 
 
 def train_decision(
-    args: TrainArgs, car_following: str, gap_adjustment: str, module_algorithm: str = "QuadraticQ"
+    args: TrainArgs,
+    car_following: str,
+    gap_adjustment: str,
+    module_algorithm: str = "QuadraticQ",
+    callback: BaseCallback | None = None,
 ) -> Path:
     """Train the DQN decision layer; returns the saved model's path (``<out>/model.zip``).
 
@@ -42,6 +47,7 @@ def train_decision(
     :param car_following: path of the frozen car-following module (``.zip``).
     :param gap_adjustment: path of the frozen gap-adjustment module (``.zip``).
     :param module_algorithm: the modules' class (``QuadraticQ`` or ``TD3``).
+    :param callback: one more SB3 callback for the learning (see :func:`train.common.run_stage`).
     :raises FileNotFoundError: when a module file does not exist, naming its option.
     """
     # 1. Settings.
@@ -84,6 +90,7 @@ def train_decision(
             "hyperparameters": {**settings.algo, "reward_scale": settings.reward_scale},
             "modules": modules,
         },
+        callback,
     )
 
 

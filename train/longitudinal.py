@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3 import TD3
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 
 from highway_lc_hrl import QuadraticQ
@@ -33,13 +34,16 @@ ALGORITHMS = ("QuadraticQ", "TD3")
 MODULE_STAGES = ("car_following", "gap_adjustment")
 
 
-def train_module(stage: str, args: TrainArgs, algorithm: str = "QuadraticQ") -> Path:
+def train_module(
+    stage: str, args: TrainArgs, algorithm: str = "QuadraticQ", callback: BaseCallback | None = None
+) -> Path:
     """Train the ``stage`` module on its env; returns the saved model's path (``<out>/model.zip``).
 
     :param stage: ``car_following`` (on ``car-following-v0``) or ``gap_adjustment`` (on
         ``gap-adjustment-v0``): the preset section and the env (:data:`train.common.STAGES`).
     :param args: the run's arguments.
     :param algorithm: ``QuadraticQ`` (the paper's) or ``TD3`` (the baseline a user would pick instead).
+    :param callback: one more SB3 callback for the learning (see :func:`train.common.run_stage`).
     :raises ValueError: for an unknown ``stage`` or ``algorithm``.
     """
     if algorithm not in ALGORITHMS:
@@ -83,6 +87,7 @@ def train_module(stage: str, args: TrainArgs, algorithm: str = "QuadraticQ") -> 
             "algorithm": algorithm,
             "hyperparameters": settings.algo,
         },
+        callback,
     )
 
 

@@ -30,10 +30,11 @@ from pathlib import Path
 from typing import Any
 
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
 
 from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, part_file
+from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, BundleError, part_file
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
@@ -67,6 +68,7 @@ def finished_stage(
         and recorded.get("preset") == args.preset
         and recorded.get("total_timesteps") == args.total_timesteps
         and recorded.get("n_envs") == args.n_envs
+        and recorded.get("overrides", {}) == args.overrides
         and run.get("env_config") == settings_for(args, stage, algorithm).env_config
         and (modules is None or run.get("modules") == dict(modules))
     )
@@ -111,10 +113,143 @@ def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[
     return paths, provenance
 
 
-def _timed_module(stage: str, args: TrainArgs, algorithm: str) -> tuple[Path, float]:
+def _timed_module(
+    stage: str, args: TrainArgs, algorithm: str, callback: BaseCallback | None = None
+) -> tuple[Path, float]:
     with Timer() as timer:
-        path = train_module(stage, args, algorithm)
+        path = train_module(stage, args, algorithm, callback=callback)
     return path, round(timer.seconds, 1)
+
+
+def run_pipeline(
+    args: TrainArgs,
+    *,
+    module_algorithm: str = "QuadraticQ",
+    parallel: bool = False,
+    resume: bool = False,
+    modules_from: str | None = None,
+    install_name: str | None = None,
+    callback: BaseCallback | None = None,
+) -> Path:
+    """The whole pipeline (the command line's work): both modules, the decision layer, the bundle.
+
+    :param args: the run's arguments (``out`` is the pipeline's directory).
+    :param module_algorithm: the modules' learner, ``QuadraticQ`` or ``TD3``.
+    :param parallel: train the two modules at once, in two processes.
+    :param resume: reuse the stages already finished in ``out`` with the same settings.
+    :param modules_from: a bundle whose two modules to reuse (train only the decision layer).
+    :param install_name: copy the bundle into the package under this name (``""``: ``hrl-v0`` or
+        ``td3-v0``); ``None``: not installed.
+    :param callback: an SB3 callback added to every stage trained in this process (not to the
+        modules trained in worker processes with ``parallel``), e.g. a sweep's reporter.
+    :return: the bundle's directory (``<out>/bundle``).
+    :raises BundleError: when ``modules_from`` is not a usable bundle (naming why).
+    """
+    out = Path(args.out)
+    seconds: dict[str, float] = {}
+    steps: dict[str, int] = {}
+    extra: dict[str, Any] = {}
+
+    # 1-2. The adjustment modules, independent of each other: in two processes with --parallel
+    # (or those of --modules-from).
+    paths: dict[str, Path] = {}
+    jobs = []
+    if modules_from is not None:
+        try:
+            paths, provenance = bundle_modules(Path(modules_from), args, module_algorithm)
+        except BundleError:
+            raise
+        except ValueError as exc:
+            raise BundleError(str(exc)) from exc
+        extra["modules_from"] = provenance
+        for stage in MODULE_STAGES:
+            print(f"{stage}: reusing {paths[stage]} (--modules-from)")
+            seconds[stage] = provenance["training_seconds"][stage]
+            steps[stage] = provenance["training_steps"][stage]
+    else:
+        for stage in MODULE_STAGES:
+            done = finished_stage(out / stage, stage, args, module_algorithm) if resume else None
+            if done is not None:
+                paths[stage], seconds[stage] = done
+                print(f"{stage}: reusing {done[0]} (--resume)")
+            else:
+                jobs.append((stage, replace(args, out=str(out / stage)), module_algorithm))
+            steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
+    if parallel and len(jobs) > 1:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+            futures = {job[0]: pool.submit(_timed_module, *job) for job in jobs}
+            for stage, future in futures.items():
+                paths[stage], seconds[stage] = future.result()
+    else:
+        for job in jobs:
+            paths[job[0]], seconds[job[0]] = _timed_module(*job, callback=callback)
+
+    # 3. The decision layer over the frozen modules (reused only over the same, reused, modules).
+    module_files = {stage: str(paths[stage]) for stage in MODULE_STAGES}
+    done = (
+        finished_stage(out / "decision", "decision", args, "DQN", module_files)
+        if resume and not jobs
+        else None
+    )
+    if done is not None:
+        decision_path, seconds["decision"] = done
+        print(f"decision: reusing {decision_path} (--resume)")
+    else:
+        with Timer() as timer:
+            decision_path = train_decision(
+                replace(args, out=str(out / "decision")),
+                str(paths["car_following"]),
+                str(paths["gap_adjustment"]),
+                module_algorithm,
+                callback=callback,
+            )
+        seconds["decision"] = round(timer.seconds, 1)
+    decision = settings_for(args, "decision")
+    steps["decision"] = args.total_timesteps or decision.total_timesteps
+
+    # 4. The bundle.
+    module_class = ALGORITHMS[module_algorithm]
+    agent = HierarchicalAgent(
+        DQN.load(decision_path, device="cpu"),
+        module_class.load(paths["car_following"], device="cpu"),
+        module_class.load(paths["gap_adjustment"], device="cpu"),
+        env_config=decision.env_config,
+        metadata={
+            "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
+            + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
+            + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
+            + (f" --module-algorithm {module_algorithm}" if module_algorithm != "QuadraticQ" else "")
+            + (" --parallel" if parallel else "")
+            + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else "")
+            + (f" --modules-from {shlex.quote(str(modules_from))}" if modules_from else ""),
+            "module_algorithm": module_algorithm,
+            "seed": args.seed,
+            "preset": args.preset,
+            "training_steps": steps,
+            "training_seconds": seconds,
+            **extra,
+        },
+    )
+    bundle = agent.save(out / "bundle")
+    # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
+    for stage in (*MODULE_STAGES, "decision"):
+        from_bundle = modules_from is not None and stage in MODULE_STAGES
+        logs = Path(modules_from) / "logs" / stage if from_bundle else out / stage / "logs"
+        for name in ("episodes.csv", "losses.csv", "progress.csv"):
+            source = logs / name
+            if source.is_file():
+                (bundle / "logs" / stage).mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, bundle / "logs" / stage / name)
+    print(f"bundle written to {bundle}; stage times [s]: {seconds}")
+    if install_name is not None:
+        default_name = "hrl-v0" if module_algorithm == "QuadraticQ" else "td3-v0"
+        target = pretrained_path(install_name or default_name)
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(bundle, target)
+        print(f"installed as {target}")
+    return bundle
 
 
 def main() -> None:
@@ -147,107 +282,17 @@ def main() -> None:
     )
     ns = parser.parse_args()
     args = args_from(ns, default_out="runs/pipeline")
-    out = Path(args.out)
-    seconds: dict[str, float] = {}
-    steps: dict[str, int] = {}
-    extra: dict[str, Any] = {}
-
-    # 1-2. The adjustment modules, independent of each other: in two processes with --parallel
-    # (or those of --modules-from).
-    paths: dict[str, Path] = {}
-    jobs = []
-    if ns.modules_from is not None:
-        try:
-            paths, provenance = bundle_modules(Path(ns.modules_from), args, ns.module_algorithm)
-        except ValueError as exc:  # BundleError included
-            parser.error(str(exc))
-        extra["modules_from"] = provenance
-        for stage in MODULE_STAGES:
-            print(f"{stage}: reusing {paths[stage]} (--modules-from)")
-            seconds[stage] = provenance["training_seconds"][stage]
-            steps[stage] = provenance["training_steps"][stage]
-    else:
-        for stage in MODULE_STAGES:
-            done = finished_stage(out / stage, stage, args, ns.module_algorithm) if ns.resume else None
-            if done is not None:
-                paths[stage], seconds[stage] = done
-                print(f"{stage}: reusing {done[0]} (--resume)")
-            else:
-                jobs.append((stage, replace(args, out=str(out / stage)), ns.module_algorithm))
-            steps[stage] = args.total_timesteps or settings_for(args, stage).total_timesteps
-    if ns.parallel and len(jobs) > 1:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-            futures = {job[0]: pool.submit(_timed_module, *job) for job in jobs}
-            for stage, future in futures.items():
-                paths[stage], seconds[stage] = future.result()
-    else:
-        for job in jobs:
-            paths[job[0]], seconds[job[0]] = _timed_module(*job)
-
-    # 3. The decision layer over the frozen modules (reused only over the same, reused, modules).
-    module_files = {stage: str(paths[stage]) for stage in MODULE_STAGES}
-    done = (
-        finished_stage(out / "decision", "decision", args, "DQN", module_files)
-        if ns.resume and not jobs
-        else None
-    )
-    if done is not None:
-        decision_path, seconds["decision"] = done
-        print(f"decision: reusing {decision_path} (--resume)")
-    else:
-        with Timer() as timer:
-            decision_path = train_decision(
-                replace(args, out=str(out / "decision")),
-                str(paths["car_following"]),
-                str(paths["gap_adjustment"]),
-                ns.module_algorithm,
-            )
-        seconds["decision"] = round(timer.seconds, 1)
-    decision = settings_for(args, "decision")
-    steps["decision"] = args.total_timesteps or decision.total_timesteps
-
-    # 4. The bundle.
-    module_class = ALGORITHMS[ns.module_algorithm]
-    agent = HierarchicalAgent(
-        DQN.load(decision_path, device="cpu"),
-        module_class.load(paths["car_following"], device="cpu"),
-        module_class.load(paths["gap_adjustment"], device="cpu"),
-        env_config=decision.env_config,
-        metadata={
-            "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
-            + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
-            + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
-            + (f" --module-algorithm {ns.module_algorithm}" if ns.module_algorithm != "QuadraticQ" else "")
-            + (" --parallel" if ns.parallel else "")
-            + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else "")
-            + (f" --modules-from {shlex.quote(str(ns.modules_from))}" if ns.modules_from else ""),
-            "module_algorithm": ns.module_algorithm,
-            "seed": args.seed,
-            "preset": args.preset,
-            "training_steps": steps,
-            "training_seconds": seconds,
-            **extra,
-        },
-    )
-    bundle = agent.save(out / "bundle")
-    # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
-    for stage in (*MODULE_STAGES, "decision"):
-        from_bundle = ns.modules_from is not None and stage in MODULE_STAGES
-        logs = Path(ns.modules_from) / "logs" / stage if from_bundle else out / stage / "logs"
-        for name in ("episodes.csv", "losses.csv", "progress.csv"):
-            source = logs / name
-            if source.is_file():
-                (bundle / "logs" / stage).mkdir(parents=True, exist_ok=True)
-                shutil.copy2(source, bundle / "logs" / stage / name)
-    print(f"bundle written to {bundle}; stage times [s]: {seconds}")
-    if ns.install:
-        default_name = "hrl-v0" if ns.module_algorithm == "QuadraticQ" else "td3-v0"
-        target = pretrained_path(ns.install_name or default_name)
-        if target.exists():
-            shutil.rmtree(target)
-        shutil.copytree(bundle, target)
-        print(f"installed as {target}")
+    try:
+        run_pipeline(
+            args,
+            module_algorithm=ns.module_algorithm,
+            parallel=ns.parallel,
+            resume=ns.resume,
+            modules_from=ns.modules_from,
+            install_name=(ns.install_name or "") if ns.install else None,
+        )
+    except BundleError as exc:
+        parser.error(str(exc))
 
 
 if __name__ == "__main__":

@@ -68,13 +68,14 @@ class StageSettings(NamedTuple):
     reward_scale: float
 
 
-def load_preset(preset: str) -> dict[str, Any]:
+def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The parsed and checked preset file: an ``env`` section and one section per stage of :data:`STAGES`.
 
     Every stage section holds ``total_timesteps`` (an int >= 1) and ``algo`` (a mapping), and may
     hold ``td3`` (a mapping), ``env`` (a mapping) and ``reward_scale`` (a number > 0).
 
     :param preset: one of :data:`PRESETS`, a file ``train/hyperparams/<preset>.yml``.
+    :param overrides: dotted keys set over the file before the checks (:func:`apply_overrides`).
     :raises ValueError: for an unknown preset, a missing section or key, an unknown key or a value
         out of range, naming it.
     """
@@ -86,6 +87,8 @@ def load_preset(preset: str) -> dict[str, Any]:
     data = yaml.safe_load(path.read_text())
     if not isinstance(data, dict):
         raise ValueError(f"preset {path}: expected a mapping of sections, got {type(data).__name__}")
+    if overrides:
+        data = apply_overrides(data, overrides)
     unknown = sorted(set(data) - {"env", *STAGES})
     if unknown:
         raise ValueError(f"preset {path}: unknown sections {unknown}; allowed: env, {', '.join(STAGES)}")
@@ -95,6 +98,46 @@ def load_preset(preset: str) -> dict[str, Any]:
     for stage in STAGES:
         _check_stage_section(f"preset {path}, stage {stage!r}", data[stage])
     return data
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of a preset's data with dotted keys set: ``env.<key>`` (an env config key of every
+    stage), ``<stage>.total_timesteps``, ``<stage>.reward_scale``, ``<stage>.algo.<key>``,
+    ``<stage>.td3.<key>``, ``<stage>.env.<key>``; deeper keys set inside nested mappings
+    (``gap_adjustment.algo.policy_kwargs.initial_c``). The result is checked like the file.
+
+    :param data: the preset's sections.
+    :param overrides: dotted key -> value.
+    :raises ValueError: for a key that names no section or stage key, naming it and the allowed ones.
+    """
+    result = copy.deepcopy(dict(data))
+    for key, value in overrides.items():
+        parts = str(key).split(".")
+        if len(parts) < 2 or not all(parts):
+            raise ValueError(
+                f"override {key!r}: expected '<section>.<key>' with a section among env, {', '.join(STAGES)}"
+            )
+        section = parts[0]
+        if section not in ("env", *STAGES):
+            allowed = ", ".join(("env", *STAGES))
+            raise ValueError(f"override {key!r}: unknown section {section!r}; allowed: {allowed}")
+        if section != "env":
+            if parts[1] not in STAGE_KEYS:
+                allowed = ", ".join(STAGE_KEYS)
+                raise ValueError(f"override {key!r}: unknown stage key {parts[1]!r}; allowed: {allowed}")
+            if parts[1] in ("total_timesteps", "reward_scale") and len(parts) > 2:
+                raise ValueError(f"override {key!r}: {parts[1]!r} holds a number, not a mapping")
+            if parts[1] in ("algo", "td3", "env") and len(parts) < 3:
+                raise ValueError(f"override {key!r}: name a key inside {parts[1]!r} ('{key}.<key>')")
+        node = result.setdefault(section, {})
+        for part in parts[1:-1]:
+            if not isinstance(node, dict):
+                raise ValueError(f"override {key!r}: {part!r} is inside a value that is not a mapping")
+            node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"override {key!r}: its parent is not a mapping")
+        node[parts[-1]] = copy.deepcopy(value)
+    return result
 
 
 def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
@@ -116,11 +159,14 @@ def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
         raise ValueError(f"{where}: 'reward_scale' must be a finite number > 0, got {scale!r}")
 
 
-def stage_settings(preset: str, stage: str, algorithm: str = "QuadraticQ") -> StageSettings:
+def stage_settings(
+    preset: str, stage: str, algorithm: str = "QuadraticQ", overrides: Mapping[str, Any] | None = None
+) -> StageSettings:
     """The settings of one stage of a preset.
 
     :param preset: one of :data:`PRESETS`.
     :param stage: one of :data:`STAGES`.
+    :param overrides: dotted keys set over the preset (:func:`apply_overrides`).
     :param algorithm: the learner: a stage's ``algo`` section is for its default learner (QuadraticQ
         for the modules, DQN for the decision and the flat baseline), a ``td3`` section holds TD3's
         kwargs for the baseline that swaps TD3 in for QuadraticQ.
@@ -128,7 +174,7 @@ def stage_settings(preset: str, stage: str, algorithm: str = "QuadraticQ") -> St
     """
     if stage not in STAGES:
         raise ValueError(f"unknown stage {stage!r}; choose from {tuple(STAGES)}")
-    data = load_preset(preset)
+    data = load_preset(preset, overrides)
     section = copy.deepcopy(data[stage])
     env_config = {**copy.deepcopy(data["env"]), **section.get("env", {})}
     key = "td3" if algorithm == "TD3" else "algo"

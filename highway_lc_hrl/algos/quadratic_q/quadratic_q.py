@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -32,7 +33,7 @@ __all__ = ["MAX_ACTION_MAGNITUDE", "NonFiniteError", "QuadraticQ"]
 SelfQuadraticQ = TypeVar("SelfQuadraticQ", bound="QuadraticQ")
 
 
-def polyak(parameters: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
+def polyak(parameters: Sequence[th.Tensor], targets: Sequence[th.Tensor], tau: float) -> None:
     """``target <- (1 - tau) target + tau parameter`` for every pair, in place: the arithmetic of
     SB3's ``polyak_update`` (multiply, then add with ``alpha=tau``), in two fused list operations.
 
@@ -43,8 +44,8 @@ def polyak(parameters: list[th.Tensor], targets: list[th.Tensor], tau: float) ->
     if len(parameters) != len(targets):
         raise ValueError(f"polyak: {len(parameters)} parameters for {len(targets)} targets")
     with th.no_grad():
-        th._foreach_mul_(targets, 1.0 - tau)
-        th._foreach_add_(targets, parameters, alpha=tau)
+        th._foreach_mul_(list(targets), 1.0 - tau)
+        th._foreach_add_(list(targets), list(parameters), alpha=tau)
 
 
 class QuadraticQ(OffPolicyAlgorithm):
