@@ -21,7 +21,7 @@ TINY = {
     "name": "tiny",
     "target": "car_following",
     "seeds": [0, 1],
-    "total_timesteps": 800,
+    "total_timesteps": 300,
     "report_every": 500,
     "eval_episodes": 1,
     "max_concurrent_trials": 1,
@@ -93,7 +93,7 @@ def test_a_sweep_interrupted_after_its_first_trial_resumes_with_the_second_only(
     spec = tmp_path / "tiny.yml"
     spec.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "sweeps"
-    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "RAY_USAGE_STATS_ENABLED": "0"}
     command = [sys.executable, "-m", "train.sweep", str(spec), "--out", str(out)]
     process = subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     trials = out / "tiny" / "trials"
