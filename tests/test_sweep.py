@@ -104,12 +104,15 @@ def test_a_sweep_interrupted_after_its_first_trial_resumes_with_the_second_only(
     assert len(finals) == 1, process.stderr.read().decode()[-2000:] if process.poll() is not None else finals
     process.send_signal(signal.SIGINT)
     process.wait(timeout=120)
-    first = finals[0]
+    # the first trial's model: whether Tune had recorded the trial as finished before the signal
+    # (then it is not run again) or not (then it restarts and reuses its finished stage), it is
+    # not trained again
+    first = finals[0].parent / "run" / "model.zip"
     stamp = first.stat().st_mtime_ns
     assert not (out / "tiny" / "results.csv").exists() or len(list(trials.glob("*/final.json"))) == 1
 
     subprocess.run([*command, "--resume"], cwd=REPO, env=env, check=True, capture_output=True, timeout=300)
-    assert first.stat().st_mtime_ns == stamp  # the finished trial was not run again
+    assert first.stat().st_mtime_ns == stamp  # the finished trial's training was not run again
     with (out / "tiny" / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert sorted(int(r["seed"]) for r in rows) == [0, 1]
