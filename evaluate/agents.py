@@ -83,6 +83,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "gap_selection",
     "lateral_acceleration_limit",
     "lane_change_retime_tolerance",
+    "stationary_queue_gap",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

@@ -32,6 +32,7 @@ BAD = [
     ({"minimum_distance": 1e5}, r"'minimum_distance' must be in \[0.0, 50.0\] m"),
     ({"vehicles_count": "8"}, r"'vehicles_count' must be a number"),
     ({"lane_change_retime_tolerance": 0.0}, r"'lane_change_retime_tolerance' must be in \[0.001, 1.0\]"),
+    ({"stationary_queue_gap": 500.0}, r"'stationary_queue_gap' must be in \[0.1, 200.0\] m"),
 ]
 
 

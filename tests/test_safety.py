@@ -367,3 +367,85 @@ def test_classify_ego_collision_finds_the_deepest_crashed_partner() -> None:
     executor.refresh(1.0)
     c = classify_ego_collision(executor, {"leader": leader}, 1.0)
     assert (c.role, c.kind, c.at_fault) == ("leader", "front", True)
+
+
+# ---------------------------------------------------------------------------------- a stopped car ahead
+def _stopped(road: Road, k: int, x: float) -> IDMVehicle:
+    car = _car(road, k, x, speed=0.0)
+    car.target_speed = 0.0
+    return car
+
+
+def test_a_stopped_car_in_the_lane_the_ego_has_left_does_not_hold_it_back() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=5.0)
+    _stopped(road, 2, 9.0)  # 4 m bumper gap ahead in the lane of origin
+    executor = _executor(road, ego, far_lane_caution=False)
+    ego.start_lane_change(lane(1))
+    executor.phase = Phase.EXECUTING
+    executor.refresh(0.0)
+    # still in the lane of origin: the stopped car and the target lane both bound the ego
+    assert executor.guarded_lanes() == frozenset({1, 2})
+    assert executor.guard_bound() == pytest.approx(-5.0)
+    # the footprint is now wholly in the target lane, the manoeuvre not settled yet: free to go
+    ego.position = np.array([0.0, 1 * W - 0.2])
+    executor.refresh(0.1)
+    executor.proper_response = False  # as update() does at every control step
+    assert executor.guarded_lanes() == frozenset({1})
+    assert executor.guard_bound() == pytest.approx(5.0)
+    # the other vehicles still see it claim both lanes
+    assert executor.ego_state.lanes == frozenset({1, 2})
+    # aborting back: the lane of origin counts again
+    executor.phase = Phase.ABORTING
+    assert executor.guarded_lanes() == frozenset({1, 2})
+    assert executor.guard_bound() == pytest.approx(-5.0)
+
+
+def test_queue_bound_worked_by_hand() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    stopped = _stopped(road, 2, 150.0)  # bumper gap 145 m
+    executor = _executor(road, ego, stationary_queue_gap=40.0)
+    # -v^2 / (2 (s - g_q)) = -625 / 210
+    assert executor.queue_bound() == pytest.approx(-625.0 / 210.0)
+    assert executor.guard_bound() == pytest.approx(-625.0 / 210.0)
+    executor.phase = Phase.FOLLOWING
+    assert executor.queue_bound() == pytest.approx(-625.0 / 210.0)
+    executor.phase = Phase.EXECUTING  # a running manoeuvre: the rule does not apply
+    assert executor.queue_bound() == 5.0
+    executor.phase = Phase.ADJUSTING
+    stopped.position = np.array([45.0, 2 * W])  # inside the queue gap: the box's floor
+    executor.refresh(0.0)
+    assert executor.queue_bound() == -5.0
+    stopped.speed = 10.0  # a moving car: the IDM bound's business
+    executor.refresh(0.0)
+    assert executor.queue_bound() == 5.0
+    off = _executor(road, ego)  # stationary_queue_gap None (the ExecutorSettings default)
+    stopped.speed = 0.0
+    off.refresh(0.0)
+    assert off.queue_bound() == 5.0
+
+
+def test_queue_bound_brings_the_ego_to_rest_evenly_at_the_queue_gap() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    stopped = _stopped(road, 2, 160.0)
+    executor = _executor(road, ego, stationary_queue_gap=40.0)
+    executor.phase = Phase.FOLLOWING
+    applied = []
+    for step in range(1, 400):
+        a = executor.command(0.0)  # a module that would coast on: the rule brakes it
+        applied.append(a)
+        ego.act({"acceleration": a})
+        road.act()
+        road.step(0.1)
+        executor.refresh(step * 0.1)
+        if ego.speed <= 5.0:
+            break
+    gap = stopped.position[0] - ego.position[0] - 0.5 * (ego.LENGTH + stopped.LENGTH)
+    # released at 5 m/s, 5^2 / (2 b) short of the queue gap, having braked at an even ~2.7 m/s^2
+    assert 40.0 < gap < 47.0
+    assert min(applied) > -3.0 and max(applied[5:]) < -2.4
+    assert not ego.crashed
+    # below the release speed the rule lets go: the IDM bound alone, positive this far back
+    assert executor.queue_bound() == 5.0 and executor.guard_bound() > 0.0

@@ -92,6 +92,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # manoeuvre's path so that its lateral acceleration stays within this (3: ISO 11270); None: off
     "lane_change_retime_tolerance": 0.02,  # [-] re-time a running manoeuvre's path when the speed
     # departs from its planned speed by more than this fraction (None: keep the path of the start)
+    "stationary_queue_gap": 40.0,  # [m] before its lane change, the guard brings the ego to rest at
+    # least this far behind a stopped vehicle in its lane, braking evenly from afar (None: off)
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
@@ -331,6 +333,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "deceleration_limit": (0.1, 20.0, "m/s^2"),
     "lateral_acceleration_limit": (0.1, 100.0, "m/s^2"),
     "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),
+    "stationary_queue_gap": (0.1, 200.0, "m"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),

@@ -51,6 +51,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "lateral_acceleration_limit": None,
     "deceleration_limit": None,
     "lane_change_retime_tolerance": None,
+    "stationary_queue_gap": None,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -142,7 +143,12 @@ def write_bundle(
 
 #: Keys :func:`amend_env_config` may change: settings of the executor (the safety layer) that act
 #: on the command after the models, not what the models observe or output.
-AMENDABLE_KEYS = ("lateral_acceleration_limit", "deceleration_limit", "lane_change_retime_tolerance")
+AMENDABLE_KEYS = (
+    "lateral_acceleration_limit",
+    "deceleration_limit",
+    "lane_change_retime_tolerance",
+    "stationary_queue_gap",
+)
 
 
 def amend_env_config(directory: str | Path, changes: Mapping[str, Any], reason: str) -> dict[str, Any]:

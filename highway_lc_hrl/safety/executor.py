@@ -48,14 +48,17 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
   returning is safe (RSS towards the O-front and O-rear); if neither is safe the ego keeps its
   manoeuvre and brakes by the proper response;
 - **guard** (:meth:`LaneChangeExecutor.guard_bound`): an upper bound on the commanded
-  acceleration: the IDM law towards the front vehicle of each lane the ego occupies (both O and T
-  while a manoeuvre runs), claimers included, and the RSS proper response ``-b_min`` while the
+  acceleration: the IDM law towards the front vehicle of each lane the ego's footprint claims and
+  of the lane a running manoeuvre heads for (T while executing, O while aborting), claimers
+  included, and the RSS proper response ``-b_min`` while the
   situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
   both below their safe values) or while neither continuing nor returning is safe; with
   ``lateral_acceleration_limit`` set, while a manoeuvre runs, also the bound that keeps the speed
   at most the one at which the rest of the path reaches that lateral acceleration
   (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`: the path ``y(x)`` is tracked whatever
-  the speed, so a lane change started slowly and driven faster would corner harder than planned).
+  the speed, so a lane change started slowly and driven faster would corner harder than planned);
+  with ``stationary_queue_gap`` set, while no manoeuvre runs, the even braking that comes to rest
+  that far behind a stopped car in O (:meth:`LaneChangeExecutor.queue_bound`).
 """
 
 from __future__ import annotations
@@ -74,6 +77,8 @@ from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
     GAP_SELECTIONS,
     PHASES,
+    QUEUE_RELEASE_SPEED,
+    QUEUE_STOPPED_SPEED,
     ExecutorSettings,
     GuardParameters,
     Phase,
@@ -110,7 +115,7 @@ class LaneChangeExecutor:
     :param road: the road.
     :param ego: a vehicle with :class:`~highway_lc_hrl.vehicle.ego.PurePursuitEgo`'s manoeuvre API
         (``start_lane_change``, ``abort_lane_change``, ``lane_change_state``, ``reference``,
-        ``planned_lane_change_duration``, ``min_lane_change_speed``, ``time``).
+        ``planned_lane_change_duration``, ``longitudinal_speed``, ``min_lane_change_speed``, ``time``).
     :param origin: the ego's lane of origin.
     :param target: the target lane.
     :param settings: the rules' parameters.
@@ -192,6 +197,9 @@ class LaneChangeExecutor:
         self.tracked = self.corridor.snapshot(exclude=self.ego)
         self._candidates: dict[str, Gap | None] | None = None  # computed on demand, per refresh
         ego = self.corridor.track(self.ego)
+        #: The lanes the ego's own footprint claims (now and over the prediction), without the
+        #: manoeuvre's two lanes that :attr:`ego_state` adds for the other vehicles' sake.
+        self.ego_footprint_lanes: frozenset[int] = ego.lanes
         lanes = set(ego.lanes)
         if self.phase in (Phase.EXECUTING, Phase.ABORTING):
             lanes |= {self.origin_number, self.target_number}
@@ -301,7 +309,7 @@ class LaneChangeExecutor:
     def can_plan(self) -> bool:
         """Whether the ego drives fast enough for its executor to plan a lane change or an abort."""
         ego = self.ego
-        return float(ego.speed) * math.cos(float(ego.heading)) >= float(ego.min_lane_change_speed)
+        return float(ego.longitudinal_speed) >= float(ego.min_lane_change_speed)
 
     def crossed_into_target_lane(self) -> bool:
         """Whether the ego's centre is within the target lane."""
@@ -466,6 +474,20 @@ class LaneChangeExecutor:
         ):
             self._abort("withdrawn")
 
+    def guarded_lanes(self) -> frozenset[int]:
+        """The lanes whose nearest claimer ahead bounds the ego's acceleration: those its footprint
+        claims (now and over the prediction horizon) and, while a manoeuvre runs, the lane it heads
+        for (the target lane while executing, the lane of origin while aborting). A lane the ego
+        has left does not hold it back: a stopped car in the lane of origin does not stop an ego
+        that is already beside it in the target lane.
+        """
+        lanes = set(self.ego_footprint_lanes)
+        if self.phase == Phase.EXECUTING:
+            lanes.add(self.target_number)
+        elif self.phase == Phase.ABORTING:
+            lanes.add(self.origin_number)
+        return frozenset(lanes)
+
     def guard_bound(self) -> float:
         """Upper bound [m/s^2] the guard puts on the ego's acceleration command.
 
@@ -478,7 +500,8 @@ class LaneChangeExecutor:
         (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
         vehicle ahead that keeps its present deceleration
         (:func:`~highway_lc_hrl.safety.rss.required_deceleration`); with
-        ``lateral_acceleration_limit``, at most :meth:`lateral_envelope_bound`. Otherwise never below
+        ``lateral_acceleration_limit``, at most :meth:`lateral_envelope_bound`; with
+        ``stationary_queue_gap``, at most :meth:`queue_bound`. Otherwise never below
         the action box's lower bound; the box's upper bound when nothing constrains it.
         """
         low, high = self.settings.acceleration_range
@@ -488,10 +511,7 @@ class LaneChangeExecutor:
         bound = high
         emergency = False
         v = ego.v_lon
-        lanes = set(ego.lanes)
-        if self.phase in (Phase.EXECUTING, Phase.ABORTING):
-            lanes |= {self.origin_number, self.target_number}
-        for lane in sorted(lanes):
+        for lane in sorted(self.guarded_lanes()):
             front, _ = nearest_in_lane(self.tracked, lane, ego.s)
             if front is None:
                 continue
@@ -516,11 +536,41 @@ class LaneChangeExecutor:
             bound = min(bound, rss.proper_response_acceleration(p, low))
         if guard is not None and self.settings.lateral_acceleration_limit is not None:
             bound = min(bound, self.lateral_envelope_bound())
+        if guard is not None and self.settings.stationary_queue_gap is not None:
+            bound = min(bound, self.queue_bound())
         if emergency:
             assert guard is not None
             bound = min(bound, -guard.emergency_deceleration)
             self.emergency_brakes += 1
         return bound
+
+    def queue_bound(self) -> float:
+        """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a
+        stopped vehicle ahead in its lane while no manoeuvre runs (``following``, ``adjusting``).
+
+        The IDM bound alone lets the ego pull up to ``s_0`` behind a stopped car; a pending lane
+        change then has neither the room to steer out nor the run-up to reach the target lane's
+        speed, and a stopped ego cannot plan one. With ``s`` the bumper gap to the nearest claimer
+        ahead in the lane of origin, slower than :data:`QUEUE_STOPPED_SPEED`, and ``v`` the ego's
+        speed: the constant deceleration that stops at ``g_q``, ``-v^2 / (2 (s - g_q))`` (the box's
+        lower bound once ``s <= g_q``), never below the action box's lower bound; it lets go below
+        :data:`QUEUE_RELEASE_SPEED` (the IDM bound and the modules take the ego the rest of the way,
+        so it can still pull up or set off). The box's upper bound otherwise.
+        """
+        low, high = self.settings.acceleration_range
+        queue_gap = self.settings.stationary_queue_gap
+        ego = self.ego_state
+        if queue_gap is None or self.phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
+            return high
+        if ego.v_lon <= QUEUE_RELEASE_SPEED:
+            return high
+        front = self._perceived(nearest_in_lane(self.tracked, self.origin_number, ego.s)[0])
+        if front is None or front.v_lon >= QUEUE_STOPPED_SPEED:
+            return high
+        room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
+        if room <= 0.0:
+            return low
+        return min(high, max(low, -(ego.v_lon**2) / (2.0 * room)))
 
     def lateral_envelope_bound(self) -> float:
         """Upper bound [m/s^2] on the acceleration that keeps the running manoeuvre's lateral

@@ -38,6 +38,11 @@ GAP_SELECTIONS: tuple[str, ...] = ("held", "every_decision")
 #: Jerk [m/s^3] at which the lateral envelope lets the ego ease off before its speed bound (ISO
 #: 15622's ACC bound, as ``jerk_limit``'s default).
 ENVELOPE_JERK = 2.5
+#: Speed [m/s] below which a vehicle ahead counts as stopped for ``stationary_queue_gap``.
+QUEUE_STOPPED_SPEED = 1.0
+#: Ego speed [m/s] below which the ``stationary_queue_gap`` bound lets go (the modules and the IDM
+#: bound take the ego the rest of the way, so that it can still pull up to a queue or set off).
+QUEUE_RELEASE_SPEED = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +87,9 @@ class ExecutorSettings:
     :param lateral_acceleration_limit: the lateral acceleration [m/s^2] the guard keeps a running
         manoeuvre within by bounding the speed (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`),
         or ``None`` for no such bound.
+    :param stationary_queue_gap: while no manoeuvre runs, the bumper gap [m] at which the guard
+        brings the ego to rest behind a stopped vehicle ahead in its lane (room to pull out and
+        speed up into the target lane), braking evenly from afar; ``None`` for no such bound.
     """
 
     minimum_distance: float = 5.0
@@ -98,6 +106,7 @@ class ExecutorSettings:
     withdraw_on_decision: bool = False
     gap_selection: str = "every_decision"
     lateral_acceleration_limit: float | None = None
+    stationary_queue_gap: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -109,6 +118,9 @@ class ExecutorSettings:
         limit = self.lateral_acceleration_limit
         if limit is not None and not (isinstance(limit, int | float) and math.isfinite(limit) and limit > 0):
             raise ValueError(f"lateral_acceleration_limit must be > 0 m/s^2 or None, got {limit!r}")
+        queue = self.stationary_queue_gap
+        if queue is not None and not (isinstance(queue, int | float) and math.isfinite(queue) and queue > 0):
+            raise ValueError(f"stationary_queue_gap must be > 0 m or None, got {queue!r}")
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:
@@ -134,5 +146,8 @@ class ExecutorSettings:
                 None
                 if config["lateral_acceleration_limit"] is None
                 else float(config["lateral_acceleration_limit"])
+            ),
+            stationary_queue_gap=(
+                None if config["stationary_queue_gap"] is None else float(config["stationary_queue_gap"])
             ),
         )

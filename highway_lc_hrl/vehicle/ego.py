@@ -381,6 +381,22 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         ay = acc * math.sin(h + beta) + vx * yaw_rate
         return float(self.position[0]), float(self.position[1]), vx, vy, ay
 
+    @property
+    def longitudinal_speed(self) -> float:
+        """dx/dt [m/s] of the centre by the kinematic bicycle, ``v cos(h + beta)``: the speed a
+        manoeuvre is planned (and re-timed) at, and the one ``min_lane_change_speed`` bounds."""
+        return self._current_lateral_state()[2]
+
+    def _lane_change_path(
+        self, duration: float, x: float, vx: float, lateral: tuple[float, float, float], target_y: float
+    ) -> QuinticTrajectory:
+        """Eqs. (2)-(5): the quintic from ``(x, vx)`` and ``lateral`` = (y, dy/dt, d2y/dt2) now to
+        the lane centre ``target_y`` at rest laterally after ``duration`` [s], ``x`` at constant ``vx``."""
+        t0 = self.time
+        return QuinticTrajectory(
+            t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), lateral, (target_y, 0.0, 0.0)
+        )
+
     def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
         x, y, vx, vy, ay = self._current_lateral_state()
         if not vx >= self.min_lane_change_speed:
@@ -391,10 +407,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         duration = self._duration(
             (y, vy, ay), target_y, abort=abort, emergency=emergency, longitudinal_speed=vx
         )
-        t0 = self.time
-        return QuinticTrajectory(
-            t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), (y, vy, ay), (target_y, 0.0, 0.0)
-        )
+        return self._lane_change_path(duration, x, vx, (y, vy, ay), target_y)
 
     def _duration(
         self,
@@ -521,7 +534,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         if ref is None or tolerance is None:
             return False
         planned = ref.planned_speed
-        vx = float(self.speed) * math.cos(float(self.heading))
+        vx = self.longitudinal_speed
         if abs(vx - planned) <= tolerance * planned or vx < self.min_lane_change_speed:
             return False
         x = float(self.position[0])
@@ -536,11 +549,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             # a lane change planned long for a slow start (design_speed) may end sooner once faster
             policy = self._duration((y, vy, ay), ref.end_y, abort=False, longitudinal_speed=vx)
             remaining = max(min(remaining, policy), self.min_retime_time)
-        t0 = self.time
-        x_end = x + vx * remaining
-        self._reference = QuinticTrajectory(
-            t0, t0 + remaining, (x, vx, 0.0), (x_end, vx, 0.0), (y, vy, ay), (ref.end_y, 0.0, 0.0)
-        )
+        self._reference = self._lane_change_path(remaining, x, vx, (y, vy, ay), ref.end_y)
         self.retimes += 1
         return True
 
