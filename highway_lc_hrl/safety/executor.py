@@ -1,9 +1,9 @@
-"""The lane-change executor: phases, start and abort rules, the RSS response and the guard.
+"""The lane-change executor: the decisions, the chosen gap and the phases, over the safety rules.
 
 One object per episode, on a road and an ego built by anyone (an env, a test with a hand-built
 road). It sees every vehicle that can enter the ego's corridor (:mod:`highway_lc_hrl.safety.corridor`)
-and applies the rules below each control step; the env only feeds it decisions and accelerations
-and reads its state.
+and applies the safety rules of :mod:`highway_lc_hrl.safety.rules` (:class:`SafetyRules`, which it
+extends) each control step; the env only feeds it decisions and accelerations and reads its state.
 
 Phases (:class:`Phase`): ``following`` (car following in the ego lane), ``adjusting`` (a
 decision named a gap: the ego adjusts to it and waits for it to be safe), ``executing`` (the
@@ -33,52 +33,21 @@ Decisions (:data:`DECISION_SPACES`, config ``decision_space``):
 
 In both, a decision 0 withdraws a running lane change only with ``withdraw_on_decision`` (the
 paper's reading, off by default): otherwise only the safety rules below abort.
-
-The rules, with O the lane of origin, T the target lane, and "the T-front / T-rear" the nearest
-vehicles ahead of / behind the ego among those *claiming* T (in T, or moving into it):
-
-- **start** (:meth:`LaneChangeExecutor.gap_is_safe`): the paper's eq. (5)-(6) clearance rule
-  towards the T-front, the T-rear and the leader, and, with ``rss`` set, the RSS longitudinal safe
-  distance towards the T-front and the T-rear (:func:`~highway_lc_hrl.safety.rss.longitudinal_safe_distance`);
-- **continue or abort** (:meth:`LaneChangeExecutor.continue_is_safe`,
-  :meth:`LaneChangeExecutor.return_is_safe`): while executing, continuing is unsafe when the
-  clearance to the T-front or T-rear is predicted below ``d_0`` over the remaining manoeuvre (the
-  paper-side abort rule, before the ego's centre crosses into T), or when a vehicle *entering* T
-  violates the RSS longitudinal distance (at any time). An unsafe continuation is aborted only if
-  returning is safe (RSS towards the O-front and O-rear); if neither is safe the ego keeps its
-  manoeuvre and brakes by the proper response;
-- **guard** (:meth:`LaneChangeExecutor.guard_bound`): an upper bound on the commanded
-  acceleration: the IDM law towards the front vehicle of each lane the ego's footprint claims and
-  of the lane a running manoeuvre heads for (T while executing, O while aborting), claimers
-  included, and the RSS proper response ``-b_min`` while the
-  situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
-  both below their safe values) or while neither continuing nor returning is safe; with
-  ``lateral_acceleration_limit`` set, while a manoeuvre runs, also the bound that keeps the speed
-  at most the one at which the rest of the path reaches that lateral acceleration
-  (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`: the path ``y(x)`` is tracked whatever
-  the speed, so a lane change started slowly and driven faster would corner harder than planned);
-  with ``stationary_queue_gap`` set, while no manoeuvre runs, the even braking that comes to rest
-  that far behind a stopped car in O (:meth:`LaneChangeExecutor.queue_bound`).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from highway_env.road.road import LaneIndex, Road
 
-from highway_lc_hrl.control.quintic import path_speed_limit
-from highway_lc_hrl.safety import rss
-from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
+from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.settings import (
     DECISION_SPACES,
     ENVELOPE_JERK,
     GAP_SELECTIONS,
     PHASES,
-    QUEUE_RELEASE_SPEED,
-    QUEUE_STOPPED_SPEED,
     ExecutorSettings,
     GuardParameters,
     Phase,
@@ -95,17 +64,11 @@ __all__ = [
     "GuardParameters",
     "LaneChangeExecutor",
     "Phase",
+    "SafetyRules",
 ]
 
 
-def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
-    """Whether the bumper-to-bumper clearance of a rear-front pair, now and predicted at constant
-    speeds ``horizon`` [s] ahead, is at least ``required`` [m] (the eq. (5) clearance test)."""
-    c = front.s - rear.s - 0.5 * (rear.length + front.length)
-    return min(c, c + (front.v_lon - rear.v_lon) * horizon) >= required
-
-
-class LaneChangeExecutor:
+class LaneChangeExecutor(SafetyRules):
     """Runs one ego's lane change from ``origin`` to ``target`` (see the module docstring).
 
     Call :meth:`refresh` after every simulation advance (the env does it after each control step),
@@ -131,25 +94,11 @@ class LaneChangeExecutor:
         settings: ExecutorSettings | None = None,
         initial_phase: str = Phase.FOLLOWING,
     ) -> None:
-        self.road = road
-        self.ego = ego
-        self.settings = settings or ExecutorSettings()
-        self.origin: LaneIndex = (str(origin[0]), str(origin[1]), int(origin[2]))
-        self.target: LaneIndex = (str(target[0]), str(target[1]), int(target[2]))
-        self.corridor = Corridor(road, self.origin, horizon=self.settings.prediction_horizon)
-        origin_number = self.corridor.lane_number(self.origin)
-        target_number = self.corridor.lane_number(self.target)
-        if origin_number is None or target_number is None or origin_number == target_number:
-            raise ValueError(f"origin {origin!r} and target {target!r} must be two side lanes of one road")
-        self.origin_number: int = origin_number
-        self.target_number: int = target_number
-        far = 2 * target_number - origin_number
-        #: The lane beyond the target lane (its cars may merge into the target lane too), if any.
-        self.far_number: int | None = far if 0 <= far < len(self.corridor.lanes) else None
         phase = Phase(initial_phase)
         if phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
             raise ValueError(f"initial_phase must be 'following' or 'adjusting', got {initial_phase!r}")
-        self.phase: Phase = phase
+        self._candidates: dict[str, Gap | None] | None = None
+        super().__init__(road, ego, origin, target, settings, phase)
         #: The number of decisions of the decision space (2 for ``paper``, 4 for ``gaps``).
         self.decision_count = DECISION_SPACES[self.settings.decision_space]
         #: The last decision (an adjusting start counts as "the gap beside").
@@ -158,79 +107,24 @@ class LaneChangeExecutor:
         self.gap_choice: str | None = None
         #: The (rear, front) vehicles of the chosen gap (``gaps``), or ``None``.
         self._gap_bounds: tuple[Any, Any] | None = None
-        #: Lane whose front vehicle is "the leader": the lane of origin, the target lane once changed.
-        self.leader_lane: LaneIndex = self.origin
         self.lane_change_started = False
         self.lane_change_completed = False
         #: Whether the lane change completed during the last :meth:`update`.
         self.completed_now = False
         self.lane_change_aborts = 0
         self.abort_reasons: list[str] = []
-        self.guard_active = False
-        self.guard_interventions = 0
-        #: Whether the RSS proper response brakes the ego now, and on how many control steps it did.
-        self.proper_response = False
-        self.proper_responses = 0
-        #: Guard evaluations that engaged the emergency brake.
-        self.emergency_brakes = 0
         self.lane_change_start_step: int | None = None
         self.lane_change_end_step: int | None = None
-        self.time = 0.0
-        #: For each vehicle (by ``id``), the time [s] since which it claims each lane number.
-        self.claims: dict[int, dict[int, float]] = {}
-        #: For each vehicle (by ``id``) seen crashed, the first refresh time [s] it was.
-        self.crash_times: dict[int, float] = {}
-        self._nominal_duration = float(ego.planned_lane_change_duration(self.target))
-        self.tracked: list[TrackedVehicle] = []
-        self.ego_state: TrackedVehicle
-        self.refresh(0.0)
         if phase == Phase.ADJUSTING and self.settings.decision_space == "gaps":
             self.select_gap("beside")
 
-    # ------------------------------------------------------------------ perception
     def refresh(self, time: float) -> None:
-        """Track every vehicle again (after the simulation advanced) and update the lane claims.
+        """Track every vehicle again (see :meth:`SafetyRules.refresh`) and forget the candidate gaps.
 
         :param time: the episode time [s].
         """
-        self.time = float(time)
-        self.tracked = self.corridor.snapshot(exclude=self.ego)
-        self._candidates: dict[str, Gap | None] | None = None  # computed on demand, per refresh
-        ego = self.corridor.track(self.ego)
-        #: The lanes the ego's own footprint claims (now and over the prediction), without the
-        #: manoeuvre's two lanes that :attr:`ego_state` adds for the other vehicles' sake.
-        self.ego_footprint_lanes: frozenset[int] = ego.lanes
-        lanes = set(ego.lanes)
-        if self.phase in (Phase.EXECUTING, Phase.ABORTING):
-            lanes |= {self.origin_number, self.target_number}
-        self.ego_state = TrackedVehicle(
-            ego.vehicle,
-            ego.s,
-            ego.y,
-            ego.v_lon,
-            ego.v_lat,
-            ego.length,
-            ego.width,
-            frozenset(lanes),
-            ego.changing,
-        )
-        for t in (*self.tracked, self.ego_state):
-            previous = self.claims.get(id(t.vehicle), {})
-            self.claims[id(t.vehicle)] = {k: previous.get(k, self.time) for k in t.lanes}
-            if getattr(t.vehicle, "crashed", False):
-                self.crash_times.setdefault(id(t.vehicle), self.time)
-
-    def neighbours(self, lane: LaneIndex) -> tuple[TrackedVehicle | None, TrackedVehicle | None]:
-        """The nearest claimers of ``lane`` ahead of and behind the ego (front, rear)."""
-        number = self.corridor.lane_number(lane)
-        if number is None:
-            return None, None
-        return nearest_in_lane(self.tracked, number, self.ego_state.s)
-
-    def _perceived(self, t: TrackedVehicle | None) -> TrackedVehicle | None:
-        if t is None or abs(t.s - self.ego_state.s) > self.settings.perception_distance:
-            return None
-        return t
+        super().refresh(time)
+        self._candidates = None  # computed on demand, per refresh
 
     # ------------------------------------------------------------------ gaps
     @property
@@ -295,138 +189,6 @@ class LaneChangeExecutor:
         """Whether the ego is inside the chosen gap (always, in ``paper``)."""
         return self._gap_bounds is None or self.chosen_gap().contains(self.ego_state.s)
 
-    # ------------------------------------------------------------------ manoeuvre geometry
-    @property
-    def manoeuvre_duration(self) -> float:
-        """t of eq. (5) [s]: the running manoeuvre's duration, else the nominal one (planned from
-        rest at the lane centre at construction)."""
-        reference = getattr(self.ego, "reference", None)
-        if reference is not None:
-            # as planned at the start: a re-timed reference covers only the rest of the manoeuvre
-            return float(getattr(self.ego, "manoeuvre_duration", None) or reference.duration)
-        return self._nominal_duration
-
-    def can_plan(self) -> bool:
-        """Whether the ego drives fast enough for its executor to plan a lane change or an abort."""
-        ego = self.ego
-        return float(ego.longitudinal_speed) >= float(ego.min_lane_change_speed)
-
-    def crossed_into_target_lane(self) -> bool:
-        """Whether the ego's centre is within the target lane."""
-        k = self.target_number
-        return abs(self.ego_state.y - self.corridor.centres[k]) <= 0.5 * self.corridor.widths[k]
-
-    def _remaining(self) -> float:
-        reference = getattr(self.ego, "reference", None)
-        if reference is None:
-            return 0.0
-        return max(0.0, float(reference.t_t) - float(self.ego.time))
-
-    # ------------------------------------------------------------------ RSS
-    def _lon(self, rear: TrackedVehicle, front: TrackedVehicle) -> tuple[float, float]:
-        """(gap, RSS safe distance) [m] of a rear-front pair."""
-        gap = rss.longitudinal_gap(rear.s, rear.length, front.s, front.length)
-        assert self.settings.rss is not None
-        return gap, rss.longitudinal_safe_distance(rear.v_lon, front.v_lon, self.settings.rss)
-
-    def lon_safe(self, other: TrackedVehicle) -> bool:
-        """Whether the ego and ``other`` are at least the RSS longitudinal distance apart (True
-        without ``rss``)."""
-        if self.settings.rss is None:
-            return True
-        ego = self.ego_state
-        gap, d = self._lon(ego, other) if other.s >= ego.s else self._lon(other, ego)
-        return gap >= d
-
-    def dangerous(self, other: TrackedVehicle) -> bool:
-        """RSS Definition 8 between the ego and ``other`` (False without ``rss``)."""
-        p = self.settings.rss
-        if p is None:
-            return False
-        ego = self.ego_state
-        if other.s >= ego.s:
-            lon_gap, d_lon = self._lon(ego, other)
-        else:
-            lon_gap, d_lon = self._lon(other, ego)
-        lat_gap = rss.lateral_gap(ego.y, ego.width, other.y, other.width)
-        # car 1 is the one on the negative (left) side; speeds positive from car 1 towards car 2
-        if ego.y <= other.y:
-            d_lat = rss.lateral_safe_distance(ego.v_lat, other.v_lat, p)
-        else:
-            d_lat = rss.lateral_safe_distance(other.v_lat, ego.v_lat, p)
-        return rss.is_dangerous(lon_gap, d_lon, lat_gap, d_lat)
-
-    # ------------------------------------------------------------------ the rules
-    def gap_is_safe(self) -> bool:
-        """The start rule (eq. (5)-(6), plus RSS): whether the target gap admits the lane change now.
-
-        For each pair that shares a lane during the manoeuvre (ego behind the T-front, T-rear
-        behind the ego) the clearance c (bumper to bumper) and its constant-speed prediction over
-        the manoeuvre duration t must both be at least ``d_0 + tau_g v_rear``; towards the leader
-        in the lane being left only ``d_0``, over the first half of t. With ``rss``, the T-front and
-        the T-rear must also be at the RSS longitudinal safe distance. Absent (or unperceived)
-        vehicles impose nothing.
-        """
-        s = self.settings
-        ego = self.ego_state
-        t = self.manoeuvre_duration
-        front, rear = (self._perceived(v) for v in self.neighbours(self.target))
-        leader = self._perceived(self.neighbours(self.leader_lane)[0])
-        if front is not None and (
-            front.s - ego.s <= 0
-            or not _clearance_holds(ego, front, t, s.minimum_distance + s.lane_change_time_gap * ego.v_lon)
-            or not self.lon_safe(front)
-        ):
-            return False
-        if rear is not None and (
-            ego.s - rear.s <= 0
-            or not _clearance_holds(rear, ego, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon)
-            or not self.lon_safe(rear)
-        ):
-            return False
-        if leader is not None and not _clearance_holds(ego, leader, t / 2, s.minimum_distance):
-            return False
-        if s.rss is not None and s.far_lane_caution and self.far_number is not None:
-            for other in self.tracked:
-                if self.far_number in other.lanes and not self.lon_safe(other):
-                    return False
-        return True
-
-    def gap_became_unsafe(self) -> bool:
-        """The paper-side abort rule: before the ego's centre crosses into the target lane, the
-        predicted clearance to the T-front or the T-rear over the remaining manoeuvre time drops
-        below ``d_0``."""
-        if self.crossed_into_target_lane():
-            return False  # committed: already in the target lane
-        remaining = self._remaining()
-        ego = self.ego_state
-        d0 = self.settings.minimum_distance
-        front, rear = (self._perceived(v) for v in self.neighbours(self.target))
-        if rear is not None and not _clearance_holds(rear, ego, remaining, d0):
-            return True
-        return front is not None and not _clearance_holds(ego, front, remaining, d0)
-
-    def intruders(self, lane_number: int) -> list[TrackedVehicle]:
-        """Vehicles moving into lane ``lane_number`` (claiming it while changing lane) that are not
-        at the RSS longitudinal distance from the ego."""
-        return [t for t in self.tracked if t.changing and lane_number in t.lanes and not self.lon_safe(t)]
-
-    def continue_is_safe(self) -> bool:
-        """Whether continuing the running lane change is safe (see the module docstring)."""
-        if self.gap_became_unsafe():
-            return False
-        return not self.intruders(self.target_number)
-
-    def return_is_safe(self) -> bool:
-        """Whether returning to the lane of origin is safe: the nearest claimers of the lane of
-        origin ahead and behind are at the RSS longitudinal distance and none of them is entering
-        the lane within it."""
-        front, rear = self.neighbours(self.origin)
-        for t in (front, rear):
-            if t is not None and not self.lon_safe(t):
-                return False
-        return not self.intruders(self.origin_number)
-
     # ------------------------------------------------------------------ the control step
     def apply_decision(self, decision: int, new: bool = True) -> None:
         """Move the phase with the decision layer's output (see the module docstring).
@@ -473,145 +235,6 @@ class LaneChangeExecutor:
             and not self.crossed_into_target_lane()
         ):
             self._abort("withdrawn")
-
-    def guarded_lanes(self) -> frozenset[int]:
-        """The lanes whose nearest claimer ahead bounds the ego's acceleration: those its footprint
-        claims (now and over the prediction horizon) and, while a manoeuvre runs, the lane it heads
-        for (the target lane while executing, the lane of origin while aborting). A lane the ego
-        has left does not hold it back: a stopped car in the lane of origin does not stop an ego
-        that is already beside it in the target lane.
-        """
-        lanes = set(self.ego_footprint_lanes)
-        if self.phase == Phase.EXECUTING:
-            lanes.add(self.target_number)
-        elif self.phase == Phase.ABORTING:
-            lanes.add(self.origin_number)
-        return frozenset(lanes)
-
-    def guard_bound(self) -> float:
-        """Upper bound [m/s^2] the guard puts on the ego's acceleration command.
-
-        The IDM acceleration with an unbounded desired speed, ``a_max (1 - (s*/s)^2)``,
-        ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the bumper-to-bumper gap, ``dv``
-        the closing speed, ``a_max`` the action box's upper bound) towards the nearest claimer ahead
-        in each lane the ego occupies (both lanes while a manoeuvre runs); with ``rss``, at most the
-        proper response ``-b_min`` while one of them is in a dangerous situation with the ego or
-        while :attr:`proper_response` is set, and the emergency brake ``-emergency_deceleration``
-        (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
-        vehicle ahead that keeps its present deceleration
-        (:func:`~highway_lc_hrl.safety.rss.required_deceleration`); with
-        ``lateral_acceleration_limit``, at most :meth:`lateral_envelope_bound`; with
-        ``stationary_queue_gap``, at most :meth:`queue_bound`. Otherwise never below
-        the action box's lower bound; the box's upper bound when nothing constrains it.
-        """
-        low, high = self.settings.acceleration_range
-        guard = self.settings.guard
-        p = self.settings.rss if guard is not None else None
-        ego = self.ego_state
-        bound = high
-        emergency = False
-        v = ego.v_lon
-        for lane in sorted(self.guarded_lanes()):
-            front, _ = nearest_in_lane(self.tracked, lane, ego.s)
-            if front is None:
-                continue
-            if guard is not None:
-                gap = front.s - ego.s - 0.5 * (ego.length + front.length)
-                closing = v - front.v_lon
-                s_star = guard.minimum_gap + max(
-                    0.0,
-                    v * guard.time_headway
-                    + v * closing / (2.0 * math.sqrt(high * guard.comfort_deceleration)),
-                )
-                a = low if gap <= 0 else high * (1.0 - (s_star / gap) ** 2)
-                bound = min(bound, max(a, low))
-            if p is not None and self.dangerous(front):
-                self.proper_response = True
-                gap = front.s - ego.s - 0.5 * (ego.length + front.length)
-                action = getattr(front.vehicle, "action", None)
-                a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
-                if rss.required_deceleration(gap, v, front.v_lon, -a_front) > p.min_braking:
-                    emergency = True
-        if p is not None and self.proper_response:
-            bound = min(bound, rss.proper_response_acceleration(p, low))
-        if guard is not None and self.settings.lateral_acceleration_limit is not None:
-            bound = min(bound, self.lateral_envelope_bound())
-        if guard is not None and self.settings.stationary_queue_gap is not None:
-            bound = min(bound, self.queue_bound())
-        if emergency:
-            assert guard is not None
-            bound = min(bound, -guard.emergency_deceleration)
-            self.emergency_brakes += 1
-        return bound
-
-    def queue_bound(self) -> float:
-        """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a
-        stopped vehicle ahead in its lane while no manoeuvre runs (``following``, ``adjusting``).
-
-        The IDM bound alone lets the ego pull up to ``s_0`` behind a stopped car; a pending lane
-        change then has neither the room to steer out nor the run-up to reach the target lane's
-        speed, and a stopped ego cannot plan one. With ``s`` the bumper gap to the nearest claimer
-        ahead in the lane of origin, slower than :data:`QUEUE_STOPPED_SPEED`, and ``v`` the ego's
-        speed: the constant deceleration that stops at ``g_q``, ``-v^2 / (2 (s - g_q))`` (the box's
-        lower bound once ``s <= g_q``), never below the action box's lower bound; it lets go below
-        :data:`QUEUE_RELEASE_SPEED` (the IDM bound and the modules take the ego the rest of the way,
-        so it can still pull up or set off). The box's upper bound otherwise.
-        """
-        low, high = self.settings.acceleration_range
-        queue_gap = self.settings.stationary_queue_gap
-        ego = self.ego_state
-        if queue_gap is None or self.phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
-            return high
-        if ego.v_lon <= QUEUE_RELEASE_SPEED:
-            return high
-        front = self._perceived(nearest_in_lane(self.tracked, self.origin_number, ego.s)[0])
-        if front is None or front.v_lon >= QUEUE_STOPPED_SPEED:
-            return high
-        room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
-        if room <= 0.0:
-            return low
-        return min(high, max(low, -(ego.v_lon**2) / (2.0 * room)))
-
-    def lateral_envelope_bound(self) -> float:
-        """Upper bound [m/s^2] on the acceleration that keeps the running manoeuvre's lateral
-        acceleration within ``lateral_acceleration_limit``.
-
-        The reference's ``x`` is planned at the constant speed ``v_p`` it starts with, so the rest
-        of the path has ``a_p``, its remaining peak ``|d2y/dt2|``, as lateral acceleration at
-        ``v_p``; the speed may rise to ``v_max = path_speed_limit(v_p, a_p, limit)``. The bound is
-        the acceleration from which the ego can still ease off to 0 at the jerk
-        :data:`ENVELOPE_JERK` ``J`` before reaching ``v_max``: ``sqrt(2 J (v_max - v))`` (negative,
-        mirrored, above ``v_max``), never below the action box's lower bound. The box's upper bound
-        when no manoeuvre runs or no limit is set.
-        """
-        low, high = self.settings.acceleration_range
-        limit = self.settings.lateral_acceleration_limit
-        reference = getattr(self.ego, "reference", None)
-        if limit is None or reference is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
-            return high
-        planned_speed = max(float(reference.planned_speed), 0.0)
-        remaining_peak = float(reference.peak_abs("y", 2, t_from=float(self.ego.time)))
-        v_max = path_speed_limit(planned_speed, remaining_peak, limit)
-        if math.isinf(v_max):
-            return high
-        margin = v_max - self.ego_state.v_lon
-        bound = math.copysign(math.sqrt(2.0 * ENVELOPE_JERK * abs(margin)), margin)
-        return min(high, max(low, bound))
-
-    def command(self, acceleration: float) -> float:
-        """The acceleration to apply for a commanded one [m/s^2]: at most :meth:`guard_bound`.
-
-        Sets :attr:`guard_active` (and counts :attr:`guard_interventions`) when it lowers the command.
-        """
-        self.guard_active = False
-        if self.settings.guard is None:
-            return acceleration
-        bound = self.guard_bound()
-        if acceleration > bound:
-            self.guard_active = True
-            self.guard_interventions += 1
-            return bound
-        return acceleration
 
     def _abort(self, reason: str, emergency: bool = False) -> None:
         if emergency:
@@ -676,12 +299,3 @@ class LaneChangeExecutor:
             self._abort(reason, emergency=reason == "cut-in")
         else:
             self.proper_response = True
-
-    # ------------------------------------------------------------------ reporting
-    def crash_time(self, vehicle: Any) -> float | None:
-        """The first time [s] ``vehicle`` was seen crashed, or None."""
-        return self.crash_times.get(id(vehicle))
-
-    def claim_times(self, vehicle: Any) -> dict[int, float]:
-        """Lane number -> time [s] since which ``vehicle`` claims that lane (a copy)."""
-        return dict(self.claims.get(id(vehicle), {}))
