@@ -416,3 +416,29 @@ def test_quintic_end_lateral_position_and_planned_speed():
     assert traj.end_y == pytest.approx(3.5)
     assert traj.planned_speed == pytest.approx(20.0)
     assert traj.planned_speed == pytest.approx(traj.velocity(traj.t_i)[0])
+
+
+def test_lane_change_timing_by_hand_and_its_checks() -> None:
+    from highway_lc_hrl.control.lane_change_timing import QUINTIC_PEAK, LaneChangeTiming
+
+    timing = LaneChangeTiming()
+    # rest to rest over 3.75 m: 10/sqrt(3) W / T^2 <= 1.5 and 60 W / T^3 <= 2.5 first hold at 4.5 s
+    assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=False) == pytest.approx(4.5)
+    # a slow start: the path is at least design_speed * sqrt(QUINTIC_PEAK W / a) long in x
+    length = 15.0 * math.sqrt(QUINTIC_PEAK * 3.75 / 1.5)
+    assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=False, longitudinal_speed=8.0) == pytest.approx(
+        length / 8.0
+    )
+    # ... never beyond max_lane_change_duration; aborts and emergencies have their own bounds
+    assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=False, longitudinal_speed=1.0) == 10.0
+    assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=True) < 4.5
+    assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=True, emergency=True) < timing.duration(
+        (0.0, 0.0, 0.0), 3.75, abort=True
+    )
+    assert LaneChangeTiming(fixed_duration=3).duration((0.0, 0.0, 0.0), 3.75, abort=True) == 3.0
+    with pytest.raises(ValueError, match="design_lateral_jerk must be a finite number > 0, got 0"):
+        LaneChangeTiming(design_lateral_jerk=0)
+    with pytest.raises(ValueError, match="lane_change_duration must be a finite number > 0"):
+        LaneChangeTiming(fixed_duration=float("nan"))
+    with pytest.raises(ValueError, match="max_lane_change_duration must be >= min_lane_change_duration"):
+        LaneChangeTiming(max_lane_change_duration=3.0)

@@ -13,12 +13,12 @@ executor that applies them, and fault attribution of collisions.
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
 from highway_lc_hrl.safety.executor import LaneChangeExecutor
 from highway_lc_hrl.safety.fault import Collision, classify_collision, contact_kind
-from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.rss import (
     RSSParameters,
     lateral_safe_distance,
     longitudinal_safe_distance,
 )
+from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.settings import PHASES, ExecutorSettings, GuardParameters, Phase
 
 __all__ = [

@@ -31,13 +31,14 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.utils import Vector
 from highway_env.vehicle.kinematics import Vehicle
 
+from highway_lc_hrl.control.lane_change_timing import LaneChangeTiming
 from highway_lc_hrl.control.pure_pursuit import (
     lookahead_distance,
     lookahead_point,
     pure_pursuit_steering_sin,
     wrap_angle,
 )
-from highway_lc_hrl.control.quintic import QuinticTrajectory, comfortable_duration
+from highway_lc_hrl.control.quintic import QuinticTrajectory
 from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step, stopping_acceleration
 from highway_lc_hrl.vehicle.manoeuvre import LANE_CHANGE_STATES, LaneChangeState, ManoeuvreState
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
@@ -45,8 +46,6 @@ from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 __all__ = ["LANE_CHANGE_STATES", "LaneChangeState", "PurePursuitEgo"]
 
 _ACTION_KEYS = frozenset({"acceleration"})
-#: Peak of the second derivative of a rest-to-rest quintic of height W over a length L, in W / L^2.
-_QUINTIC_PEAK = 10.0 / math.sqrt(3.0)
 
 
 def _positive(name: str, value: float) -> float:
@@ -64,33 +63,13 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
     :param heading: heading [rad].
     :param speed: speed [m/s].
     :param target_lane_index: lane to keep; default the closest lane at construction.
-    :param lane_change_duration: fixed manoeuvre duration [s] for lane changes and aborts; ``None``
-        (default) for the comfort policy: the shortest duration, on a 0.05 s grid in
-        ``[min_lane_change_duration, max_lane_change_duration]``, whose planned lateral acceleration
-        and jerk stay within ``design_lateral_acceleration`` / ``design_lateral_jerk``.
-    :param design_lateral_acceleration: planning bound on the reference's lateral acceleration
-        [m/s^2]; the default 1.5 is half the ISO 11270 limit of 3.
-    :param design_lateral_jerk: planning bound on the reference's (instantaneous) lateral jerk
-        [m/s^3]; the default 2.5 is half the ISO 11270 limit of 5 (0.5 s average). With the defaults
-        a 3.75 m lane change takes 4.5 s.
-    :param min_lane_change_duration: shortest lane-change duration [s].
-    :param max_lane_change_duration: longest lane-change or abort duration [s].
-    :param abort_lateral_acceleration: planning bound for aborts [m/s^2] (an abort is evasive: it
-        uses bounds nearer the ISO limits, since a longer abort travels further into the lane it
-        abandons).
-    :param abort_lateral_jerk: planning bound for aborts [m/s^3].
-    :param min_abort_duration: shortest abort duration [s].
-    :param emergency_lateral_acceleration: planning bound for emergency aborts [m/s^2] (the safety
-        layer's response to a vehicle entering the target lane: the ISO 11270 comfort limit of 3
-        does not bind an evasive manoeuvre).
-    :param emergency_lateral_jerk: planning bound for emergency aborts [m/s^3].
-    :param min_emergency_duration: shortest emergency abort duration [s].
-    :param design_speed: a lane change is at least as long (in x) as one whose path keeps the
-        lateral acceleration within ``design_lateral_acceleration`` at this speed [m/s] (15 m/s:
-        57 m for a 3.75 m lane), so that a lane change started slowly stays gentle when the ego
-        speeds up on it (the path is tracked whatever the speed); ``None`` for no such bound. It
-        binds below about 12.7 m/s (the default 4.5 s at 57 m) and never beyond
-        ``max_lane_change_duration``.
+    :param lane_change_duration: fixed manoeuvre duration [s] for lane changes and aborts, or
+        ``None`` (default) for the comfort policy (``fixed_duration`` of :attr:`timing`).
+    :param design_lateral_acceleration: ... ``design_speed``: the comfort policy's bounds
+        (``design_lateral_acceleration`` [m/s^2], ``design_lateral_jerk`` [m/s^3],
+        ``min_lane_change_duration`` / ``max_lane_change_duration`` [s], the abort and emergency
+        bounds and shortest durations, ``design_speed`` [m/s]); see
+        :class:`~highway_lc_hrl.control.lane_change_timing.LaneChangeTiming`, held as :attr:`timing`.
     :param retime_tolerance: relative departure of the longitudinal speed from the one the running
         manoeuvre's path was planned with (``|v - v_p| > retime_tolerance * v_p``) at which the rest
         of the manoeuvre is re-timed: the same lateral profile in time from the ego's point on the
@@ -165,30 +144,21 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         telemetry: bool | EgoTelemetry = False,
     ) -> None:
         super().__init__(road, position, heading, speed)
-        self.fixed_duration: float | None = (
-            None if lane_change_duration is None else _positive("lane_change_duration", lane_change_duration)
+        #: The duration policy of every manoeuvre (t of eq. (5) and of the quintic).
+        self.timing = LaneChangeTiming(
+            fixed_duration=lane_change_duration,
+            design_lateral_acceleration=design_lateral_acceleration,
+            design_lateral_jerk=design_lateral_jerk,
+            min_lane_change_duration=min_lane_change_duration,
+            max_lane_change_duration=max_lane_change_duration,
+            abort_lateral_acceleration=abort_lateral_acceleration,
+            abort_lateral_jerk=abort_lateral_jerk,
+            min_abort_duration=min_abort_duration,
+            emergency_lateral_acceleration=emergency_lateral_acceleration,
+            emergency_lateral_jerk=emergency_lateral_jerk,
+            min_emergency_duration=min_emergency_duration,
+            design_speed=design_speed,
         )
-        self.design_lateral_acceleration = _positive(
-            "design_lateral_acceleration", design_lateral_acceleration
-        )
-        self.design_lateral_jerk = _positive("design_lateral_jerk", design_lateral_jerk)
-        self.min_lane_change_duration = _positive("min_lane_change_duration", min_lane_change_duration)
-        self.max_lane_change_duration = _positive("max_lane_change_duration", max_lane_change_duration)
-        self.abort_lateral_acceleration = _positive("abort_lateral_acceleration", abort_lateral_acceleration)
-        self.abort_lateral_jerk = _positive("abort_lateral_jerk", abort_lateral_jerk)
-        self.min_abort_duration = _positive("min_abort_duration", min_abort_duration)
-        self.emergency_lateral_acceleration = _positive(
-            "emergency_lateral_acceleration", emergency_lateral_acceleration
-        )
-        self.emergency_lateral_jerk = _positive("emergency_lateral_jerk", emergency_lateral_jerk)
-        self.min_emergency_duration = _positive("min_emergency_duration", min_emergency_duration)
-        self.design_speed: float | None = (
-            None if design_speed is None else _positive("design_speed", design_speed)
-        )
-        if self.max_lane_change_duration < max(self.min_lane_change_duration, self.min_abort_duration):
-            raise ValueError(
-                "max_lane_change_duration must be >= min_lane_change_duration and min_abort_duration"
-            )
         self.lookahead_gain = float(lookahead_gain)
         if not (math.isfinite(self.lookahead_gain) and self.lookahead_gain >= 0.0):
             raise ValueError(f"lookahead_gain must be finite and >= 0, got {lookahead_gain!r}")
@@ -404,55 +374,10 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
                 f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
                 f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
             )
-        duration = self._duration(
+        duration = self.timing.duration(
             (y, vy, ay), target_y, abort=abort, emergency=emergency, longitudinal_speed=vx
         )
         return self._lane_change_path(duration, x, vx, (y, vy, ay), target_y)
-
-    def _duration(
-        self,
-        start: tuple[float, float, float],
-        target_y: float,
-        *,
-        abort: bool,
-        emergency: bool = False,
-        longitudinal_speed: float = 0.0,
-    ) -> float:
-        if self.fixed_duration is not None:
-            return self.fixed_duration
-        if emergency:
-            return comfortable_duration(
-                start,
-                target_y,
-                max_acceleration=self.emergency_lateral_acceleration,
-                max_jerk=self.emergency_lateral_jerk,
-                min_duration=self.min_emergency_duration,
-                max_duration=self.max_lane_change_duration,
-            )
-        if abort:
-            return comfortable_duration(
-                start,
-                target_y,
-                max_acceleration=self.abort_lateral_acceleration,
-                max_jerk=self.abort_lateral_jerk,
-                min_duration=self.min_abort_duration,
-                max_duration=self.max_lane_change_duration,
-            )
-        duration = comfortable_duration(
-            start,
-            target_y,
-            max_acceleration=self.design_lateral_acceleration,
-            max_jerk=self.design_lateral_jerk,
-            min_duration=self.min_lane_change_duration,
-            max_duration=self.max_lane_change_duration,
-        )
-        if self.design_speed is not None and longitudinal_speed > 0.0:
-            # The path y(x) is tracked whatever the speed: a lane change started slowly must stay
-            # gentle if the ego speeds up. The quintic's peak y''(x) is 5.77 W / L^2 over a length L.
-            width = abs(target_y - start[0])
-            length = self.design_speed * math.sqrt(_QUINTIC_PEAK * width / self.design_lateral_acceleration)
-            duration = min(max(duration, length / longitudinal_speed), self.max_lane_change_duration)
-        return duration
 
     def _lane_centre_y(self, index: LaneIndex) -> float:
         _, g = self._lane_geometry(index)
@@ -470,7 +395,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         :return: the manoeuvre duration [s] (``t`` of the paper's eq. 5).
         """
         _, y, vx, vy, ay = self._current_lateral_state()
-        return self._duration(
+        return self.timing.duration(
             (y, vy, ay), self._lane_centre_y(target_lane_index), abort=False, longitudinal_speed=vx
         )
 
@@ -547,7 +472,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         _, ay = ref.acceleration(tau)
         if self._state == LaneChangeState.ACTIVE:
             # a lane change planned long for a slow start (design_speed) may end sooner once faster
-            policy = self._duration((y, vy, ay), ref.end_y, abort=False, longitudinal_speed=vx)
+            policy = self.timing.duration((y, vy, ay), ref.end_y, abort=False, longitudinal_speed=vx)
             remaining = max(min(remaining, policy), self.min_retime_time)
         self._reference = self._lane_change_path(remaining, x, vx, (y, vy, ay), ref.end_y)
         self.retimes += 1
