@@ -37,11 +37,12 @@ from operator import attrgetter
 from typing import Any
 
 import numpy as np
-from highway_env.road.lane import AbstractLane, StraightLane
-from highway_env.road.road import LaneIndex, Road, RoadNetwork
+from highway_env.road.lane import AbstractLane
+from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, RoadObject
 
+from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable, wrap_to_pi
 from highway_lc_hrl.vehicle.laws import bicycle_step_array, idm_acceleration_array, idm_desired_gap_array
 from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
@@ -109,66 +110,8 @@ def _clip(x: np.ndarray, low: Any, high: Any) -> np.ndarray:
     return np.minimum(np.maximum(x, low), high)
 
 
-def _wrap_to_pi(x: np.ndarray) -> np.ndarray:
-    return np.remainder(x + math.pi, _TWO_PI) - math.pi
-
-
 #: Marker of an ambiguous vectorised neighbour answer (equal longitudinal coordinates).
 _TIE = object()
-
-
-class _LaneTable:
-    """Float geometry of the straight lanes of a network, in ``RoadNetwork.graph`` order."""
-
-    def __init__(self, network: RoadNetwork) -> None:
-        self.network = network
-        self.indexes: list[LaneIndex] = []
-        self.lanes: list[Any] = []
-        for _from, to_dict in network.graph.items():
-            for _to, lanes in to_dict.items():
-                for _id, lane in enumerate(lanes):
-                    self.indexes.append((_from, _to, _id))
-                    self.lanes.append(lane)
-        self.all_straight = all(type(lane) is StraightLane for lane in self.lanes)
-        self.straight_position: dict[LaneIndex, int] = {
-            index: k
-            for k, (index, lane) in enumerate(zip(self.indexes, self.lanes, strict=True))
-            if type(lane) is StraightLane
-        }
-        # Float parameters of each straight lane: start, direction, length, heading, half width.
-        self.params: list[tuple[float, float, float, float, float, float, float]] = []
-        for lane in self.lanes:
-            if type(lane) is StraightLane:
-                self.params.append(
-                    (
-                        float(lane.start[0]),
-                        float(lane.start[1]),
-                        float(lane.direction[0]),
-                        float(lane.direction[1]),
-                        float(lane.length),
-                        float(lane.heading),
-                        float(lane.width) / 2,
-                    )
-                )
-            else:
-                self.params.append((math.nan,) * 7)
-        self.straight_indexes: list[LaneIndex] = list(self.straight_position)
-        columns = [self.straight_position[i] for i in self.straight_indexes]
-        p = np.array([self.params[k] for k in columns], dtype=np.float64).reshape(-1, 7)
-        #: (start x, start y, dir x, dir y, length, half width) rows of shape (1, n_straight).
-        self.straight_arrays = tuple(p[:, i][None, :] for i in (0, 1, 2, 3, 4, 6))
-        self.vehicle_length = float(AbstractLane.VEHICLE_LENGTH)
-
-
-class _LaneIndexEntry:
-    """Entities on one lane, sorted by (longitudinal coordinate, position in ``vehicles + objects``)."""
-
-    __slots__ = ("order", "s", "s_list")
-
-    def __init__(self, s: np.ndarray, order: np.ndarray) -> None:
-        self.s = s
-        self.order = order
-        self.s_list: list[float] = s.tolist()
 
 
 class FastRoad(Road):
@@ -179,8 +122,8 @@ class FastRoad(Road):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._table: _LaneTable | None = None
-        self._index: dict[LaneIndex, _LaneIndexEntry] | None = None
+        self._table: LaneTable | None = None
+        self._index: dict[LaneIndex, LaneIndexEntry] | None = None
         self._index_entities: list[Any] = []
         self._index_key: tuple[int, int] = (-1, -1)
         self._index_lists: tuple[Any, Any] = (None, None)
@@ -197,14 +140,14 @@ class FastRoad(Road):
         if network:
             self._table = None
 
-    def _lane_table(self) -> _LaneTable:
+    def _lane_table(self) -> LaneTable:
         table = self._table
         if table is None or table.network is not self.network:
-            table = self._table = _LaneTable(self.network)
+            table = self._table = LaneTable(self.network)
             self._index = None
         return table
 
-    def _neighbour_index(self) -> dict[LaneIndex, _LaneIndexEntry]:
+    def _neighbour_index(self) -> dict[LaneIndex, LaneIndexEntry]:
         table = self._lane_table()
         key = (len(self.vehicles), len(self.objects))
         lists = self._index_lists
@@ -216,27 +159,10 @@ class FastRoad(Road):
         ):
             return self._index
         entities = [v for v in self.vehicles + self.objects if not isinstance(v, Landmark)]
-        index: dict[LaneIndex, _LaneIndexEntry] = {}
+        index: dict[LaneIndex, LaneIndexEntry] = {}
         if entities and table.straight_position:
             positions = np.array([e.position for e in entities], dtype=np.float64).reshape(-1, 2)
-            # All straight lanes at once: (entities, lanes) longitudinal and lateral coordinates.
-            sx, sy, d0, d1, length, half_width = table.straight_arrays
-            dx = positions[:, 0:1] - sx
-            dy = positions[:, 1:2] - sy
-            s_all = dx * d0 + dy * d1
-            lat_all = dx * -d1 + dy * d0
-            vehicle_length = table.vehicle_length
-            on_all = (
-                (np.abs(lat_all) <= half_width + 1)
-                & (-vehicle_length <= s_all)
-                & (s_all < length + vehicle_length)
-            )
-            for column, lane_index in enumerate(table.straight_indexes):
-                members = np.flatnonzero(on_all[:, column])
-                s_on = s_all[members, column]
-                # A stable sort keeps ties in iteration order, as the parent's scan sees them.
-                order = np.argsort(s_on, kind="stable")
-                index[lane_index] = _LaneIndexEntry(s_on[order], members[order])
+            index = table.sorted_on_lanes(positions)
         self._index = index
         self._index_entities = entities
         self._index_key = key
@@ -372,7 +298,7 @@ class FastRoad(Road):
             for vehicle in batch:
                 vehicle.act()
 
-    def _act_batch(self, batch: list[Any], table: _LaneTable) -> None:
+    def _act_batch(self, batch: list[Any], table: LaneTable) -> None:
         """Vectorised ``IDMVehicle.act`` (lane keeping, straight lanes) for ``batch``."""
         k = len(batch)
         lane_params = np.array([table.params[table.straight_position[v.lane_index]] for v in batch])
@@ -401,7 +327,7 @@ class FastRoad(Road):
         nz_speed = _not_zero(speeds)
         heading_command = np.arcsin(_clip(-kp_lat * lat / nz_speed, -1, 1))
         heading_ref = lane_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
-        heading_rate_command = kp_head * _wrap_to_pi(heading_ref - headings)
+        heading_rate_command = kp_head * wrap_to_pi(heading_ref - headings)
         slip_angle = np.arcsin(_clip(veh_length / 2 / nz_speed * heading_rate_command, -1, 1))
         steering = _clip(np.arctan(2 * np.tan(slip_angle)), -max_steer, max_steer)
         steering = _clip(steering, -max_steer, max_steer)
@@ -562,7 +488,7 @@ class FastRoad(Road):
             positions[:, 0], positions[:, 1], heading, speed, steering, acceleration, length, dt
         )
         new_timer = timer + dt
-        lanes = self._closest_lanes(table, x, y, new_heading)
+        lanes = table.closest_lanes(x, y, new_heading)
         rows = zip(
             batch,
             actions,
@@ -591,21 +517,3 @@ class FastRoad(Road):
             elif lane_index != vehicle.lane_index:
                 vehicle.lane_index = lane_index
                 vehicle.lane = get_lane(lane_index)
-
-    def _closest_lanes(
-        self, table: _LaneTable, x: np.ndarray, y: np.ndarray, heading: np.ndarray
-    ) -> list[Any]:
-        """Vectorised :meth:`closest_lane_index`; ``None`` entries where the parent's code must decide."""
-        if not table.all_straight or not table.params:
-            return [None] * len(x)
-        params = np.array(table.params)
-        sx, sy, d0, d1, length, lane_heading = (params[:, i][None, :] for i in range(6))
-        dx = x[:, None] - sx
-        dy = y[:, None] - sy
-        s = dx * d0 + dy * d1
-        r = dx * -d1 + dy * d0
-        distance = np.abs(r) + np.maximum(s - length, 0.0) + np.maximum(0.0 - s, 0.0)
-        distance = distance + 1.0 * np.abs(_wrap_to_pi(heading[:, None] - lane_heading))
-        best = np.argmin(distance, axis=1)
-        indexes = table.indexes
-        return [indexes[b] for b in best.tolist()]
