@@ -262,6 +262,7 @@ def test_cli_end_to_end(
     assert [int(r.split(",")[0]) for r in rows[1:]] == [1_000_000, 1_000_001]
 
 
+@pytest.mark.slow
 def test_cli_as_a_module_with_videos(models: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "run"
     command = [sys.executable, "-m", "evaluate", "--agent", "hrl", "--bundle", str(models["hrl"])]
@@ -349,6 +350,7 @@ def _is_png(path: Path) -> bool:
     return path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
 
 
+@pytest.mark.slow
 def test_figures_from_training_logs_and_the_agents(models: dict[str, Path], tmp_path: Path) -> None:
     from evaluate import figures
 
@@ -407,6 +409,7 @@ def test_lane_change_trace_of_the_idm_mobil_ego() -> None:
 # ============================================================================ the report
 
 
+@pytest.mark.slow
 def test_report_writes_the_document_and_reuses_its_cache(tmp_path: Path) -> None:
     from evaluate import report, report_document
 
@@ -556,6 +559,7 @@ def test_cli_bad_input_exits_2_with_one_line_before_any_episode(
     assert episodes == []
 
 
+@pytest.mark.slow
 def test_cli_bad_bundle_as_a_module_prints_no_traceback(models: dict[str, Path], tmp_path: Path) -> None:
     broken = _broken_copy(models["hrl"], tmp_path / "broken")
     command = [sys.executable, "-m", "evaluate", "--agent", "hrl", "--bundle", str(broken), "--quiet"]

@@ -43,6 +43,7 @@ def test_overrides_collapse_ranges_and_keep_the_gap_feasible() -> None:
     assert ic["gap_length"] == pytest.approx(5.0 + 5.0 + (v_f - v_l) ** 2 / (2 * 4.0))
 
 
+@pytest.mark.slow
 def test_tiny_search_writes_replayable_cases(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "fz"
     summary = main(

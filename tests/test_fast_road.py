@@ -37,6 +37,7 @@ def _run_env(env_class: type, config: dict, seed: int, steps: int, accelerations
     return np.array(trajectory)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("vehicles_count", [10, 2 * BATCH_MIN_VEHICLES + 5])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("env_class", [CarFollowingEnv, LaneChangeEnv])
@@ -79,6 +80,7 @@ def _highway_env(road_class: type) -> HighwayEnv:
     )
 
 
+@pytest.mark.slow
 def test_fast_road_swapped_into_highway_env_behaves_the_same() -> None:
     """highway-v0 with MOBIL lane-changing IDM traffic: FastRoad in place of Road changes nothing."""
     results = []

@@ -523,6 +523,7 @@ def test_bad_policy_kwargs_name_the_problem(policy_kwargs: dict[str, Any], match
 # ------------------------------------------------------------------------------------------- learning
 
 
+@pytest.mark.slow
 def test_learns_identity_env_box() -> None:
     model = QuadraticQ(
         "MlpPolicy", IdentityEnvBox(eps=0.5), learning_rate=1e-3, gamma=0.95, exploration_steps=500, seed=0
@@ -533,6 +534,7 @@ def test_learns_identity_env_box() -> None:
     evaluate_policy(model, Monitor(eval_env), n_eval_episodes=10, reward_threshold=90, warn=False)
 
 
+@pytest.mark.slow
 def test_recovers_lqr_optimal_feedback() -> None:
     """Scalar discounted LQR, x' = x + u, reward -(x^2 + u^2), gamma 0.9, u in [-2, 2].
 

@@ -166,6 +166,7 @@ def test_seed_spread_section() -> None:
 # ============================================================================ end to end
 
 
+@pytest.mark.slow
 def test_report_with_seed_bundles_writes_the_section_and_reuses_its_cache(
     seeds: Path, tmp_path: Path
 ) -> None:

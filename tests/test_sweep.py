@@ -89,6 +89,7 @@ def test_results_table_gives_the_spread_over_seeds(tmp_path: Path) -> None:
     assert '| `{"x": 2}` | 1 | 0.2 | 0 | 0.2 | 0.2 |' in md
 
 
+@pytest.mark.slow
 def test_a_sweep_interrupted_after_its_first_trial_resumes_with_the_second_only(tmp_path: Path) -> None:
     spec = tmp_path / "tiny.yml"
     spec.write_text(yaml.safe_dump(TINY))

@@ -45,6 +45,7 @@ def modules(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     }
 
 
+@pytest.mark.slow
 def test_module_scripts_write_model_logs_and_record(modules: dict[str, Path]) -> None:
     cf = modules["car_following"].parent
     assert QuadraticQ.load(modules["car_following"]).num_timesteps == TINY
@@ -62,6 +63,7 @@ def test_module_scripts_write_model_logs_and_record(modules: dict[str, Path]) ->
     assert list((modules["gap_adjustment"].parent / "checkpoints").glob("*.zip"))  # --checkpoint-freq
 
 
+@pytest.mark.slow
 def test_decision_script_and_bundle(modules: dict[str, Path], tmp_path: Path) -> None:
     path = train_decision(
         TrainArgs(seed=0, total_timesteps=40, out=str(tmp_path / "decision"), verbose=0),
@@ -92,6 +94,7 @@ def test_loss_log_writes_the_learners_last_loss_at_its_steps(tmp_path: Path) -> 
     assert [(int(r["timesteps"]), float(r["loss"])) for r in rows] == [(40, 0.25), (60, 2.0)]
 
 
+@pytest.mark.slow
 def test_same_seed_same_weights(tmp_path: Path) -> None:
     a = train_module("car_following", _args(tmp_path, "a"))
     b = train_module("car_following", _args(tmp_path, "b"))
@@ -101,14 +104,17 @@ def test_same_seed_same_weights(tmp_path: Path) -> None:
     assert not all(th.equal(pa[k], pc[k]) for k in pa)
 
 
+@pytest.mark.slow
 def test_same_seed_same_weights_dqn_stage(tmp_path: Path) -> None:
     # The DQN path (dqn_kwargs, the baseline env factory, run_stage) through the flat baseline.
-    a, b = (train_flat_dqn(replace(_args(tmp_path, name), total_timesteps=1100)) for name in ("a", "b"))
+    early = {"flat_dqn.algo.learning_starts": 100}  # the preset's 1000 would cost ~1000 env steps
+    a, b = (train_flat_dqn(replace(_args(tmp_path, n), total_timesteps=300, overrides=early)) for n in "ab")
     model_a, model_b = DQN.load(a), DQN.load(b)
     pa, pb = model_a.policy.state_dict(), model_b.policy.state_dict()
     assert all(th.equal(pa[k], pb[k]) for k in pa)
-    # the equal weights carry the ~100 updates after learning_starts (1000), not the initial ones
-    assert model_a._n_updates == model_b._n_updates >= 90
+    # the equal weights carry the ~200 updates after learning_starts (100), not the initial ones
+    assert model_a._n_updates == model_b._n_updates >= 190
+    assert model_a.learning_starts == 100
 
 
 def test_dqn_epsilon_runs_over_absolute_steps() -> None:
@@ -191,6 +197,7 @@ def test_presets_hold_the_paper_values() -> None:
         load_preset("turbo")
 
 
+@pytest.mark.slow
 def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "pipe"
     command = [sys.executable, "-m", "train.pipeline", "--total-timesteps", "150", "--out", str(out)]
@@ -286,6 +293,7 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert refused.returncode == 2 and "trained with seed 0, not --seed 1" in refused.stderr
 
 
+@pytest.mark.slow
 def test_set_overrides_preset_keys_and_names_bad_ones(tmp_path: Path) -> None:
     base = stage_settings("fast", "gap_adjustment")
     settings = stage_settings(
