@@ -449,3 +449,18 @@ def test_queue_bound_brings_the_ego_to_rest_evenly_at_the_queue_gap() -> None:
     assert not ego.crashed
     # below the release speed the rule lets go: the IDM bound alone, positive this far back
     assert executor.queue_bound() == 5.0 and executor.guard_bound() > 0.0
+
+
+def test_can_plan_agrees_with_the_planner_on_the_slip_angle() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=1.1)
+    executor = _executor(road, ego)
+    ego.heading = 0.2  # v cos(h) = 1.078 >= min_lane_change_speed (1 m/s) ...
+    ego.action = {"steering": 0.5, "acceleration": 0.0}  # ... but dx/dt = v cos(h + beta) = 0.93
+    assert ego.speed * math.cos(ego.heading) > ego.min_lane_change_speed > ego.longitudinal_speed
+    executor.refresh(0.0)
+    assert not executor.can_plan()  # as the planner: it would refuse this start
+    with pytest.raises(ValueError, match=r"cannot plan a lane change at longitudinal speed 0\.9"):
+        ego.start_lane_change(lane(1))
+    ego.action = {"steering": 0.0, "acceleration": 0.0}
+    assert executor.can_plan() and ego.start_lane_change(lane(1)) is ego.reference
