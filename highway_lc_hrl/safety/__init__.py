@@ -3,7 +3,9 @@ executor that applies them, and fault attribution of collisions.
 
 - :mod:`~highway_lc_hrl.safety.rss`: RSS closed forms (pure functions).
 - :mod:`~highway_lc_hrl.safety.corridor`: lane claims of every vehicle over a short prediction.
-- :mod:`~highway_lc_hrl.safety.executor`: :class:`LaneChangeExecutor`, its rules and guard.
+- :mod:`~highway_lc_hrl.safety.rules`: :class:`SafetyRules`, the tracked scene, the start / continue /
+  return rules and the guard.
+- :mod:`~highway_lc_hrl.safety.executor`: :class:`LaneChangeExecutor`, decisions, gaps and phases over them.
 - :mod:`~highway_lc_hrl.safety.settings`: :class:`ExecutorSettings`, :class:`GuardParameters`, :class:`Phase`.
 - :mod:`~highway_lc_hrl.safety.fault`: :func:`classify_collision`.
 """
@@ -16,6 +18,7 @@ from highway_lc_hrl.safety.rss import (
     lateral_safe_distance,
     longitudinal_safe_distance,
 )
+from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.settings import PHASES, ExecutorSettings, GuardParameters, Phase
 
 __all__ = [
@@ -27,6 +30,7 @@ __all__ = [
     "LaneChangeExecutor",
     "Phase",
     "RSSParameters",
+    "SafetyRules",
     "TrackedVehicle",
     "classify_collision",
     "contact_kind",
