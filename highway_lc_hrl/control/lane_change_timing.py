@@ -10,18 +10,19 @@ from dataclasses import dataclass
 
 from highway_lc_hrl.control.quintic import comfortable_duration
 
-__all__ = ["QUINTIC_PEAK", "LaneChangeTiming"]
+__all__ = ["QUINTIC_PEAK", "LaneChangeTiming", "positive"]
 
 #: Peak ``|d2y/ds2|`` of a rest-to-rest quintic of unit width over a unit length: ``10 / sqrt(3)``.
 QUINTIC_PEAK = 10.0 / math.sqrt(3.0)
 
 
-def _positive(name: str, value: object) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        v = math.nan
-    if isinstance(value, bool) or not (math.isfinite(v) and v > 0.0):
+def positive(name: str, value: float) -> float:
+    """``value`` as a float, checked finite and > 0 (the check of every timing and ego parameter).
+
+    :raises ValueError: naming ``name`` otherwise.
+    """
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return v
 
@@ -80,7 +81,7 @@ class LaneChangeTiming:
             if value is None and name in ("fixed_duration", "design_speed"):
                 continue
             label = "lane_change_duration" if name == "fixed_duration" else name
-            object.__setattr__(self, name, _positive(label, value))  # frozen: the checked float
+            object.__setattr__(self, name, positive(label, value))  # frozen: the checked float
         if self.max_lane_change_duration < max(self.min_lane_change_duration, self.min_abort_duration):
             raise ValueError(
                 "max_lane_change_duration must be >= min_lane_change_duration and min_abort_duration"

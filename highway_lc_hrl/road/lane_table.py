@@ -82,6 +82,9 @@ class LaneTable:
         #: (start x, start y, dir x, dir y, length, half width) rows of shape (1, n_straight).
         self.straight_arrays = tuple(p[:, i][None, :] for i in (0, 1, 2, 3, 4, 6))
         self.vehicle_length = float(AbstractLane.VEHICLE_LENGTH)
+        #: :attr:`params` as (1, n_lanes) rows: start x, start y, dir x, dir y, length, heading.
+        every = np.array(self.params, dtype=np.float64).reshape(-1, 7)
+        self.param_arrays = tuple(every[:, i][None, :] for i in range(6))
 
     def sorted_on_lanes(self, positions: np.ndarray) -> dict[LaneIndex, LaneIndexEntry]:
         """For every straight lane, the entities at ``positions`` (shape (n, 2) [m]) on it by
@@ -110,8 +113,7 @@ class LaneTable:
         at once; ``None`` entries where the parent's code must decide (a lane that is not straight)."""
         if not self.all_straight or not self.params:
             return [None] * len(x)
-        params = np.array(self.params)
-        sx, sy, d0, d1, length, lane_heading = (params[:, i][None, :] for i in range(6))
+        sx, sy, d0, d1, length, lane_heading = self.param_arrays
         dx = x[:, None] - sx
         dy = y[:, None] - sy
         s = dx * d0 + dy * d1

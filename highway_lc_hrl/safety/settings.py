@@ -115,12 +115,11 @@ class ExecutorSettings:
             )
         if self.gap_selection not in GAP_SELECTIONS:
             raise ValueError(f"gap_selection must be one of {GAP_SELECTIONS}, got {self.gap_selection!r}")
-        limit = self.lateral_acceleration_limit
-        if limit is not None and not (isinstance(limit, int | float) and math.isfinite(limit) and limit > 0):
-            raise ValueError(f"lateral_acceleration_limit must be > 0 m/s^2 or None, got {limit!r}")
-        queue = self.stationary_queue_gap
-        if queue is not None and not (isinstance(queue, int | float) and math.isfinite(queue) and queue > 0):
-            raise ValueError(f"stationary_queue_gap must be > 0 m or None, got {queue!r}")
+        for name, unit in (("lateral_acceleration_limit", "m/s^2"), ("stationary_queue_gap", "m")):
+            value = getattr(self, name)
+            valid = isinstance(value, int | float) and math.isfinite(value) and value > 0
+            if value is not None and not valid:
+                raise ValueError(f"{name} must be > 0 {unit} or None, got {value!r}")
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> ExecutorSettings:

@@ -31,7 +31,7 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.utils import Vector
 from highway_env.vehicle.kinematics import Vehicle
 
-from highway_lc_hrl.control.lane_change_timing import LaneChangeTiming
+from highway_lc_hrl.control.lane_change_timing import LaneChangeTiming, positive
 from highway_lc_hrl.control.pure_pursuit import (
     lookahead_distance,
     lookahead_point,
@@ -46,13 +46,6 @@ from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
 __all__ = ["LANE_CHANGE_STATES", "LaneChangeState", "PurePursuitEgo"]
 
 _ACTION_KEYS = frozenset({"acceleration"})
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
 
 
 class PurePursuitEgo(ManoeuvreState, Vehicle):
@@ -162,17 +155,17 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         self.lookahead_gain = float(lookahead_gain)
         if not (math.isfinite(self.lookahead_gain) and self.lookahead_gain >= 0.0):
             raise ValueError(f"lookahead_gain must be finite and >= 0, got {lookahead_gain!r}")
-        self.lookahead_min = _positive("lookahead_min", lookahead_min)
-        self.lookahead_max = _positive("lookahead_max", lookahead_max)
+        self.lookahead_min = positive("lookahead_min", lookahead_min)
+        self.lookahead_max = positive("lookahead_max", lookahead_max)
         if self.lookahead_min <= 0.5 * self.LENGTH:
             raise ValueError(
                 f"lookahead_min must exceed LENGTH / 2 = {0.5 * self.LENGTH} m, got {lookahead_min!r}"
             )
         if self.lookahead_max < self.lookahead_min:
             raise ValueError("lookahead_max must be >= lookahead_min")
-        self.settle_lateral_error = _positive("settle_lateral_error", settle_lateral_error)
-        self.settle_heading_error = _positive("settle_heading_error", settle_heading_error)
-        self.max_steering_angle = _positive("max_steering_angle", max_steering_angle)
+        self.settle_lateral_error = positive("settle_lateral_error", settle_lateral_error)
+        self.settle_heading_error = positive("settle_heading_error", settle_heading_error)
+        self.max_steering_angle = positive("max_steering_angle", max_steering_angle)
         if self.max_steering_angle >= 0.5 * math.pi:
             raise ValueError(f"max_steering_angle must be < pi/2, got {max_steering_angle!r}")
         if acceleration_range is not None:
@@ -182,11 +175,11 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             self.acceleration_range: tuple[float, float] | None = (lo, hi)
         else:
             self.acceleration_range = None
-        self.min_lane_change_speed = _positive("min_lane_change_speed", min_lane_change_speed)
+        self.min_lane_change_speed = positive("min_lane_change_speed", min_lane_change_speed)
         self.retime_tolerance: float | None = (
-            None if retime_tolerance is None else _positive("retime_tolerance", retime_tolerance)
+            None if retime_tolerance is None else positive("retime_tolerance", retime_tolerance)
         )
-        self.min_retime_time = _positive("min_retime_time", min_retime_time)
+        self.min_retime_time = positive("min_retime_time", min_retime_time)
 
         self.target_lane_index: LaneIndex | None = target_lane_index or self.lane_index
         if self.target_lane_index is not None and self.road is not None:
@@ -360,7 +353,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
     def _lane_change_path(
         self, duration: float, x: float, vx: float, lateral: tuple[float, float, float], target_y: float
     ) -> QuinticTrajectory:
-        """Eqs. (2)-(5): the quintic from ``(x, vx)`` and ``lateral`` = (y, dy/dt, d2y/dt2) now to
+        """Eqs. (14)-(16): the quintic from ``(x, vx)`` and ``lateral`` = (y, dy/dt, d2y/dt2) now to
         the lane centre ``target_y`` at rest laterally after ``duration`` [s], ``x`` at constant ``vx``."""
         t0 = self.time
         return QuinticTrajectory(
