@@ -50,6 +50,7 @@ from highway_lc_hrl.safety.settings import (
     ExecutorSettings,
     Phase,
 )
+from highway_lc_hrl.vehicle.laws import idm_acceleration, idm_desired_gap
 
 
 def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
@@ -340,13 +341,12 @@ class SafetyRules:
                 continue
             if guard is not None:
                 gap = front.s - ego.s - 0.5 * (ego.length + front.length)
-                closing = v - front.v_lon
-                s_star = guard.minimum_gap + max(
-                    0.0,
-                    v * guard.time_headway
-                    + v * closing / (2.0 * math.sqrt(high * guard.comfort_deceleration)),
+                # the IDM law with an unbounded desired speed, s* floored at s_0 (Treiber)
+                dynamic_gap = idm_desired_gap(
+                    v, v - front.v_lon, v * guard.time_headway, high, guard.comfort_deceleration
                 )
-                a = low if gap <= 0 else high * (1.0 - (s_star / gap) ** 2)
+                s_star = guard.minimum_gap + max(0.0, dynamic_gap)
+                a = low if gap <= 0 else idm_acceleration(v, None, gap, s_star, high, delta=0.0)
                 bound = min(bound, max(a, low))
             if p is not None and self.dangerous(front):
                 self.proper_response = True
