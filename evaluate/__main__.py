@@ -30,9 +30,9 @@ from evaluate.agents import AGENTS, ModelNotFoundError, build_agent
 from evaluate.core import EVAL_SEED, evaluate, stderr_progress
 from evaluate.report_tables import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
+from highway_lc_hrl.files import prepare_output_dir
 from highway_lc_hrl.hierarchy.bundle import BundleError
 from highway_lc_hrl.metrics import format_markdown_table
-from highway_lc_hrl.recording import prepare_output_dir
 
 
 class _OneLineErrorParser(argparse.ArgumentParser):

@@ -30,28 +30,35 @@ seed the shipped bundle is, and whether it is the median seed by nominal success
 from __future__ import annotations
 
 import argparse
-import csv
 import datetime
 import json
-import multiprocessing
 import shlex
 import subprocess
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from evaluate.agents import (
     AGENTS,
     MAKE_COMMANDS,
-    EvalAgent,
     ModelNotFoundError,
     build_agent,
     default_model_path,
 )
-from evaluate.core import EVAL_SEED, FORMAT_VERSION, evaluate, run_episodes, source_fingerprint
+from evaluate.core import EVAL_SEED
+from evaluate.report_cells import (
+    Job,
+    cached_cell,
+    calibrate,
+    cell_dir,
+    expected_cell,
+    falsification_results,
+    identical_episodes,
+    run_jobs,
+    seed_cell_dir,
+)
 from evaluate.report_document import README_END, README_START, update_readme, write_document
 from evaluate.report_seeds import (
     DEFAULT_SEED_BUNDLES,
@@ -62,7 +69,6 @@ from evaluate.report_seeds import (
     shipped_seed,
 )
 from evaluate.report_tables import SCENARIO_ORDER
-from highway_lc_hrl.metrics import json_safe
 
 MODEL_AGENTS = ("hrl", "hrl-now", "td3", "flat-dqn")
 #: Falsification runs of the report: the same budget for each (agent, scenario).
@@ -71,118 +77,6 @@ FALSIFY_SCENARIOS = ("cut-in", "mixed")
 
 
 # ============================================================================ running the cells
-
-
-def _cell_dir(cache: Path, agent: str, scenario: str) -> Path:
-    return cache / agent / scenario
-
-
-def _cached(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The cached metrics.json if it matches ``expected`` (episodes, seeds, model, env config)."""
-    file = path / "metrics.json"
-    if not file.is_file() or not (path / "episodes.csv").is_file():
-        return None
-    try:
-        data: dict[str, Any] = json.loads(file.read_text())
-    except json.JSONDecodeError:
-        return None
-    for key, value in expected.items():
-        if data.get(key) != value:
-            return None
-    return data
-
-
-def _run_cell(
-    agent_name: str, model: str | None, scenario: str, episodes: int, seed: int, out: str, command: str
-) -> dict[str, Any]:
-    """One cell (in a worker process)."""
-    import torch
-
-    torch.set_num_threads(1)
-    agent = build_agent(agent_name, model)
-    return evaluate(agent, scenario, episodes, out=Path(out), seed=seed, command=command)
-
-
-def _run_falsification(
-    agent_name: str, model: str | None, scenario: str, budget: int, out: str
-) -> dict[str, Any]:
-    """One falsification run in a worker process (``python -m evaluate.falsify`` with its defaults)."""
-    from evaluate.falsify import FALSIFY_SEED, falsify
-
-    agent = build_agent(agent_name, model)
-    return falsify(agent, scenario, budget, FALSIFY_SEED, Path(out), progress=False)
-
-
-def falsification_results(
-    runs: Sequence[tuple[str, str]],
-    models: Mapping[str, str | None],
-    budget: int,
-    cache: Path,
-    workers: int,
-    force: bool,
-) -> dict[tuple[str, str], dict[str, Any]]:
-    """The falsification summary of every (agent, scenario), from the cache when it was made by the
-    same code with the same budget, else computed (over ``workers`` processes)."""
-    from evaluate.falsify import FALSIFY_SEED
-
-    fingerprint = source_fingerprint()
-    results: dict[tuple[str, str], dict[str, Any]] = {}
-    todo = []
-    for agent, scenario in runs:
-        path = cache / f"{agent}-{scenario}" / "falsification.json"
-        if not force and path.exists():
-            data = json.loads(path.read_text())
-            if (data.get("budget"), data.get("seed"), data.get("source")) == (
-                budget,
-                FALSIFY_SEED,
-                fingerprint,
-            ):
-                results[(agent, scenario)] = data
-                continue
-        todo.append((agent, models.get(agent), scenario, budget, str(cache / f"{agent}-{scenario}")))
-    if todo:
-        print(f"falsification: {len(todo)} run(s) of {budget} evaluations", file=sys.stderr)
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context) as pool:
-            futures = {pool.submit(_run_falsification, *job): job for job in todo}
-            for future in as_completed(futures):
-                job = futures[future]
-                results[(job[0], job[2])] = future.result()
-                print(f"falsified {job[0]}/{job[2]}", file=sys.stderr)
-    return results
-
-
-def _expected(agent: EvalAgent, scenario: str, episodes: int, seed: int) -> dict[str, Any]:
-    """What a reusable cached cell must have."""
-    return {
-        "format_version": FORMAT_VERSION,
-        "agent": agent.name,
-        "scenario": scenario,
-        "episodes": episodes,
-        "seeds": {"first": seed, "last": seed + episodes - 1, "rule": "episode i is reset with seed + i"},
-        "env_config": json_safe(agent.env_config(scenario)),
-        "agent_info": json_safe(agent.info),
-        "source_sha256": source_fingerprint(),
-    }
-
-
-def calibrate(agents: Mapping[str, EvalAgent], episodes: int = 2) -> dict[str, float]:
-    """Seconds per episode of each agent on ``nominal`` (a short run in this process, after a warm-up)."""
-    timing = {}
-    for name, agent in agents.items():
-        run_episodes(agent, "nominal", 1, seed=EVAL_SEED + episodes)
-        start = time.perf_counter()
-        run_episodes(agent, "nominal", episodes, seed=EVAL_SEED)
-        timing[name] = (time.perf_counter() - start) / episodes
-    return timing
-
-
-def identical_episodes(a: Path, b: Path) -> bool:
-    """Whether two episodes.csv files hold the same episodes (the first ``min(n_a, n_b)`` rows)."""
-    with a.open() as fa, b.open() as fb:
-        rows_a, rows_b = list(csv.reader(fa)), list(csv.reader(fb))
-    n = min(len(rows_a), len(rows_b))
-    return n > 1 and rows_a[:n] == rows_b[:n]
 
 
 # ============================================================================ driver
@@ -279,59 +173,6 @@ def _ensure_models(agents: Sequence[str], models: Mapping[str, str | None], trai
         subprocess.run([sys.executable, *shlex.split(command)[1:]], check=True)
 
 
-class _Job(NamedTuple):
-    """One cell to evaluate: ``key`` says where its result goes (``("cell", agent, scenario)`` or
-    ``("seed", agent, N, scenario)``)."""
-
-    key: tuple[str | int, ...]
-    agent: str
-    model: str | None
-    scenario: str
-    episodes: int
-    out: Path
-
-    @property
-    def label(self) -> str:
-        """``agent/scenario`` or ``agent/seed-N/scenario``."""
-        if self.key[0] == "seed":
-            return f"{self.agent}/{SEED_PREFIX}{self.key[2]}/{self.scenario}"
-        return f"{self.agent}/{self.scenario}"
-
-
-def _seed_cell_dir(cache: Path, agent: str, seed: int, scenario: str) -> Path:
-    return cache / "seeds" / agent / f"{SEED_PREFIX}{seed}" / scenario
-
-
-def _run_jobs(
-    jobs: Sequence[_Job], workers: int, seed: int, command: str, start: float
-) -> list[tuple[_Job, dict[str, Any]]]:
-    """Evaluate the cells in this process (one worker) or over ``workers`` processes."""
-    done: list[tuple[_Job, dict[str, Any]]] = []
-
-    def args(job: _Job) -> tuple[Any, ...]:
-        return (job.agent, job.model, job.scenario, job.episodes, seed, str(job.out), command)
-
-    if workers == 1:
-        for job in jobs:
-            data = _run_cell(*args(job))
-            done.append((job, data))
-            print(f"[{len(done)}/{len(jobs)}] {job.label}: {data['seconds']} s", file=sys.stderr)
-        return done
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(_run_cell, *args(job)): job for job in jobs}
-        for future in as_completed(futures):
-            job = futures[future]
-            data = future.result()
-            done.append((job, data))
-            elapsed = time.perf_counter() - start
-            print(
-                f"[{len(done)}/{len(jobs)}] {job.label}: {data['seconds']} s (elapsed {elapsed:.0f} s)",
-                file=sys.stderr,
-            )
-    return done
-
-
 def _seed_bundle_sets(values: Sequence[str] | None) -> tuple[dict[str, Path], dict[str, dict[int, Path]]]:
     """The directories of ``--seed-bundles`` and the seed bundles found in each (printed).
 
@@ -386,34 +227,32 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
 
     # 1. Which cells need computing.
     results: dict[tuple[str, str], dict[str, Any]] = {}
-    jobs: list[_Job] = []
+    jobs: list[Job] = []
     for agent in agents:
         for scenario in scenarios:
             episodes = args.episodes
             if agent == "hrl":
                 episodes = args.hrl_nominal_episodes if scenario == "nominal" else args.hrl_stress_episodes
-            expected = _expected(built[agent], scenario, episodes, args.seed)
-            out = _cell_dir(cache, agent, scenario)
-            cached = None if args.force else _cached(out, expected)
+            expected = expected_cell(built[agent], scenario, episodes, args.seed)
+            out = cell_dir(cache, agent, scenario)
+            cached = None if args.force else cached_cell(out, expected)
             if cached is not None:
                 results[(agent, scenario)] = cached
             else:
-                jobs.append(
-                    _Job(("cell", agent, scenario), agent, models.get(agent), scenario, episodes, out)
-                )
+                jobs.append(Job(("cell", agent, scenario), agent, models.get(agent), scenario, episodes, out))
     main_jobs = len(jobs)
     seed_cells: dict[tuple[str, int, str], dict[str, Any]] = {}
     for agent, bundles in seed_bundle_sets.items():
         for n, bundle in bundles.items():
             for scenario in seed_scenarios:
-                expected = _expected(seed_built[(agent, n)], scenario, args.seed_episodes, args.seed)
-                out = _seed_cell_dir(cache, agent, n, scenario)
-                cached = None if args.force else _cached(out, expected)
+                expected = expected_cell(seed_built[(agent, n)], scenario, args.seed_episodes, args.seed)
+                out = seed_cell_dir(cache, agent, n, scenario)
+                cached = None if args.force else cached_cell(out, expected)
                 if cached is not None:
                     seed_cells[(agent, n, scenario)] = cached
                 else:
                     key = ("seed", agent, n, scenario)
-                    jobs.append(_Job(key, agent, str(bundle), scenario, args.seed_episodes, out))
+                    jobs.append(Job(key, agent, str(bundle), scenario, args.seed_episodes, out))
     print(f"{len(results)} cells cached, {main_jobs} to run", file=sys.stderr)
     if seed_bundle_sets:
         print(f"{len(seed_cells)} seed cells cached, {len(jobs) - main_jobs} to run", file=sys.stderr)
@@ -436,7 +275,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
             file=sys.stderr,
         )
         jobs.sort(key=lambda job: -timing[job.agent] * job.episodes)
-        for job, data in _run_jobs(jobs, workers, args.seed, command, start):
+        for job, data in run_jobs(jobs, workers, args.seed, command, start):
             if job.key[0] == "cell":
                 results[(job.agent, job.scenario)] = data
             else:
@@ -464,8 +303,8 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
                 a
                 for a in agents
                 if identical_episodes(
-                    _cell_dir(cache, a, "nominal") / "episodes.csv",
-                    _cell_dir(cache, a, scenario) / "episodes.csv",
+                    cell_dir(cache, a, "nominal") / "episodes.csv",
+                    cell_dir(cache, a, scenario) / "episodes.csv",
                 )
             ]
             if same:

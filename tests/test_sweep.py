@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from train.sweep import SweepSpec, load_spec, write_results
+from train.sweep import write_results
+from train.sweep_spec import SweepSpec, load_spec
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = {

@@ -22,14 +22,14 @@ One control step (``1 / policy_frequency`` s):
 
 The phases, rules and guard live in :class:`~highway_lc_hrl.safety.executor.LaneChangeExecutor`
 (``env.executor``, one per episode); the env's ``phase``, ``gap_is_safe()``, ``guard_bound()``, ...
-read it.
+read it (:class:`~highway_lc_hrl.envs.executor_view.ExecutorView`). Recorders subscribe to the
+frames through :class:`~highway_lc_hrl.envs.frame_callbacks.FrameCallbacks`.
 """
 
 from __future__ import annotations
 
 import copy
-import itertools
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -42,6 +42,8 @@ from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.config import default_config, merge_config
 from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents
+from highway_lc_hrl.envs.executor_view import ExecutorView
+from highway_lc_hrl.envs.frame_callbacks import FrameCallback, FrameCallbacks
 from highway_lc_hrl.envs.observation import LaneChangeObservation, Measurements, measure
 from highway_lc_hrl.envs.scenario import (
     CUT_IN,
@@ -63,12 +65,8 @@ from highway_lc_hrl.vehicle.traffic import StalledCar
 
 __all__ = ["PHASES", "FrameCallback", "LaneChangeBaseEnv"]
 
-#: A per-frame callback: called with the env after every simulation frame (see
-#: :meth:`LaneChangeBaseEnv.add_frame_callback`).
-FrameCallback = Callable[["LaneChangeBaseEnv"], None]
 
-
-class LaneChangeBaseEnv(AbstractEnv):
+class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
     """Base of the lane-change envs; see the module docstring. Not registered itself.
 
     :param config: highway-env style config dict; unknown keys and bad values raise ``ValueError``.
@@ -107,40 +105,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self.pending_config: dict[str, Any] | None = None
         self._resetting = False
         self.collision: Collision | None = None
-        self._frame_callbacks: dict[int, FrameCallback] = {}
-        self._frame_callback_ids = itertools.count()
         super().__init__(config, render_mode)
-
-    # ------------------------------------------------------------------ per-frame callbacks
-    def add_frame_callback(self, callback: FrameCallback) -> int:
-        """Call ``callback(env)`` after every simulation frame, from now on (across resets).
-
-        A frame is one ``road.step(dt)`` of ``dt = 1 / simulation_frequency`` s inside a control step;
-        the callback runs right after it, with ``env.steps`` already counting the frame; for the frame
-        that ends a control step, after that step's bookkeeping (executor, measurements, events), so
-        that what it sees (a rendered frame, the phase) is the state the step returns. Callbacks run
-        in the order they were added; one may remove itself.
-
-        :param callback: the function to call, with this env as its argument.
-        :return: a handle for :meth:`remove_frame_callback`.
-        """
-        handle = next(self._frame_callback_ids)
-        self._frame_callbacks[handle] = callback
-        return handle
-
-    def _run_frame_callbacks(self) -> None:
-        for callback in tuple(self._frame_callbacks.values()):
-            callback(self)
-
-    def remove_frame_callback(self, handle: int) -> None:
-        """Stop calling the callback that :meth:`add_frame_callback` returned ``handle`` for.
-
-        :param handle: the handle.
-        :raises KeyError: for a handle that is not (or no longer) registered.
-        """
-        if handle not in self._frame_callbacks:
-            raise KeyError(f"no frame callback with handle {handle!r}")
-        del self._frame_callbacks[handle]
 
     # ------------------------------------------------------------------ configuration
     @classmethod
@@ -299,69 +264,6 @@ class LaneChangeBaseEnv(AbstractEnv):
         target lane."""
         return self.gap_rear
 
-    # ------------------------------------------------------------------ the executor's state
-    def _executor(self) -> LaneChangeExecutor:
-        if self.executor is None:
-            raise RuntimeError("call reset() first: the executor is built at every reset")
-        return self.executor
-
-    @property
-    def phase(self) -> str:
-        """The lane-change phase (one of :data:`PHASES`); the initial one before the first reset."""
-        return self.INITIAL_PHASE if self.executor is None else self.executor.phase.value
-
-    @property
-    def decision(self) -> int:
-        """The last decision a_I (the initial phase's before the first decision)."""
-        if self.executor is None:
-            return 1 if self.INITIAL_PHASE == Phase.ADJUSTING else 0
-        return self.executor.decision
-
-    @property
-    def leader_lane_index(self) -> LaneIndex:
-        """Lane whose front vehicle is "the leader": the ego lane, the target lane once changed."""
-        return self._executor().leader_lane
-
-    @property
-    def lane_change_started(self) -> bool:
-        """Whether a lane change has started in this episode."""
-        return self._executor().lane_change_started
-
-    @property
-    def lane_change_completed(self) -> bool:
-        """Whether the lane change completed in this episode."""
-        return self._executor().lane_change_completed
-
-    @property
-    def lane_change_aborts(self) -> int:
-        """Number of aborted lane changes in this episode."""
-        return self._executor().lane_change_aborts
-
-    @property
-    def abort_reasons(self) -> list[str]:
-        """Why each abort happened (``withdrawn``, ``unsafe gap``, ``cut-in``, ...)."""
-        return self._executor().abort_reasons
-
-    @property
-    def guard_active(self) -> bool:
-        """Whether the guard lowered the last acceleration command."""
-        return self._executor().guard_active
-
-    @property
-    def guard_interventions(self) -> int:
-        """Control steps of this episode on which the guard lowered the command."""
-        return self._executor().guard_interventions
-
-    @property
-    def lane_change_start_step(self) -> int | None:
-        """Control step at which the first execution started."""
-        return self._executor().lane_change_start_step
-
-    @property
-    def lane_change_end_step(self) -> int | None:
-        """Control step at which the lane change completed."""
-        return self._executor().lane_change_end_step
-
     # ------------------------------------------------------------------ the vehicles
     def spawn_pose(self, spec: VehicleSpec) -> tuple[np.ndarray, float]:
         """Where a scenario vehicle starts (:func:`~highway_lc_hrl.envs.scene.spawn_pose`).
@@ -465,7 +367,7 @@ class LaneChangeBaseEnv(AbstractEnv):
             self.road.step(dt)
             self.steps += 1
             if frame < frames - 1:
-                self._run_frame_callbacks()
+                self.run_frame_callbacks()
                 self._automatic_rendering()
         self.enable_auto_render = False
         self.control_steps += 1
@@ -477,7 +379,7 @@ class LaneChangeBaseEnv(AbstractEnv):
         self._measure()
         if self.events:
             self.events.process()
-        self._run_frame_callbacks()  # the control step's last frame, its bookkeeping done
+        self.run_frame_callbacks()  # the control step's last frame, its bookkeeping done
 
     def rate_limited(self, acceleration: float) -> float:
         """The commanded acceleration after the actuator's comfort limits: its braking floor
@@ -500,24 +402,6 @@ class LaneChangeBaseEnv(AbstractEnv):
         step = float(limit) / float(self.config["policy_frequency"])
         previous = self._previous_acceleration
         return min(max(acceleration, previous - step), previous + step)
-
-    # ------------------------------------------------------------------ the executor's rules
-    def gap_is_safe(self) -> bool:
-        """The executor's start rule now (:meth:`LaneChangeExecutor.gap_is_safe`)."""
-        return self._executor().gap_is_safe()
-
-    def gap_became_unsafe(self) -> bool:
-        """The executor's paper-side abort rule now (:meth:`LaneChangeExecutor.gap_became_unsafe`)."""
-        return self._executor().gap_became_unsafe()
-
-    def guard_bound(self) -> float:
-        """The executor's guard bound now [m/s^2] (:meth:`LaneChangeExecutor.guard_bound`)."""
-        return self._executor().guard_bound()
-
-    @property
-    def manoeuvre_duration(self) -> float:
-        """t of eq. (5) [s] (:attr:`LaneChangeExecutor.manoeuvre_duration`)."""
-        return self._executor().manoeuvre_duration
 
     # ------------------------------------------------------------------ rewards
     def _rewards(self, action: Any) -> dict[str, float]:

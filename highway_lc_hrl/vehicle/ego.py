@@ -26,7 +26,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from highway_env.road.lane import AbstractLane, SineLane, StraightLane
 from highway_env.road.road import LaneIndex, Road
 from highway_env.utils import Vector
 from highway_env.vehicle.kinematics import Vehicle
@@ -39,6 +38,7 @@ from highway_lc_hrl.control.pure_pursuit import (
     wrap_angle,
 )
 from highway_lc_hrl.control.quintic import QuinticTrajectory
+from highway_lc_hrl.road.lane_frame import LaneFrames
 from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step, stopping_acceleration
 from highway_lc_hrl.vehicle.manoeuvre import LANE_CHANGE_STATES, LaneChangeState, ManoeuvreState
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
@@ -137,6 +137,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         telemetry: bool | EgoTelemetry = False,
     ) -> None:
         super().__init__(road, position, heading, speed)
+        self._lanes: LaneFrames | None = None
         #: The duration policy of every manoeuvre (t of eq. (5) and of the quintic).
         self.timing = LaneChangeTiming(
             fixed_duration=lane_change_duration,
@@ -183,7 +184,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
 
         self.target_lane_index: LaneIndex | None = target_lane_index or self.lane_index
         if self.target_lane_index is not None and self.road is not None:
-            self._lane_of(self.target_lane_index)  # validates the index
+            self.lanes.lane(self.target_lane_index)  # validates the index
         self.init_manoeuvre_state()  # the state API of ManoeuvreState; the time [s] advanced by step
         self._reference: QuinticTrajectory | None = None
         #: Duration [s] of the running manoeuvre as planned when it started (kept by re-timing).
@@ -197,9 +198,6 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             self.telemetry: EgoTelemetry | None = telemetry
         else:
             self.telemetry = EgoTelemetry() if telemetry else None
-        self._geom_index: LaneIndex | None = None
-        self._geom: tuple[float, float, float, float, float] | None = None
-        self._geom_lane: AbstractLane | None = None
 
     # ------------------------------------------------------------------------------------- state API
     @property
@@ -207,47 +205,13 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         """The quintic being tracked, or ``None`` when lane keeping."""
         return self._reference
 
-    # ---------------------------------------------------------------------------------- lane geometry
-    def _lane_of(self, index: LaneIndex) -> AbstractLane:
-        try:
-            return self.road.network.get_lane(index)
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
-            raise ValueError(f"no lane {index!r} in the road network") from exc
-
-    def _lane_geometry(
-        self, index: LaneIndex
-    ) -> tuple[AbstractLane, tuple[float, float, float, float, float] | None]:
-        """The lane and, for a straight lane, (origin x, origin y, dir x, dir y, heading) as floats."""
-        if index != self._geom_index:
-            lane = self._lane_of(index)
-            geom = None
-            if isinstance(lane, StraightLane) and not isinstance(lane, SineLane):
-                geom = (
-                    float(lane.start[0]),
-                    float(lane.start[1]),
-                    float(lane.direction[0]),
-                    float(lane.direction[1]),
-                    float(lane.heading),
-                )
-            self._geom_index, self._geom_lane, self._geom = index, lane, geom
-        assert self._geom_lane is not None
-        return self._geom_lane, self._geom
-
-    def _lane_frame(self, index: LaneIndex, x: float, y: float) -> tuple[float, float, float]:
-        """(longitudinal [m], lateral [m], lane heading [rad]) of a point in a lane's frame."""
-        lane, g = self._lane_geometry(index)
-        if g is not None:
-            px, py = x - g[0], y - g[1]
-            return px * g[2] + py * g[3], -px * g[3] + py * g[2], g[4]
-        s, r = lane.local_coordinates(np.array([x, y]))
-        return s, r, float(lane.heading_at(s))
-
-    def _lane_point(self, index: LaneIndex, s: float) -> tuple[float, float]:
-        lane, g = self._lane_geometry(index)
-        if g is not None:
-            return g[0] + s * g[2], g[1] + s * g[3]
-        p = lane.position(s, 0.0)
-        return float(p[0]), float(p[1])
+    @property
+    def lanes(self) -> LaneFrames:
+        """The lane frames of the road's network the ego steers by (rebuilt if the road changes)."""
+        network = self.road.network
+        if self._lanes is None or self._lanes.network is not network:
+            self._lanes = LaneFrames(network)
+        return self._lanes
 
     # ---------------------------------------------------------------------------------------- control
     def act(self, action: Mapping[str, Any] | None = None) -> None:
@@ -308,19 +272,14 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         half = 0.5 * self.LENGTH
         ch, sh = math.cos(h), math.sin(h)
         rx, ry = x - half * ch, y - half * sh
-        ld = lookahead_distance(
-            float(self.speed),
-            gain=self.lookahead_gain,
-            minimum=self.lookahead_min,
-            maximum=self.lookahead_max,
-        )
+        ld = self.lookahead()
         ref = self._reference
         if ref is not None:
             tx, ty = lookahead_point(ref.y_at_x, rx, ry, ld)
         elif self.target_lane_index is not None and self.road is not None:
-            s, r, _ = self._lane_frame(self.target_lane_index, rx, ry)
+            s, r, _ = self.lanes.frame(self.target_lane_index, rx, ry)
             rem = ld * ld - r * r
-            tx, ty = self._lane_point(self.target_lane_index, s + (math.sqrt(rem) if rem > 0.0 else ld))
+            tx, ty = self.lanes.point(self.target_lane_index, s + (math.sqrt(rem) if rem > 0.0 else ld))
         else:
             self.target_point = (x + ld * ch, y + ld * sh)
             return 0.0
@@ -372,15 +331,6 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         )
         return self._lane_change_path(duration, x, vx, (y, vy, ay), target_y)
 
-    def _lane_centre_y(self, index: LaneIndex) -> float:
-        _, g = self._lane_geometry(index)
-        if g is None or abs(g[3]) > 1e-9 or g[2] <= 0.0:
-            raise ValueError(
-                f"lane {index!r}: lane changes are planned in world coordinates and need a straight lane "
-                "along +x (the project's road)"
-            )
-        return g[1]
-
     def planned_lane_change_duration(self, target_lane_index: LaneIndex) -> float:
         """Duration [s] a lane change to ``target_lane_index`` started now would be planned with.
 
@@ -389,7 +339,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         """
         _, y, vx, vy, ay = self._current_lateral_state()
         return self.timing.duration(
-            (y, vy, ay), self._lane_centre_y(target_lane_index), abort=False, longitudinal_speed=vx
+            (y, vy, ay), self.lanes.centre_y(target_lane_index), abort=False, longitudinal_speed=vx
         )
 
     def start_lane_change(self, target_lane_index: LaneIndex) -> QuinticTrajectory:
@@ -407,7 +357,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         target_lane_index = tuple(target_lane_index)
         if target_lane_index == self.target_lane_index:
             raise ValueError(f"the ego already keeps lane {target_lane_index!r}")
-        reference = self._plan(self._lane_centre_y(target_lane_index), abort=False)
+        reference = self._plan(self.lanes.centre_y(target_lane_index), abort=False)
         self.begin_manoeuvre(self.target_lane_index, target_lane_index)
         self.target_lane_index = target_lane_index
         self._reference = reference
@@ -425,7 +375,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         """
         if self._state != LaneChangeState.ACTIVE or self.origin_lane_index is None:
             raise RuntimeError(f"no active lane change to abort (state {self._state!r})")
-        reference = self._plan(self._lane_centre_y(self.origin_lane_index), abort=True, emergency=emergency)
+        reference = self._plan(self.lanes.centre_y(self.origin_lane_index), abort=True, emergency=emergency)
         self.target_lane_index = self.origin_lane_index
         self._reference = reference
         self.manoeuvre_duration = reference.duration
@@ -478,7 +428,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         x = float(self.position[0])
         if x < ref.end_x:
             return
-        _, r, lane_heading = self._lane_frame(self.target_lane_index, x, float(self.position[1]))
+        _, r, lane_heading = self.lanes.frame(self.target_lane_index, x, float(self.position[1]))
         if abs(r) <= self.settle_lateral_error and (
             abs(wrap_angle(float(self.heading) - lane_heading)) <= self.settle_heading_error
         ):
@@ -498,8 +448,8 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             return x, self._reference.y_at_x(x)
         if self.target_lane_index is None or self.road is None:
             return x, y
-        s, _, _ = self._lane_frame(self.target_lane_index, x, y)
-        return self._lane_point(self.target_lane_index, s)
+        s, _, _ = self.lanes.frame(self.target_lane_index, x, y)
+        return self.lanes.point(self.target_lane_index, s)
 
     # ------------------------------------------------------------------------------------- dynamics
     def step(self, dt: float) -> None:
