@@ -12,7 +12,8 @@
 - ``idm-mobil``: highway-env's IDM + MOBIL ego routed to the target lane, highway-env's lateral
   controller; env ``idm-mobil-lane-change-v0``.
 - ``flat-dqn``: SB3 DQN end to end on highway-env's meta-actions; model
-  ``highway_lc_hrl/pretrained/flat-dqn-v0.zip`` (``train/flat_dqn.py``); env ``flat-lane-change-v0``.
+  ``highway_lc_hrl/pretrained/flat-dqn-v0/`` (a bundle, ``train/flat_dqn.py``; a bare SB3 DQN zip is
+  also accepted); env ``flat-lane-change-v0``.
 
 Every agent is evaluated on the same scene distribution: its env config is the package defaults
 (of its env class), then the keys of its training config that belong to the agent rather than to
@@ -27,7 +28,6 @@ defaults, for instance).
 from __future__ import annotations
 
 import copy
-import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -108,7 +108,7 @@ def default_model_path(agent: str) -> Path | None:
     if agent in PRETRAINED_BUNDLES:
         return pretrained_dir() / PRETRAINED_BUNDLES[agent]
     if agent == "flat-dqn":
-        return pretrained_dir() / f"{FLAT_MODEL_NAME}.zip"
+        return pretrained_dir() / FLAT_MODEL_NAME
     return None
 
 
@@ -297,36 +297,38 @@ class _IDMMobilEvalAgent(EvalAgent):
 
 
 class _FlatDQNEvalAgent(EvalAgent):
+    """The flat DQN from a bundle (``manifest.json`` of format ``FLAT_FORMAT``, as shipped), or from
+    a bare SB3 DQN zip (a user's own; evaluated with the flat env's default config)."""
+
     def __init__(self, model: Path) -> None:
         from stable_baselines3 import DQN
         from stable_baselines3.dqn.policies import DQNPolicy
 
-        from highway_lc_hrl.hierarchy.bundle import BundleError
+        from highway_lc_hrl.hierarchy.bundle import FLAT_FORMAT, BundleError, load_parts, read_manifest
 
-        try:
-            self.model = DQN.load(model, device="cpu")
-        except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
-            raise BundleError(
-                f"agent 'flat-dqn': model {str(model)!r} cannot be loaded as DQN: {type(exc).__name__}: {exc}"
-            ) from exc
-        if not isinstance(self.model.policy, DQNPolicy):
-            raise BundleError(
-                f"agent 'flat-dqn': model {str(model)!r} holds a {type(self.model.policy).__name__}, "
-                "not a DQN policy"
-            )
-        sidecar = model.with_suffix(".json")
-        try:
-            record: dict[str, Any] = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise BundleError(f"agent 'flat-dqn': {str(sidecar)!r} is not valid JSON ({exc})") from exc
-        if not isinstance(record, dict) or not isinstance(record.get("training_env_config", {}), dict):
-            raise BundleError(
-                f"agent 'flat-dqn': {str(sidecar)!r} must be a JSON object whose training_env_config is an "
-                "object"
-            )
-        training = record.get("training_env_config")
+        training: dict[str, Any] | None = None
+        metadata: Any = {}
+        if model.is_dir():
+            manifest = read_manifest(model, FLAT_FORMAT)
+            (self.model,) = load_parts(model, manifest)
+            training, metadata = manifest["env_config"], manifest.get("metadata", {})
+            file = model / manifest["parts"]["policy"]["file"]
+        else:
+            try:
+                self.model = DQN.load(model, device="cpu")
+            except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
+                raise BundleError(
+                    f"agent 'flat-dqn': model {str(model)!r} cannot be loaded as DQN: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+            if not isinstance(self.model.policy, DQNPolicy):
+                raise BundleError(
+                    f"agent 'flat-dqn': model {str(model)!r} holds a {type(self.model.policy).__name__}, "
+                    "not a DQN policy"
+                )
+            file = model
         config = merged_config(FlatLaneChangeEnv.default_config(), agent_part(training))
-        info = {"model": str(model), "sha256": sha256(model), "training": record.get("metadata", {})}
+        info = {"model": str(model), "sha256": sha256(file), "training": metadata}
         super().__init__("flat-dqn", "highway_lc_hrl.baselines:flat-lane-change-v0", config, info, training)
 
     def make_policy(self, env: gym.Env) -> Any:
@@ -337,7 +339,8 @@ def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
     """The agent ``name`` with its model.
 
     :param name: one of :data:`AGENTS`.
-    :param model: for ``hrl`` / ``td3`` a bundle directory, for ``flat-dqn`` a model zip; default the
+    :param model: for ``hrl`` / ``td3`` a bundle directory, for ``flat-dqn`` a bundle directory or an
+        SB3 DQN zip; default the
         shipped one. Rule-based agents take none.
     :raises ValueError: for an unknown agent, or a model given to a rule-based agent.
     :raises ModelNotFoundError: when the model is missing (the message says how to make it).
@@ -356,6 +359,6 @@ def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
         if not (path / "manifest.json").is_file():
             raise ModelNotFoundError(f"agent {name!r}: no agent bundle at {str(path)!r}; {hint}")
         return _AlwaysNowEvalAgent(path) if name == "hrl-now" else _HierarchicalEvalAgent(name, path)
-    if not path.is_file():
-        raise ModelNotFoundError(f"agent {name!r}: no model file at {str(path)!r}; {hint}")
+    if not ((path / "manifest.json").is_file() or path.is_file()):
+        raise ModelNotFoundError(f"agent {name!r}: no model bundle or file at {str(path)!r}; {hint}")
     return _FlatDQNEvalAgent(path)

@@ -120,7 +120,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-figures", action="store_true", help="do not make the figures")
     p.add_argument("--hrl-bundle", default=None, help="hrl bundle (default the shipped hrl-v0)")
     p.add_argument("--td3-bundle", default=None, help="td3 bundle (default the shipped td3-v0)")
-    p.add_argument("--flat-model", default=None, help="flat-dqn model zip (default the shipped one)")
+    p.add_argument(
+        "--flat-model",
+        default=None,
+        help="flat-dqn model: a bundle directory or an SB3 DQN zip (default the shipped flat-dqn-v0)",
+    )
     p.add_argument(
         "--train-missing", action="store_true", help="make missing shipped models with their commands"
     )
@@ -152,9 +156,7 @@ def _ensure_models(agents: Sequence[str], models: Mapping[str, str | None], trai
         if agent not in MODEL_AGENTS or models.get(agent) is not None:
             continue
         path = default_model_path(agent)
-        present = path is not None and (
-            (path / "manifest.json").is_file() if agent != "flat-dqn" else path.is_file()
-        )
+        present = path is not None and (path / "manifest.json").is_file()
         if not present:
             missing.append(agent)
     if not missing:

@@ -48,14 +48,14 @@ def sha256(path: str | Path) -> str:
 
 
 def pretrained_dir() -> Path:
-    """``highway_lc_hrl/pretrained``: the directory of the shipped models (bundles and zips)."""
+    """``highway_lc_hrl/pretrained``: the directory of the shipped models (one bundle directory each)."""
     return Path(str(resources.files("highway_lc_hrl") / "pretrained"))
 
 
 def pretrained_path(name: str) -> Path:
-    """Path of a shipped model: a bundle directory (``hrl-v0``) or a file (``flat-dqn-v0.zip``).
+    """Path of a shipped model: a bundle directory (``hrl-v0``, ``flat-dqn-v0``).
 
-    :param name: file or directory name inside :func:`pretrained_dir`; no path separators.
+    :param name: a bundle directory (or file) name inside :func:`pretrained_dir`; no path separators.
     :raises ValueError: for an empty name or one with a path separator or ``..``.
     """
     if not isinstance(name, str) or not name or "/" in name or "\\" in name or name in (".", ".."):

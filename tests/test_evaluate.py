@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ from highway_lc_hrl.baselines import (
     critical_lead_gap,
 )
 from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
+from highway_lc_hrl.hierarchy.bundle import FLAT_FORMAT, write_manifest
 from highway_lc_hrl.metrics import CSV_FIELDS, EpisodeRecorder, run_episode
 
 REPO = Path(__file__).resolve().parents[1]
@@ -69,7 +71,13 @@ def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     HierarchicalAgent(decision, td3, td3, metadata={"command": "test fixture"}).save(root / "td3")
     flat = DQN("MlpPolicy", FlatLaneChangeEnv(), policy_kwargs={"net_arch": [8]}, seed=0)
     flat.save(root / "flat.zip")
-    return {"hrl": root / "hrl", "hrl-now": root / "hrl", "td3": root / "td3", "flat-dqn": root / "flat.zip"}
+    # the flat model as shipped: a bundle of one part (the layout of every shipped model)
+    (root / "flat").mkdir()
+    flat.save(root / "flat" / "policy.zip")
+    write_manifest(
+        root / "flat", {"policy": (root / "flat" / "policy.zip", "DQN")}, {}, {"command": "test"}, FLAT_FORMAT
+    )
+    return {"hrl": root / "hrl", "hrl-now": root / "hrl", "td3": root / "td3", "flat-dqn": root / "flat"}
 
 
 def _model_args(agent: str, models: dict[str, Path]) -> list[str]:
@@ -283,7 +291,10 @@ def test_cli_as_a_module_with_videos(models: dict[str, Path], tmp_path: Path) ->
         (["--agent", "idm-mobil", "--episodes", "0"], "--episodes must be >= 1"),
         (["--agent", "idm-mobil", "--noise-std", "0.1"], "--noise-std applies to --scenario sensor-noise"),
         (["--agent", "hrl", "--bundle", "/nonexistent/bundle"], "no agent bundle at '/nonexistent/bundle'"),
-        (["--agent", "flat-dqn", "--bundle", "/nonexistent.zip"], "no model file at '/nonexistent.zip'"),
+        (
+            ["--agent", "flat-dqn", "--bundle", "/nonexistent.zip"],
+            "no model bundle or file at '/nonexistent.zip'",
+        ),
         (["--agent", "idm-mobil", "--bundle", "x"], "rule-based and takes no --bundle"),
         (["--agent", "idm-mobil", "--env-config", '{"fog": 1}'], "unknown config key 'fog'"),
         (["--agent", "idm-mobil", "--record", "3", "--episodes", "2"], "--record 3 exceeds --episodes 2"),
@@ -522,6 +533,7 @@ def _broken_copy(source: Path, target: Path) -> Path:
         ("broken-bundle", "part 'decision' (decision.zip) cannot be loaded as DQN"),
         ("broken-flat-zip", "agent 'flat-dqn': model '{tmp}/flat.zip' cannot be loaded as DQN"),
         ("flat-zip-is-qq", "holds a QuadraticQPolicy, not a DQN policy"),
+        ("flat-bundle-is-hrl", "is not a highway_lc_hrl.flat_agent manifest (format 'highway_lc_hrl.hierar"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line_before_any_episode(
@@ -546,6 +558,8 @@ def test_cli_bad_input_exits_2_with_one_line_before_any_episode(
         args += ["--out", out.get(case, "")]
     elif case == "broken-bundle":
         args[3] = str(_broken_copy(models["hrl"], tmp_path / "broken"))
+    elif case == "flat-bundle-is-hrl":
+        args = ["--agent", "flat-dqn", "--bundle", str(models["hrl"]), "--out", str(tmp_path / "o")]
     else:
         (tmp_path / "flat.zip").write_bytes(b"garbage")
         source = models["hrl"] / "car_following.zip" if case == "flat-zip-is-qq" else tmp_path / "flat.zip"
@@ -571,3 +585,37 @@ def test_cli_bad_bundle_as_a_module_prints_no_traceback(models: dict[str, Path],
         f"python -m evaluate: error: bundle {str(broken)!r}: part 'decision' (decision.zip) cannot be loaded "
         "as DQN: "
     )
+
+
+def test_the_shipped_flat_model_is_a_bundle_and_a_bare_zip_still_loads(models: dict[str, Path]) -> None:
+    from evaluate import agents
+    from highway_lc_hrl.files import sha256
+    from highway_lc_hrl.hierarchy.bundle import read_manifest
+
+    shipped = agents.default_model_path("flat-dqn")
+    assert shipped is not None and shipped.is_dir()
+    manifest = read_manifest(shipped, FLAT_FORMAT)
+    agent = agents.build_agent("flat-dqn")
+    assert agent.info["sha256"] == manifest["parts"]["policy"]["sha256"] == sha256(shipped / "policy.zip")
+    assert agent.env_config("nominal")["decision_period"] == manifest["env_config"]["decision_period"]
+    bare = agents.build_agent("flat-dqn", models["flat-dqn"].parent / "flat.zip")
+    assert bare.info["sha256"] == sha256(models["flat-dqn"].parent / "flat.zip")
+
+
+def test_write_manifest_refuses_a_bundle_it_could_not_read_back(tmp_path: Path) -> None:
+    from highway_lc_hrl.hierarchy.bundle import BundleError
+
+    (tmp_path / "policy.zip").write_bytes(b"x")
+    outside = tmp_path.parent / "outside.zip"
+    outside.write_bytes(b"x")
+    cases = [
+        ({}, "has the parts ['policy'], got []"),
+        ({"policy": (outside, "DQN")}, "is not inside the bundle"),
+        ({"policy": (tmp_path / "policy.zip", "PPO")}, "unknown algorithm 'PPO'"),
+    ]
+    for files, message in cases:
+        with pytest.raises(BundleError, match=re.escape(message)):
+            write_manifest(tmp_path, files, {}, {}, FLAT_FORMAT)
+    with pytest.raises(BundleError, match="unknown bundle format 'zip'"):
+        write_manifest(tmp_path, {"policy": (tmp_path / "policy.zip", "DQN")}, {}, {}, "zip")
+    assert not (tmp_path / "manifest.json").exists()

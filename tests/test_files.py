@@ -40,7 +40,7 @@ def test_hash_of_a_missing_path_raises(tmp_path: Path) -> None:
 def test_pretrained_lookup_is_the_package_directory() -> None:
     assert pretrained_dir() == Path(highway_lc_hrl.__file__).resolve().parent / "pretrained"
     assert (pretrained_path("hrl-v0") / "manifest.json").is_file()
-    assert pretrained_path("flat-dqn-v0.zip").is_file()
+    assert (pretrained_path("flat-dqn-v0") / "manifest.json").is_file()
     assert HierarchicalAgent.pretrained_path("hrl-v0") == pretrained_path("hrl-v0")  # delegates here
 
 

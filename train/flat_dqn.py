@@ -10,8 +10,9 @@ on a crash, -0.2 per second. Hyperparameters: the ``flat_dqn`` stage of ``train/
 (the same schema as the other stages). Seeds as every training script: env ``i`` is seeded
 ``1000 seed + i`` (evaluation uses 10^6 and up).
 
-``--install`` copies the model to ``highway_lc_hrl/pretrained/flat-dqn-v0.zip`` with a sidecar
-``flat-dqn-v0.json`` (command, env config, budget, wall time, versions, SHA-256): the shipped model
+``--install`` installs the model as the bundle ``highway_lc_hrl/pretrained/flat-dqn-v0/`` (the
+layout of every shipped model: ``policy.zip`` and a ``manifest.json`` with the command, env config,
+budget, wall time, versions and SHA-256; :func:`install`): the shipped model
 ``python -m evaluate --agent flat-dqn`` loads.
 """
 
@@ -26,8 +27,8 @@ from stable_baselines3 import DQN
 from highway_lc_hrl.baselines import FlatLaneChangeEnv
 from highway_lc_hrl.envs.config import merge_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
-from highway_lc_hrl.files import pretrained_path, sha256
-from highway_lc_hrl.hierarchy.bundle import package_versions
+from highway_lc_hrl.files import pretrained_path
+from highway_lc_hrl.hierarchy.bundle import FLAT_FORMAT, FLAT_PARTS, write_manifest
 from train.common import (
     EnvFactory,
     TrainArgs,
@@ -84,46 +85,49 @@ def train_flat_dqn(args: TrainArgs, scenario: str = "nominal") -> Path:
     )
 
 
-def install(model: Path, out: Path, command: str) -> Path:
-    """Copy a trained model and its record into the package (``pretrained/flat-dqn-v0.zip``).
+def install(model: Path, out: Path, command: str, target: Path | None = None) -> Path:
+    """Install a trained model and its record as a bundle (``pretrained/flat-dqn-v0/``).
+
+    The bundle has the layout of every shipped model (:mod:`highway_lc_hrl.hierarchy.bundle`,
+    format ``FLAT_FORMAT``): the model zip, copied byte for byte as ``policy.zip``, and a
+    ``manifest.json`` with its SHA-256, the complete training env config (the evaluation takes the
+    agent's keys from it, see ``evaluate/agents.py`` ``AGENT_KEYS``), the package versions and the
+    training record (command, seed, preset, scenario, budget, wall time, hyperparameters).
 
     :param model: the trained model (``<out>/model.zip``).
     :param out: the run's directory (holds ``run.json``).
-    :param command: the command line that made it (recorded in the sidecar).
-    :returns: the installed zip; its sidecar ``flat-dqn-v0.json`` sits next to it.
+    :param command: the command line that made it (recorded in the manifest).
+    :param target: the bundle directory; default ``pretrained/flat-dqn-v0``.
+    :returns: the bundle directory.
     """
     record = json.loads((out / "run.json").read_text())
-    target = pretrained_path(f"{INSTALL_NAME}.zip")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(model, target)
-    sidecar = {
-        "format": "highway_lc_hrl.flat_dqn",
+    directory = target if target is not None else pretrained_path(INSTALL_NAME)
+    directory.mkdir(parents=True, exist_ok=True)
+    policy = directory / f"{FLAT_PARTS[0]}.zip"
+    shutil.copyfile(model, policy)
+    metadata = {
+        "command": command,
         "env_id": record["env_id"],
-        # The preset's env keys, and the complete training config (the evaluation takes the agent's
-        # keys from it, see evaluate/agents.py AGENT_KEYS).
-        "env_config": record["env_overrides"],
-        "training_env_config": record["env_config"],
-        "sha256": sha256(target),
-        "metadata": {
-            "command": command,
-            "seed": record["args"]["seed"],
-            "preset": record["args"]["preset"],
-            "training_scenario": record["scenario"],
-            "training_steps": record["total_timesteps"],
-            "training_seconds": round(float(record["seconds"]), 1),
-            "hyperparameters": record["hyperparameters"],
-            "packages": package_versions(),
-        },
+        "env_overrides": record["env_overrides"],
+        "seed": record["args"]["seed"],
+        "preset": record["args"]["preset"],
+        "training_scenario": record["scenario"],
+        "training_steps": record["total_timesteps"],
+        "training_seconds": round(float(record["seconds"]), 1),
+        "hyperparameters": record["hyperparameters"],
     }
-    target.with_suffix(".json").write_text(json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
-    return target
+    return write_manifest(
+        directory, {FLAT_PARTS[0]: (policy, "DQN")}, record["env_config"], metadata, FLAT_FORMAT
+    )
 
 
 def main() -> None:
     """Command line: ``python -m train.flat_dqn --seed 0 --preset fast [--install]``."""
     parser = argument_parser(__doc__ or "")
     parser.add_argument("--scenario", choices=sorted(SCENARIOS), default="nominal", help="training scenario")
-    parser.add_argument("--install", action="store_true", help=f"install as pretrained/{INSTALL_NAME}.zip")
+    parser.add_argument(
+        "--install", action="store_true", help=f"install as the bundle pretrained/{INSTALL_NAME}/"
+    )
     ns = parser.parse_args()
     args = args_from(ns, default_out="runs/flat_dqn")
     path = train_flat_dqn(args, ns.scenario)

@@ -4,8 +4,9 @@
     python -m train.sweep train/sweeps/seeds.yml --resume        # continue an interrupted sweep
     python -m train.sweep train/sweeps/seeds.yml --address auto  # an existing cluster
 
-A spec (YAML, :data:`train.sweep_spec.SPEC_KEYS`, checked by :func:`train.sweep_spec.load_spec`) names what one trial trains (``target``: a module stage, the
-decision layer over an existing bundle's modules, or the whole ``pipeline``), the ``preset``, the
+A spec (YAML, :data:`train.sweep_spec.SPEC_KEYS`, checked by :func:`train.sweep_spec.load_spec`)
+names what one trial trains (``target``: a module stage, the decision layer over an existing
+bundle's modules, or the whole ``pipeline``), the ``preset``, the
 ``seeds`` and an optional search ``space`` over the preset's keys (the dotted keys of
 ``--set``, :func:`train.presets.apply_overrides`), each ``{grid: [...]}``, ``{choice: [...]}``,
 ``{uniform: [lo, hi]}``, ``{loguniform: [lo, hi]}`` or ``{randint: [lo, hi]}``. The ``searcher``

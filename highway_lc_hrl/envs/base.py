@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from highway_env import utils
@@ -41,6 +41,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_lc_hrl.envs import rewards
 from highway_lc_hrl.envs.action import AccelerationAction, LaneChangeActionType, ParsedAction
 from highway_lc_hrl.envs.config import default_config, merge_config
+from highway_lc_hrl.envs.config_types import LaneChangeConfig
 from highway_lc_hrl.envs.events import STRESS_EVENTS, StressEvents
 from highway_lc_hrl.envs.executor_view import ExecutorView
 from highway_lc_hrl.envs.frame_callbacks import FrameCallback, FrameCallbacks
@@ -83,7 +84,8 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
     #: The executor built at every reset (a subclass for egos that execute on their own).
     EXECUTOR_CLASS: ClassVar[type[LaneChangeExecutor]] = LaneChangeExecutor
 
-    config: dict[str, Any]
+    #: The running episode's config, read through its typed view (:mod:`highway_lc_hrl.envs.config_types`).
+    config: LaneChangeConfig
     viewer: Any
     vehicle: PurePursuitEgo
     target_lane_index: LaneIndex
@@ -102,7 +104,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         self.control_steps = 0
         self.executor = None
         #: Changes made by :meth:`configure` during an episode, applied at the next reset.
-        self.pending_config: dict[str, Any] | None = None
+        self.pending_config: LaneChangeConfig | None = None
         self._resetting = False
         self.collision: Collision | None = None
         super().__init__(config, render_mode)
@@ -125,12 +127,13 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         candidate = {**base, "observation": dict(base["observation"])}
         merge_config(candidate, config)
         validate_config(candidate)
-        if candidate["offscreen_rendering"] is None:
-            candidate["offscreen_rendering"] = self.render_mode != "human"
+        valid = cast(LaneChangeConfig, candidate)
+        if valid["offscreen_rendering"] is None:
+            valid["offscreen_rendering"] = self.render_mode != "human"
         if self.executor is not None and not self._resetting:
-            self.pending_config = candidate  # an episode runs: it keeps its config to the end
+            self.pending_config = valid  # an episode runs: it keeps its config to the end
         else:
-            self.config = candidate
+            self.config = valid
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         """highway-env's reset, after applying the changes :meth:`configure` deferred during the
@@ -161,7 +164,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
     @property
     def max_steps(self) -> int:
         """Episode length limit [control steps]: ``duration * policy_frequency``."""
-        return round(float(self.config["duration"]) * int(self.config["policy_frequency"]))
+        return round(self.config["duration"] * self.config["policy_frequency"])
 
     def define_spaces(self) -> None:
         """Install :class:`LaneChangeObservation` and this task's action type."""
@@ -191,9 +194,8 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         )
         if self.executor.phase == Phase.ADJUSTING and self.config["decision_space"] == "gaps":
             self._choose_initial_gap()
-        self.events = StressEvents(
-            self, {n: self.episode_config[n] for n in STRESS_EVENTS if self.episode_config[n] is not None}
-        )
+        settings: Mapping[str, Any] = self.episode_config
+        self.events = StressEvents(self, {n: settings[n] for n in STRESS_EVENTS if settings[n] is not None})
         self.collision = None
         self._crashed_before = False
         self._previous_acceleration = 0.0
@@ -206,7 +208,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         config ``initial_gap``: one of those that exist, drawn uniformly, for ``random``; the gap
         beside when the one named does not exist."""
         executor = self._executor()
-        choice = str(self.config["initial_gap"])
+        choice: str = self.config["initial_gap"]
         if choice == "random":
             existing = [name for name, gap in executor.candidates().items() if gap is not None]
             choice = existing[int(self.np_random.integers(len(existing)))]
@@ -284,7 +286,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             target_lane_index=self.lane_index(spec.lane),
             lane_change_duration=self.config["lane_change_duration"],
             retime_tolerance=self.config["lane_change_retime_tolerance"],
-            telemetry=bool(self.config["record_trajectory"]),
+            telemetry=self.config["record_trajectory"],
         )
 
     def _make_traffic(self, traffic_class: type[IDMVehicle], spec: VehicleSpec) -> IDMVehicle:
@@ -324,7 +326,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             self._executor(),
             self.vehicle,
             self.leader_lane_index,
-            float(self.config["observation"]["perception_distance"]),
+            self.config["observation"]["perception_distance"],
             self.observation_type.candidate_gaps,
         )
 
@@ -355,13 +357,13 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         self._previous_acceleration = float(self.vehicle.acceleration_command)
         if parsed.decision is not None:
             # a decision time every decision_period control steps (the decision layer's clock)
-            new = self.control_steps % int(self.config["decision_period"]) == 0
+            new = self.control_steps % self.config["decision_period"] == 0
             executor.apply_decision(parsed.decision, new=new)
         if parsed.acceleration is not None:
             requested = self.rate_limited(parsed.acceleration)
             self.vehicle.act({"acceleration": executor.command(requested)})
-        frames = int(self.config["simulation_frequency"]) // int(self.config["policy_frequency"])
-        dt = 1.0 / float(self.config["simulation_frequency"])
+        frames = self.config["simulation_frequency"] // self.config["policy_frequency"]
+        dt = 1.0 / self.config["simulation_frequency"]
         for frame in range(frames):
             self.road.act()
             self.road.step(dt)
@@ -371,7 +373,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
                 self._automatic_rendering()
         self.enable_auto_render = False
         self.control_steps += 1
-        self.time = self.control_steps / float(self.config["policy_frequency"])
+        self.time = self.control_steps / self.config["policy_frequency"]
         executor.refresh(self.time)
         if self.vehicle.crashed and not self._crashed_before:
             self.collision = classify_ego_collision(executor, self.roles, self.time)
@@ -399,7 +401,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         limit = self.config["jerk_limit"]
         if limit is None:
             return acceleration
-        step = float(limit) / float(self.config["policy_frequency"])
+        step = limit / self.config["policy_frequency"]
         previous = self._previous_acceleration
         return min(max(acceleration, previous - step), previous + step)
 
@@ -429,7 +431,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
     @property
     def reached_end(self) -> bool:
         """Whether the ego's centre passed the end of the segment."""
-        return float(self.vehicle.position[0]) >= float(self.config["segment_length"])
+        return float(self.vehicle.position[0]) >= self.config["segment_length"]
 
     def _is_terminated(self) -> bool:
         if self.vehicle.crashed or self.reached_end:

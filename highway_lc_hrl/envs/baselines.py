@@ -38,6 +38,7 @@ import numpy as np
 from highway_lc_hrl.envs.action import MetaAction, NoAction, ParsedAction
 from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.config import flat_lane_change_config
+from highway_lc_hrl.envs.config_types import FlatLaneChangeConfig
 from highway_lc_hrl.envs.scenario import VehicleSpec
 from highway_lc_hrl.envs.validation import validate_flat_lane_change_config
 from highway_lc_hrl.safety.executor import LaneChangeExecutor
@@ -129,7 +130,7 @@ class ExternalEgoEnv(LaneChangeBaseEnv):
             speed=spec.speed,
             target_lane_index=self.lane_index(spec.lane),
             acceleration_range=self.config["acceleration_range"],
-            telemetry=bool(self.config["record_trajectory"]),
+            telemetry=self.config["record_trajectory"],
             **self._ego_kwargs(spec),
         )
 
@@ -148,7 +149,7 @@ class IDMMobilLaneChangeEnv(ExternalEgoEnv):
 
     def _ego_kwargs(self, spec: VehicleSpec) -> dict[str, Any]:
         return {
-            "route_lane": int(self.config["target_lane"]),
+            "route_lane": self.config["target_lane"],
             "target_speed": float(self.config["speed_limit"] or 40.0),
         }
 
@@ -173,6 +174,7 @@ class FlatLaneChangeEnv(ExternalEgoEnv):
 
     ACTION_TYPE = MetaAction
     action_type: MetaAction
+    config: FlatLaneChangeConfig
 
     @classmethod
     def default_config(cls) -> dict:
@@ -195,11 +197,9 @@ class FlatLaneChangeEnv(ExternalEgoEnv):
         return {"target_speeds": [float(v) for v in self.config["target_speeds"]]}
 
     def _task_reward(self, terms: Mapping[str, float]) -> float:
-        reward = terms["collision"] - float(self.config["time_penalty"]) / float(
-            self.config["policy_frequency"]
-        )
+        reward = terms["collision"] - self.config["time_penalty"] / self.config["policy_frequency"]
         if self._executor().completed_now:
-            reward += float(self.config["target_lane_reward"])
+            reward += self.config["target_lane_reward"]
         return reward
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -214,7 +214,7 @@ class FlatLaneChangeEnv(ExternalEgoEnv):
         total = 0.0
         terminated = truncated = False
         taken = 0
-        for i in range(int(self.config["decision_period"])):
+        for i in range(self.config["decision_period"]):
             if i == 0:
                 ego: Any = self.vehicle
                 ego.act(meta)  # as highway-env: the meta-action on the first frame only

@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from highway_lc_hrl.envs.config_types import LaneChangeConfig
+
 #: Roles of the scenario's vehicles.
 EGO = "ego"
 LEADER = "leader"
@@ -100,7 +102,7 @@ def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
     return float(rng.uniform(low, high)) if high > low else float(low)
 
 
-def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle_length: float) -> Scenario:
+def sample_scenario(config: LaneChangeConfig, rng: np.random.Generator, vehicle_length: float) -> Scenario:
     """Draw one initial state.
 
     :param config: a validated env config.
@@ -110,10 +112,10 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
     """
     fixed: Mapping[str, Any] = config["initial_condition"] or {}
     v_low, v_high = config["initial_speed_range"]
-    d0 = float(config["minimum_distance"])
-    b = float(config["feasibility_deceleration"])
-    ego_lane = int(config["ego_lane"])
-    target_lane = int(config["target_lane"])
+    d0 = config["minimum_distance"]
+    b = config["feasibility_deceleration"]
+    ego_lane = config["ego_lane"]
+    target_lane = config["target_lane"]
 
     def speed(key: str) -> float:
         return float(fixed[key]) if key in fixed else _uniform(rng, v_low, v_high)
@@ -201,19 +203,18 @@ def sample_scenario(config: Mapping[str, Any], rng: np.random.Generator, vehicle
         [target_lane, -1, vehicles[3].x, v_target_follower],
     ]
     far_lane = 2 * target_lane - ego_lane
-    if config.get("cut_in") is not None:
+    cut_in = config["cut_in"]
+    if cut_in is not None:
         # The cut-in vehicle drives beside the gap in the lane beyond it, at the gap's mean speed.
-        x = gap_offset + _uniform(rng, *config["cut_in"]["offset_range"])
+        x = gap_offset + _uniform(rng, *cut_in["offset_range"])
         v = (v_target_leader + v_target_follower) / 2
         vehicles.append(VehicleSpec(CUT_IN, far_lane, x, v))
         chains += [[far_lane, +1, x, v], [far_lane, -1, x, v]]
-    for lane in range(int(config["lanes_count"])):
-        if lane not in (ego_lane, target_lane) and not (
-            lane == far_lane and config.get("cut_in") is not None
-        ):
+    for lane in range(config["lanes_count"]):
+        if lane not in (ego_lane, target_lane) and not (lane == far_lane and cut_in is not None):
             chains.append([lane, +1, None, None])
     h_low, h_high = config["traffic_headway_range"]
-    while len(vehicles) < int(config["vehicles_count"]) + 1:
+    while len(vehicles) < config["vehicles_count"] + 1:
         chain = chains[int(rng.integers(len(chains)))]
         lane, direction, last_x, last_v = chain
         v = _uniform(rng, v_low, v_high)

@@ -6,12 +6,12 @@ with them (its ``_reset``); the vehicles themselves are made by the env's hooks 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from highway_env.road.road import LaneIndex, Road
 
+from highway_lc_hrl.envs.config_types import LaneChangeConfig
 from highway_lc_hrl.envs.events import STRESS_EVENTS, active_events
 from highway_lc_hrl.envs.scenario import Scenario
 from highway_lc_hrl.road import FastRoad, straight_road_network
@@ -21,7 +21,7 @@ from highway_lc_hrl.road.network import SEGMENT_NODES
 MAX_TRAVEL_SPEED = 50.0
 
 
-def episode_config(config: Mapping[str, Any], rng: np.random.Generator) -> dict[str, Any]:
+def episode_config(config: LaneChangeConfig, rng: np.random.Generator) -> LaneChangeConfig:
     """This episode's config: ``config`` with the lanes mirrored (``mirror_lanes``, with probability
     1/2) and only the events of this episode on (``stress_mix``). Draws from ``rng`` only when those
     keys are set.
@@ -29,14 +29,14 @@ def episode_config(config: Mapping[str, Any], rng: np.random.Generator) -> dict[
     :param config: the env's (validated) config.
     :param rng: the env's generator.
     """
-    result = dict(config)
+    result: dict[str, Any] = dict(config)
     if result["mirror_lanes"] and rng.random() < 0.5:
-        result["ego_lane"] = 2 * int(result["target_lane"]) - int(result["ego_lane"])
+        result["ego_lane"] = 2 * result["target_lane"] - result["ego_lane"]
     events = active_events(result, rng)
     for name in STRESS_EVENTS:
         if name not in events:
             result[name] = None
-    return result
+    return cast(LaneChangeConfig, result)
 
 
 def segment_lane_index(lane: int) -> LaneIndex:
@@ -44,7 +44,7 @@ def segment_lane_index(lane: int) -> LaneIndex:
     return (SEGMENT_NODES[0], SEGMENT_NODES[1], int(lane))
 
 
-def build_road(config: Mapping[str, Any], scenario: Scenario, rng: np.random.Generator) -> Road:
+def build_road(config: LaneChangeConfig, scenario: Scenario, rng: np.random.Generator) -> Road:
     """The straight road of the paper's scenario, long enough for the episode.
 
     Lanes start a perception distance behind the rearmost vehicle and reach past every vehicle's
@@ -55,13 +55,13 @@ def build_road(config: Mapping[str, Any], scenario: Scenario, rng: np.random.Gen
     :param scenario: the sampled initial scene.
     :param rng: the env's generator (highway-env's road keeps it).
     """
-    perception = float(config["observation"]["perception_distance"])
+    perception = config["observation"]["perception_distance"]
     xs = [spec.x for spec in scenario.vehicles]
     start = min(xs) - perception
-    travel = MAX_TRAVEL_SPEED * float(config["duration"])
-    end = max(float(config["segment_length"]), max(xs)) + perception + travel
+    travel = MAX_TRAVEL_SPEED * config["duration"]
+    end = max(config["segment_length"], max(xs)) + perception + travel
     network = straight_road_network(
-        lanes_count=int(config["lanes_count"]),
+        lanes_count=config["lanes_count"],
         lane_width=float(config["lane_width"]),
         length=end - start,
         speed_limit=config["speed_limit"],

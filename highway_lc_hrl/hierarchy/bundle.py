@@ -1,4 +1,8 @@
-"""Agent bundles on disk: a directory of three SB3 model zips and a checked ``manifest.json``.
+"""Model bundles on disk: a directory of SB3 model zips and a checked ``manifest.json``.
+
+Every shipped model is a bundle: the hierarchical agent (format :data:`BUNDLE_FORMAT`, the three
+parts of :data:`PARTS`) and the flat baseline (format :data:`FLAT_FORMAT`, the one part of
+:data:`FLAT_PARTS`); :data:`FORMATS` maps each format to its parts.
 
 :func:`write_bundle` writes one (format version, package versions, env config, metadata, SHA-256 of
 each part); :func:`amend_env_config` changes an executor setting of an existing bundle and records
@@ -41,6 +45,11 @@ BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
 BUNDLE_VERSION = 1
 MANIFEST = "manifest.json"
 PARTS = ("decision", "car_following", "gap_adjustment")
+#: The flat end-to-end baseline's bundle (``flat-dqn-v0``): one DQN.
+FLAT_FORMAT = "highway_lc_hrl.flat_agent"
+FLAT_PARTS = ("policy",)
+#: The parts of each bundle format, in the order :func:`load_parts` returns them.
+FORMATS: dict[str, tuple[str, ...]] = {BUNDLE_FORMAT: PARTS, FLAT_FORMAT: FLAT_PARTS}
 #: Config keys added after bundles were first shipped, with the behaviour bundles had before them
 #: (a bundle's ``env_config`` holds every key of its time).
 LEGACY_DEFAULTS: dict[str, Any] = {
@@ -102,21 +111,25 @@ def write_bundle(
     env_config: Mapping[str, Any],
     metadata: Mapping[str, Any],
     optimizer_state: bool = False,
+    bundle_format: str = BUNDLE_FORMAT,
 ) -> Path:
-    """Write a bundle: one zip per part of :data:`PARTS` and ``manifest.json``.
+    """Write a bundle: one zip per part of the format and ``manifest.json``.
 
     :param directory: the bundle directory (created if missing).
-    :param models: the decision, car-following and gap-adjustment models, in :data:`PARTS` order.
+    :param models: one model per part of ``FORMATS[bundle_format]``, in that order (the decision,
+        car-following and gap-adjustment models of the hierarchical agent).
     :param env_config: the env config the agent acts in.
     :param metadata: free-form training record kept in the manifest.
     :param optimizer_state: keep the optimisers' moment estimates in the zips (needed only to
         resume training a part; without them each QuadraticQ part is about half the size).
+    :param bundle_format: one of :data:`FORMATS`.
     :return: the directory.
     """
+    parts = _format_parts(bundle_format)
     path = Path(directory)
     path.mkdir(parents=True, exist_ok=True)
-    parts: dict[str, Any] = {}
-    for part, model in zip(PARTS, models, strict=True):
+    files: dict[str, tuple[Path, str]] = {}
+    for part, model in zip(parts, models, strict=True):
         file = path / f"{part}.zip"
         found = optimizers(model)
         saved = [optimizer.state_dict() for optimizer in found]
@@ -128,17 +141,59 @@ def write_bundle(
         finally:
             for optimizer, state in zip(found, saved, strict=True):
                 optimizer.load_state_dict(state)
-        parts[part] = {"file": file.name, "algorithm": algorithm_name(model), "sha256": sha256(file)}
+        files[part] = (file, algorithm_name(model))
+    return write_manifest(path, files, env_config, metadata, bundle_format)
+
+
+def write_manifest(
+    directory: str | Path,
+    files: Mapping[str, tuple[Path, str]],
+    env_config: Mapping[str, Any],
+    metadata: Mapping[str, Any],
+    bundle_format: str = BUNDLE_FORMAT,
+) -> Path:
+    """Write the ``manifest.json`` of a bundle whose part zips are already in ``directory``.
+
+    :param directory: the bundle directory.
+    :param files: part -> (its zip, inside ``directory``; the algorithm's name in :data:`ALGORITHMS`),
+        for every part of the format.
+    :param env_config: the env config the agent acts in.
+    :param metadata: free-form training record kept in the manifest.
+    :param bundle_format: one of :data:`FORMATS`.
+    :return: the directory.
+    :raises BundleError: for a missing or extra part, a zip outside the directory, or an unknown
+        algorithm.
+    """
+    path = Path(directory)
+    parts = _format_parts(bundle_format)
+    if set(files) != set(parts):
+        raise BundleError(f"a {bundle_format} bundle has the parts {list(parts)}, got {sorted(files)}")
+    entries: dict[str, Any] = {}
+    for part in parts:
+        file, algorithm = files[part]
+        if Path(file).resolve().parent != path.resolve():
+            raise BundleError(f"part {part!r}: {str(file)!r} is not inside the bundle {str(path)!r}")
+        if algorithm not in ALGORITHMS:
+            raise BundleError(
+                f"part {part!r}: unknown algorithm {algorithm!r}; supported: {sorted(ALGORITHMS)}"
+            )
+        entries[part] = {"file": Path(file).name, "algorithm": algorithm, "sha256": sha256(file)}
     manifest = {
-        "format": BUNDLE_FORMAT,
+        "format": bundle_format,
         "format_version": BUNDLE_VERSION,
         "packages": package_versions(),
         "env_config": jsonable(env_config),
-        "parts": parts,
+        "parts": entries,
         "metadata": jsonable(metadata),
     }
     (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return path
+
+
+def _format_parts(bundle_format: str) -> tuple[str, ...]:
+    if bundle_format not in FORMATS:
+        raise BundleError(f"unknown bundle format {bundle_format!r}; known: {sorted(FORMATS)}")
+    return FORMATS[bundle_format]
 
 
 #: Keys :func:`amend_env_config` may change: settings of the executor (the safety layer) that act
@@ -193,11 +248,14 @@ def amend_env_config(directory: str | Path, changes: Mapping[str, Any], reason: 
     return manifest
 
 
-def read_manifest(directory: str | Path) -> dict[str, Any]:
+def read_manifest(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> dict[str, Any]:
     """The parsed and checked ``manifest.json`` of a bundle.
 
+    :param directory: the bundle directory.
+    :param bundle_format: the format it must have, one of :data:`FORMATS`.
     :raises BundleError: naming the missing or invalid entry.
     """
+    parts = _format_parts(bundle_format)
     path = Path(directory)
     if not path.is_dir():
         raise BundleError(f"bundle directory {str(path)!r} does not exist")
@@ -208,8 +266,11 @@ def read_manifest(directory: str | Path) -> dict[str, Any]:
         manifest = json.loads(manifest_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not valid JSON ({exc})") from exc
-    if not isinstance(manifest, dict) or manifest.get("format") != BUNDLE_FORMAT:
-        raise BundleError(f"bundle {str(path)!r}: {MANIFEST} is not a {BUNDLE_FORMAT} manifest")
+    if not isinstance(manifest, dict) or manifest.get("format") != bundle_format:
+        found = manifest.get("format") if isinstance(manifest, dict) else None
+        raise BundleError(
+            f"bundle {str(path)!r}: {MANIFEST} is not a {bundle_format} manifest (format {found!r})"
+        )
     if manifest.get("format_version") != BUNDLE_VERSION:
         raise BundleError(
             f"bundle {str(path)!r}: format_version {manifest.get('format_version')!r} is not supported "
@@ -228,11 +289,11 @@ def read_manifest(directory: str | Path) -> dict[str, Any]:
             f"bundle {str(path)!r}: the manifest's packages must map package names to version "
             f"strings, got {packages!r}"
         )
-    parts = manifest.get("parts")
-    for part in PARTS:
-        if not isinstance(parts, dict) or not isinstance(parts.get(part), dict):
+    entries = manifest.get("parts")
+    for part in parts:
+        if not isinstance(entries, dict) or not isinstance(entries.get(part), dict):
             raise BundleError(f"bundle {str(path)!r}: the manifest has no entry for part {part!r}")
-        entry = parts[part]
+        entry = entries[part]
         if not isinstance(entry.get("algorithm"), str) or entry["algorithm"] not in ALGORITHMS:
             raise BundleError(
                 f"bundle {str(path)!r}: part {part!r} has unknown algorithm {entry.get('algorithm')!r}; "
@@ -262,7 +323,7 @@ def part_file(directory: str | Path, manifest: Mapping[str, Any], part: str) -> 
 
     :param directory: the bundle directory.
     :param manifest: its checked manifest.
-    :param part: one of :data:`PARTS`.
+    :param part: one of the parts of the manifest's format.
     :raises BundleError: for a missing file, one that resolves outside the bundle, or a SHA-256
         mismatch.
     """
@@ -283,7 +344,8 @@ def part_file(directory: str | Path, manifest: Mapping[str, Any], part: str) -> 
 def load_parts(
     directory: str | Path, manifest: Mapping[str, Any], device: str = "cpu"
 ) -> list[BaseAlgorithm]:
-    """The models of a bundle whose manifest :func:`read_manifest` checked, in :data:`PARTS` order.
+    """The models of a bundle whose manifest :func:`read_manifest` checked, in the order of its
+    format's parts (:data:`FORMATS`).
 
     :param directory: the bundle directory.
     :param manifest: its checked manifest.
@@ -293,7 +355,7 @@ def load_parts(
     """
     path = Path(directory)
     models = []
-    for part in PARTS:
+    for part in _format_parts(manifest["format"]):
         file = part_file(path, manifest, part)
         name = manifest["parts"][part]["algorithm"]
         try:

@@ -81,7 +81,7 @@ decision:
 # steps (1 s, the decision layer's period), the hierarchical agent's observation (eq. (1) + a_ego).
 # Reward: +10 on completing the lane change into the target lane, -100 on a collision (the project's
 # collision_reward), -0.2 per second (FLAT_KEYS in highway_lc_hrl/baselines.py). The shipped model
-# (highway_lc_hrl/pretrained/flat-dqn-v0.zip); about 5-10 min on 2 cores.
+# (the bundle highway_lc_hrl/pretrained/flat-dqn-v0/); about 5-10 min on 2 cores.
 flat_dqn:
   total_timesteps: 30000
   algo:
