@@ -11,7 +11,6 @@ per-frame telemetry (``record_trajectory=True``): the same resolution for every 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 import time
@@ -22,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 
 from evaluate.agents import EvalAgent
+from highway_lc_hrl.files import sha256_of_files
 from highway_lc_hrl.metrics import EpisodeMetrics, aggregate, json_safe, run_episode, write_csv
 from highway_lc_hrl.recording import record_episodes
 
@@ -43,11 +43,7 @@ def source_fingerprint() -> str:
     here = Path(__file__).resolve().parent
     files = [(f"highway_lc_hrl/{f.relative_to(package)}", f) for f in sorted(package.rglob("*.py"))]
     files += [(f"evaluate/{name}", here / name) for name in ("agents.py", "core.py")]
-    digest = hashlib.sha256()
-    for name, file in files:
-        digest.update(name.encode())
-        digest.update(file.read_bytes())
-    return digest.hexdigest()
+    return sha256_of_files(files)
 
 
 class ResetPolicyOnReset(gym.Wrapper):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -32,15 +32,24 @@ def sha256(path: str | Path) -> str:
     """
     path = Path(path)
     if path.is_dir():
-        files = sorted(p for p in path.rglob("*") if p.is_file())
-    elif path.is_file():
-        files = [path]
-    else:
-        raise FileNotFoundError(f"sha256: {str(path)!r} is neither a file nor a directory")
+        return sha256_of_files(
+            (f.relative_to(path).as_posix(), f) for f in sorted(path.rglob("*")) if f.is_file()
+        )
+    if path.is_file():
+        return sha256_of_files([(None, path)])
+    raise FileNotFoundError(f"sha256: {str(path)!r} is neither a file nor a directory")
+
+
+def sha256_of_files(files: Iterable[tuple[str | None, Path]]) -> str:
+    """Hex SHA-256 of named files, in the order given: each name (UTF-8; ``None``: none) then the
+    file's contents, read in chunks.
+
+    :param files: (name, path) pairs.
+    """
     digest = hashlib.sha256()
-    for file in files:
-        if file != path:
-            digest.update(str(file.relative_to(path).as_posix()).encode())
+    for name, file in files:
+        if name is not None:
+            digest.update(name.encode())
         with file.open("rb") as f:
             for chunk in iter(lambda: f.read(_CHUNK), b""):
                 digest.update(chunk)
