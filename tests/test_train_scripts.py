@@ -60,7 +60,12 @@ def test_module_scripts_write_model_logs_and_record(modules: dict[str, Path]) ->
     assert all(int(r["timesteps"]) > learning_starts and int(r["timesteps"]) % 100 == 0 for r in losses)
     assert all(math.isfinite(float(r["loss"])) and float(r["loss"]) > 0 for r in losses)
     assert (cf / "best" / "best_model.zip").is_file()  # --eval-freq keeps the best model
-    assert list((modules["gap_adjustment"].parent / "checkpoints").glob("*.zip"))  # --checkpoint-freq
+    # --checkpoint-freq: the last checkpoint (learner and buffer) named in latest.json, older ones gone
+    checkpoints = modules["gap_adjustment"].parent / "checkpoints"
+    latest = json.loads((checkpoints / "latest.json").read_text())
+    assert latest["steps"] == TINY and latest["identity"]["stage"] == "gap_adjustment"
+    assert [p.name for p in checkpoints.glob("step-*")] == [f"step-{TINY}"]
+    assert {p.name for p in (checkpoints / f"step-{TINY}").iterdir()} == {"model.zip", "replay_buffer.pkl"}
 
 
 @pytest.mark.slow

@@ -25,12 +25,19 @@ import gymnasium as gym
 import torch as th
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
+from train.checkpoints import (
+    CHECKPOINT_DIR,
+    ResumableCheckpoint,
+    latest_checkpoint,
+    resume_learner,
+    stage_identity,
+)
 from train.presets import PRESETS, StageSettings, stage_settings
 
 EVAL_SEED_OFFSET = 999
@@ -48,7 +55,10 @@ class TrainArgs:
     :param progress_bar: show SB3's progress bar.
     :param eval_freq: evaluate every this many learner steps (per env) and keep the best model; 0 off.
     :param eval_episodes: episodes per evaluation.
-    :param checkpoint_freq: save a checkpoint every this many learner steps (per env); 0 off.
+    :param checkpoint_freq: save a resumable checkpoint every this many learner steps (per env);
+        0 off (:mod:`train.checkpoints`).
+    :param resume: continue from the stage's last checkpoint in ``<out>/checkpoints`` when it was
+        made with this run's settings (else train from scratch).
     :param out: output directory of the stage.
     :param device: torch device.
     :param verbose: SB3 verbosity.
@@ -68,6 +78,7 @@ class TrainArgs:
     eval_freq: int = 0
     eval_episodes: int = 10
     checkpoint_freq: int = 0
+    resume: bool = False
     out: str = "runs/default"
     device: str = "cpu"
     verbose: int = 1
@@ -87,7 +98,14 @@ def argument_parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--progress-bar", action="store_true")
     p.add_argument("--eval-freq", type=int, default=0)
     p.add_argument("--eval-episodes", type=int, default=10)
-    p.add_argument("--checkpoint-freq", type=int, default=0)
+    p.add_argument(
+        "--checkpoint-freq", type=int, default=0, help="learner steps between two resumable checkpoints"
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse finished stages in --out and continue an unfinished one from its last checkpoint",
+    )
     p.add_argument("--out", default=None)
     p.add_argument("--device", default="cpu")
     p.add_argument("--verbose", type=int, default=1)
@@ -257,17 +275,24 @@ class CsvLogCallback(BaseCallback):
 
     :param path: the CSV file (its directory is made).
     :param header: the CSV header line, without newline.
+    :param resumed_from: the learner step a resumed run continues from: the file keeps its rows up
+        to that step (the first column) and goes on after them; ``None``: a new file.
     """
 
-    def __init__(self, path: Path, header: str) -> None:
+    def __init__(self, path: Path, header: str, resumed_from: int | None = None) -> None:
         super().__init__()
         self.path = path
         self.header = header
+        self.resumed_from = resumed_from
 
     def _on_training_start(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        kept: list[str] = []
+        if self.resumed_from is not None and self.path.is_file():
+            rows = self.path.read_text().splitlines()[1:]
+            kept = [row for row in rows if int(row.split(",", 1)[0]) <= self.resumed_from]
         self._file = self.path.open("w", buffering=1)
-        self._file.write(self.header + "\n")
+        self._file.write("\n".join([self.header, *kept]) + "\n")
 
     def _on_training_end(self) -> None:
         self._file.close()
@@ -279,8 +304,8 @@ class EpisodeLogCallback(CsvLogCallback):
     :param path: the CSV file.
     """
 
-    def __init__(self, path: Path) -> None:
-        super().__init__(path, "timesteps,episode_return,episode_length")
+    def __init__(self, path: Path, resumed_from: int | None = None) -> None:
+        super().__init__(path, "timesteps,episode_return,episode_length", resumed_from)
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", []):
@@ -297,8 +322,8 @@ class LossLogCallback(CsvLogCallback):
     :param every: write a row every this many callback calls (vectorised steps), when a loss exists.
     """
 
-    def __init__(self, path: Path, every: int = 100) -> None:
-        super().__init__(path, "timesteps,loss")
+    def __init__(self, path: Path, every: int = 100, resumed_from: int | None = None) -> None:
+        super().__init__(path, "timesteps,loss", resumed_from)
         self.every = every
 
     def _on_step(self) -> bool:
@@ -314,11 +339,17 @@ def callbacks(
     out: Path,
     eval_env_fn: Callable[[], gym.Env] | None,
     extra: BaseCallback | None = None,
+    checkpoint: ResumableCheckpoint | None = None,
+    resumed_from: int | None = None,
 ) -> CallbackList:
-    """Fig. 6 logs, plus evaluation (best model kept) and checkpoints when asked for, and ``extra``."""
+    """Fig. 6 logs, plus evaluation (best model kept) and ``checkpoint`` when asked for, and ``extra``.
+
+    :param resumed_from: the learner step a resumed run continues from (the logs keep their rows
+        up to it).
+    """
     items: list[BaseCallback] = [
-        EpisodeLogCallback(out / "logs" / "episodes.csv"),
-        LossLogCallback(out / "logs" / "losses.csv"),
+        EpisodeLogCallback(out / "logs" / "episodes.csv", resumed_from=resumed_from),
+        LossLogCallback(out / "logs" / "losses.csv", resumed_from=resumed_from),
     ]
     if args.eval_freq > 0 and eval_env_fn is not None:
         eval_env = Monitor(eval_env_fn())
@@ -334,8 +365,8 @@ def callbacks(
                 verbose=0,
             )
         )
-    if args.checkpoint_freq > 0:
-        items.append(CheckpointCallback(save_freq=args.checkpoint_freq, save_path=str(out / "checkpoints")))
+    if checkpoint is not None:
+        items.append(checkpoint)
     if extra is not None:
         items.append(extra)
     return CallbackList(items)
@@ -369,8 +400,10 @@ def run_stage(
     """Learn, save ``<out>/model.zip`` and write ``<out>/run.json``: the tail every stage shares.
 
     Logs to ``<out>/logs`` (``progress.csv``, ``episodes.csv``, ``losses.csv``; tensorboard under
-    ``<tensorboard_log>/<stage>``), keeps the best model and checkpoints when ``args`` asks, closes
-    the model's training env once learning is over.
+    ``<tensorboard_log>/<stage>``), keeps the best model when ``args`` asks, writes resumable
+    checkpoints every ``args.checkpoint_freq`` steps and, with ``args.resume``, continues from the
+    last one this run's settings made (:mod:`train.checkpoints`); closes the model's training env
+    once learning is over.
 
     :param model: the learner, built on its training env.
     :param args: the run's arguments (``out`` is the stage's directory).
@@ -382,14 +415,27 @@ def run_stage(
     :returns: the saved model's path.
     """
     out = Path(args.out)
+    identity = stage_identity(args, stage, total_timesteps, record)
+    state = latest_checkpoint(out / CHECKPOINT_DIR, identity) if args.resume else None
+    if state is not None:
+        model = resume_learner(model, out / CHECKPOINT_DIR, state, args.seed)
+        print(f"{stage}: resuming from {out / CHECKPOINT_DIR / state['directory']} (step {state['steps']})")
+    resumed_from = None if state is None else int(state["steps"])
+    seconds_before = 0.0 if state is None else float(state["seconds"])
+    checkpoint = None
+    if args.checkpoint_freq > 0:
+        checkpoint = ResumableCheckpoint(out / CHECKPOINT_DIR, args.checkpoint_freq, identity, seconds_before)
     configure_logger(model, args, out, stage)
     with Timer() as timer:
-        model.learn(
-            total_timesteps=total_timesteps,
-            callback=callbacks(args, out, eval_env_fn, callback),
-            progress_bar=args.progress_bar,
-            tb_log_name=stage,
-        )
+        remaining = total_timesteps - int(model.num_timesteps)
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=callbacks(args, out, eval_env_fn, callback, checkpoint, resumed_from),
+                progress_bar=args.progress_bar,
+                tb_log_name=stage,
+                reset_num_timesteps=state is None,
+            )
     env = model.get_env()
     if env is not None:
         env.close()
@@ -402,7 +448,8 @@ def run_stage(
             "stage": stage,
             **record,
             "total_timesteps": total_timesteps,
-            "seconds": timer.seconds,
+            "seconds": seconds_before + timer.seconds,
+            "resumed_from": resumed_from,
             "model": str(path),
         },
     )

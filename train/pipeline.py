@@ -8,13 +8,14 @@ the controller layer fixed." Writes ``<out>/car_following``, ``<out>/gap_adjustm
 ``<out>/decision`` (each with its logs) and the agent bundle ``<out>/bundle`` (with a copy of the
 logs under ``logs/<stage>/``); ``--resume`` reuses a stage already finished in ``<out>`` (its
 ``model.zip`` and a ``run.json`` with the same seed, preset, algorithm, budget and env config; the
-decision layer only if both modules were reused too), so an interrupted pipeline continues where it
-stopped; ``--modules-from BUNDLE`` takes the two modules of an existing bundle (trained with the
-same seed and module algorithm) and trains only the decision layer over them, for a decision-layer
-setting that the modules' tasks do not read; ``--install`` copies
-the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is how the shipped
-pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget to that many
-steps each (for quick runs).
+decision layer only if both modules were reused too) and continues an unfinished stage from its
+last checkpoint (with ``--checkpoint-freq``, :mod:`train.checkpoints`), so an interrupted pipeline
+loses at most the steps since the last checkpoint; ``--modules-from BUNDLE`` takes the two modules
+of an existing bundle (trained with the same seed and module algorithm) and trains only the
+decision layer over them, for a decision-layer setting that the modules' tasks do not read;
+``--install`` copies the bundle into the package (``highway_lc_hrl/pretrained/hrl-v0``), which is
+how the shipped pretrained agent is made. ``--total-timesteps`` scales every stage's preset budget
+to that many steps each (for quick runs).
 """
 
 from __future__ import annotations
@@ -136,7 +137,9 @@ def run_pipeline(
     :param args: the run's arguments (``out`` is the pipeline's directory).
     :param module_algorithm: the modules' learner, ``QuadraticQ`` or ``TD3``.
     :param parallel: train the two modules at once, in two processes.
-    :param resume: reuse the stages already finished in ``out`` with the same settings.
+    :param resume: reuse the stages already finished in ``out`` with the same settings, and continue
+        an unfinished one from its last checkpoint (``--checkpoint-freq``; :mod:`train.checkpoints`);
+        ``args.resume`` does the same.
     :param modules_from: a bundle whose two modules to reuse (train only the decision layer).
     :param install_name: copy the bundle into the package under this name (``""``: ``hrl-v0`` or
         ``td3-v0``); ``None``: not installed.
@@ -145,6 +148,8 @@ def run_pipeline(
     :return: the bundle's directory (``<out>/bundle``).
     :raises BundleError: when ``modules_from`` is not a usable bundle (naming why).
     """
+    resume = resume or args.resume
+    args = replace(args, resume=resume)
     out = Path(args.out)
     seconds: dict[str, float] = {}
     steps: dict[str, int] = {}
@@ -271,11 +276,6 @@ def main() -> None:
         "--parallel", action="store_true", help="train the two modules at once, in two processes (2 cores)"
     )
     parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="reuse the stages already finished in --out with the same seed, preset and settings",
-    )
-    parser.add_argument(
         "--modules-from",
         default=None,
         help="bundle whose two modules (same seed, module algorithm) to reuse: train only the decision layer",
@@ -287,7 +287,7 @@ def main() -> None:
             args,
             module_algorithm=ns.module_algorithm,
             parallel=ns.parallel,
-            resume=ns.resume,
+            resume=args.resume,
             modules_from=ns.modules_from,
             install_name=(ns.install_name or "") if ns.install else None,
         )

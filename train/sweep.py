@@ -27,8 +27,9 @@ training seeds (< 10^6), the report's (10^6 + i), development (3 * 10^6 + i) and
 
 Resuming (``--resume``) restores Tune's experiment state: finished trials are not run again; an
 unfinished trial restarts in its own directory, where the stages it had finished are reused (the
-pipeline's ``--resume`` rule, :func:`train.pipeline.finished_stage`): an interruption loses the
-progress of the stage that was running, not of the finished ones.
+pipeline's ``--resume`` rule, :func:`train.pipeline.finished_stage`) and the stage that was running
+continues from its last checkpoint (every ``report_every`` learner steps, :mod:`train.checkpoints`):
+an interruption loses at most ``report_every`` steps of each unfinished trial.
 
 Results: ``<out>/<name>/results.csv`` (one row per trial) and ``results.md`` (the trials, then per
 configuration the mean, standard deviation, min and max over seeds).
@@ -173,6 +174,8 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
         preset=spec.preset,
         total_timesteps=spec.total_timesteps,
         out=str(trial_dir / "run"),
+        checkpoint_freq=spec.report_every,
+        resume=True,
         verbose=0,
         env_config=dict(spec.env_config),
         overrides=dict(config.get("params") or {}),
