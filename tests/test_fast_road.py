@@ -237,7 +237,7 @@ def test_subclass_overriding_idm_uses_its_override() -> None:
         def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None):  # type: ignore[no-untyped-def]
             return -1.0
 
-    assert Timid._FAST_PATH is False
+    assert Timid.FAST_PATH is False
     road = FastRoad(network=straight_road_network(), np_random=np.random.RandomState(0))
     road.vehicles = [Timid(road, [float(10 * k), 0.0], 0.0, 20.0) for k in range(2 * BATCH_MIN_VEHICLES)]
     road.act()

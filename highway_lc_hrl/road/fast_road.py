@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -42,74 +41,23 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, RoadObject
 
+from highway_lc_hrl.road.batch_rules import (
+    IDM_PARAMETERS,
+    STEP_PARAMETERS,
+    batch_act_ok,
+    batch_step_ok,
+    clearly_apart,
+    clip_array,
+    not_zero_array,
+)
 from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable, wrap_to_pi
 from highway_lc_hrl.vehicle.laws import bicycle_step_array, idm_acceleration_array, idm_desired_gap_array
-from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
 
 _TWO_PI = 2.0 * math.pi
 #: Below this many lane-keeping IDM vehicles, per-vehicle float math beats numpy's per-call overhead.
 BATCH_MIN_VEHICLES = 24
 _HALF_LANE_END = AbstractLane.VEHICLE_LENGTH / 2
 _STANDARD_VELOCITY = (Vehicle.velocity, RoadObject.velocity)
-_IDM_PARAMETERS = attrgetter(
-    "COMFORT_ACC_MAX",
-    "COMFORT_ACC_MIN",
-    "DELTA",
-    "DISTANCE_WANTED",
-    "TIME_WANTED",
-    "ACC_MAX",
-    "MAX_STEERING_ANGLE",
-    "KP_LATERAL",
-    "KP_HEADING",
-    "LENGTH",
-    "target_speed",
-)
-_STEP_PARAMETERS = attrgetter("speed", "heading", "MAX_SPEED", "MIN_SPEED", "LENGTH", "timer")
-
-
-def _batch_act_ok(cls: type) -> bool:
-    """Whether ``FastRoad`` may evaluate this class's ``act`` in a vectorised batch."""
-    return issubclass(cls, LaneKeepingIDMVehicle) and cls._FAST_PATH and cls.act is LaneKeepingIDMVehicle.act
-
-
-def _batch_step_ok(cls: type) -> bool:
-    """Whether ``FastRoad`` may integrate this class's ``step`` in a vectorised batch."""
-    return (
-        issubclass(cls, LaneKeepingIDMVehicle)
-        and cls.step is LaneKeepingIDMVehicle.step
-        and cls.on_state_update is LaneKeepingIDMVehicle.on_state_update
-        and cls.clip_actions is Vehicle.clip_actions
-    )
-
-
-def _clearly_apart(a: Any, b: Any, dt: float) -> bool:
-    """Whether highway-env's polygon test would find two axis-aligned vehicles apart, now and after dt.
-
-    For headings exactly 0 the rectangles' edge normals are the world axes, and the parent's
-    separating-axis test reports neither an intersection nor a future one when the centres are
-    farther apart along y than the half widths (the relative displacement has no y component), or
-    along x than the half lengths plus the relative displacement. A 1e-9 m margin keeps the answer
-    exact despite rounding. Anything else goes through the parent's test.
-    """
-    if a.heading != 0.0 or b.heading != 0.0:
-        return False
-    ax, ay = a.position.tolist()
-    bx, by = b.position.tolist()
-    if abs(ay - by) > (a.WIDTH + b.WIDTH) / 2 + 1e-9:
-        return True
-    return abs(ax - bx) > (a.LENGTH + b.LENGTH) / 2 + abs(float(a.speed) - float(b.speed)) * dt + 1e-9
-
-
-def _not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
-    """Vectorised ``highway_env.utils.not_zero``."""
-    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
-
-
-def _clip(x: np.ndarray, low: Any, high: Any) -> np.ndarray:
-    """``np.clip`` without its dispatch overhead (same result for non-NaN input)."""
-    return np.minimum(np.maximum(x, low), high)
-
-
 #: Marker of an ambiguous vectorised neighbour answer (equal longitudinal coordinates).
 _TIE = object()
 
@@ -281,7 +229,7 @@ class FastRoad(Road):
             cls = type(vehicle)
             ok = ok_by_type.get(cls)
             if ok is None:
-                ok = ok_by_type[cls] = _batch_act_ok(cls)
+                ok = ok_by_type[cls] = batch_act_ok(cls)
             if (
                 ok
                 and not vehicle.crashed
@@ -303,7 +251,7 @@ class FastRoad(Road):
         k = len(batch)
         lane_params = np.array([table.params[table.straight_position[v.lane_index]] for v in batch])
         sx, sy, d0, d1, length, lane_heading = (lane_params[:, i] for i in range(6))
-        params = np.array([_IDM_PARAMETERS(v) for v in batch], dtype=np.float64)
+        params = np.array([IDM_PARAMETERS(v) for v in batch], dtype=np.float64)
         cam, camin, delta, d_wanted, t_wanted, acc_max, max_steer, kp_lat, kp_head, veh_length, target = (
             params.T
         )
@@ -324,16 +272,18 @@ class FastRoad(Road):
         fallback = at_end | np.array([f is _TIE for f in fronts])
 
         # Lateral: ControlledVehicle.steering_control on a straight lane.
-        nz_speed = _not_zero(speeds)
-        heading_command = np.arcsin(_clip(-kp_lat * lat / nz_speed, -1, 1))
-        heading_ref = lane_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
+        nz_speed = not_zero_array(speeds)
+        heading_command = np.arcsin(clip_array(-kp_lat * lat / nz_speed, -1, 1))
+        heading_ref = lane_heading + clip_array(heading_command, -np.pi / 4, np.pi / 4)
         heading_rate_command = kp_head * wrap_to_pi(heading_ref - headings)
-        slip_angle = np.arcsin(_clip(veh_length / 2 / nz_speed * heading_rate_command, -1, 1))
-        steering = _clip(np.arctan(2 * np.tan(slip_angle)), -max_steer, max_steer)
-        steering = _clip(steering, -max_steer, max_steer)
+        slip_angle = np.arcsin(clip_array(veh_length / 2 / nz_speed * heading_rate_command, -1, 1))
+        steering = clip_array(np.arctan(2 * np.tan(slip_angle)), -max_steer, max_steer)
+        steering = clip_array(steering, -max_steer, max_steer)
 
         # Longitudinal: IDMVehicle.acceleration.
-        target = np.where(np.isnan(limits), target, _clip(target, 0, np.where(np.isnan(limits), 0, limits)))
+        target = np.where(
+            np.isnan(limits), target, clip_array(target, 0, np.where(np.isnan(limits), 0, limits))
+        )
         # A free road is gap = inf, s* = 0: the interaction term is exactly 0 there.
         gap = np.full(k, np.inf)
         d_star = np.zeros(k)
@@ -347,9 +297,9 @@ class FastRoad(Road):
             d_star[rows] = idm_desired_gap_array(
                 v, dv, d_wanted[rows] + v * t_wanted[rows], cam[rows], -camin[rows]
             )
-            gap[rows] = _not_zero(front_s[rows] - s[rows])
-        acceleration = idm_acceleration_array(speeds, np.abs(_not_zero(target)), gap, d_star, cam, delta)
-        acceleration = _clip(acceleration, -acc_max, acc_max)
+            gap[rows] = not_zero_array(front_s[rows] - s[rows])
+        acceleration = idm_acceleration_array(speeds, np.abs(not_zero_array(target)), gap, d_star, cam, delta)
+        acceleration = clip_array(acceleration, -acc_max, acc_max)
 
         steering_list = steering.tolist()
         acceleration_list = acceleration.tolist()
@@ -418,7 +368,7 @@ class FastRoad(Road):
             cls = type(vehicle)
             ok = ok_by_type.get(cls)
             if ok is None:
-                ok = ok_by_type[cls] = _batch_step_ok(cls)
+                ok = ok_by_type[cls] = batch_step_ok(cls)
             if (
                 ok
                 and not vehicle.crashed
@@ -450,7 +400,7 @@ class FastRoad(Road):
             pairs = [
                 (i, j)
                 for i, j in zip(rows.tolist(), cols.tolist(), strict=True)
-                if not _clearly_apart(vehicles[i], vehicles[j], dt)
+                if not clearly_apart(vehicles[i], vehicles[j], dt)
             ]
         else:
             pairs = []
@@ -472,7 +422,7 @@ class FastRoad(Road):
         """Vectorised ``IDMVehicle.step`` for ``batch`` (none crashed, no pending impact)."""
         table = self._lane_table()
         k = len(batch)
-        params = np.array([_STEP_PARAMETERS(v) for v in batch], dtype=np.float64)
+        params = np.array([STEP_PARAMETERS(v) for v in batch], dtype=np.float64)
         speed, heading, max_speed, min_speed, length, timer = params.T
         actions = [v.action for v in batch]
         steering = np.array([float(a["steering"]) for a in actions], dtype=np.float64)

@@ -97,11 +97,11 @@ class LaneKeepingIDMVehicle(IDMVehicle):
 
     #: Whether this class still uses the control laws the float fast path reproduces; computed once
     #: per class at class creation (see ``__init_subclass__``), never mutated afterwards.
-    _FAST_PATH: bool = True
+    FAST_PATH: bool = True
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        cls._FAST_PATH = all(
+        cls.FAST_PATH = all(
             getattr(cls, name) is getattr(LaneKeepingIDMVehicle, name) for name in _REPRODUCED
         )
 
@@ -143,7 +143,7 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         if self.crashed:
             return
         lane = self.lane
-        if not self._FAST_PATH or self.lane_index != self.target_lane_index or type(lane) is not StraightLane:
+        if not self.FAST_PATH or self.lane_index != self.target_lane_index or type(lane) is not StraightLane:
             super().act(action)
             self._apply_override()
             return
