@@ -17,6 +17,7 @@ from evaluate.agents import (
     DESCRIPTIONS,
 )
 from evaluate.core import EVAL_SEED
+from evaluate.report_paired import paired_section
 from evaluate.report_seeds import (
     SeedSet,
     seed_spread_lines,
@@ -220,6 +221,7 @@ def write_document(
             falsification_table({tuple(k.split("/")): v for k, v in falsified.items()}),  # type: ignore[misc]
             "",
         ]
+    out += paired_section(Path(str(run["cache"])), scenarios)
     out += ["## Each scenario", ""]
     for scenario in scenarios:
         cells = {a: results[(a, scenario)] for a in agents if (a, scenario) in results}

@@ -49,7 +49,9 @@ from highway_lc_hrl.evaluation.safety_measures import (
 )
 from highway_lc_hrl.evaluation.stats import (
     MeanEstimate,
+    PairedComparison,
     mean_confidence_interval,
+    paired_binary_comparison,
     student_t_quantile,
     wilson_interval,
 )
@@ -66,6 +68,7 @@ __all__ = [
     "EpisodeMetrics",
     "EpisodeRecorder",
     "MeanEstimate",
+    "PairedComparison",
     "Policy",
     "SafetySample",
     "VehicleState",
@@ -81,6 +84,7 @@ __all__ = [
     "longitudinal_gap",
     "mean_confidence_interval",
     "moving_average_jerk",
+    "paired_binary_comparison",
     "peak_abs",
     "peak_deceleration",
     "peak_windowed_deceleration",

@@ -2,7 +2,10 @@
 
 - :func:`mean_confidence_interval`: the Student t interval of a mean (``scipy.stats.t``);
 - :func:`wilson_interval`: the Wilson score interval of a proportion
-  (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``).
+  (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``);
+- :func:`paired_binary_comparison`: two agents' binary outcomes on the same episodes (the same seeds,
+  hence the same initial scenes): the difference of their rates with Newcombe's interval for paired
+  proportions, and the exact McNemar test (``scipy.stats.binomtest`` on the discordant pairs).
 
 Both leave out what marks "undefined" (NaN values, no trials) and say so in their result.
 """
@@ -10,7 +13,7 @@ Both leave out what marks "undefined" (NaN values, no trials) and say so in thei
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -92,3 +95,64 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         confidence_level=confidence, method="wilson"
     )
     return max(0.0, float(interval.low)), min(1.0, float(interval.high))
+
+
+class PairedComparison(NamedTuple):
+    """Two agents' binary outcomes on the same episodes.
+
+    :param n: paired episodes.
+    :param both: episodes where both succeeded.
+    :param only_a: where only agent a did.
+    :param only_b: where only agent b did.
+    :param neither: where neither did.
+    :param difference: ``p_a - p_b``, the difference of the success rates (NaN for ``n = 0``).
+    :param low: lower bound of its interval (Newcombe 1998, method 10: from the two Wilson intervals
+        and the correlation of the pairs).
+    :param high: upper bound.
+    :param p_value: two-sided exact McNemar test of ``p_a = p_b`` (a binomial test of ``only_a``
+        among the ``only_a + only_b`` discordant pairs at 1/2); 1 without discordant pairs.
+    """
+
+    n: int
+    both: int
+    only_a: int
+    only_b: int
+    neither: int
+    difference: float
+    low: float
+    high: float
+    p_value: float
+
+
+def paired_binary_comparison(
+    a: Sequence[bool], b: Sequence[bool], confidence: float = 0.95
+) -> PairedComparison:
+    """Compare two agents' outcomes on the same episodes (``a[i]`` and ``b[i]`` share a seed).
+
+    :param a: agent a's outcome per episode.
+    :param b: agent b's, in the same order.
+    :param confidence: coverage of the interval, in (0, 1).
+    :raises ValueError: for sequences of different lengths.
+    """
+    if len(a) != len(b):
+        raise ValueError(f"paired outcomes need equal lengths, got {len(a)} and {len(b)}")
+    both = sum(1 for x, y in zip(a, b, strict=True) if x and y)
+    only_a = sum(1 for x, y in zip(a, b, strict=True) if x and not y)
+    only_b = sum(1 for x, y in zip(a, b, strict=True) if y and not x)
+    n = len(a)
+    neither = n - both - only_a - only_b
+    if n == 0:
+        return PairedComparison(0, 0, 0, 0, 0, _NAN, _NAN, _NAN, _NAN)
+    discordant = only_a + only_b
+    p_value = 1.0 if discordant == 0 else float(stats.binomtest(only_a, discordant, 0.5).pvalue)
+    successes_a, successes_b = both + only_a, both + only_b
+    pa, pb = successes_a / n, successes_b / n
+    la, ua = wilson_interval(successes_a, n, confidence)
+    lb, ub = wilson_interval(successes_b, n, confidence)
+    # phi, the correlation of the pairs (0 when a margin is empty)
+    denominator = math.sqrt(float(successes_a) * (n - successes_a) * float(successes_b) * (n - successes_b))
+    phi = (both * neither - only_a * only_b) / denominator if denominator > 0 else 0.0
+    d = pa - pb
+    low = d - math.sqrt(max(0.0, (pa - la) ** 2 - 2 * phi * (pa - la) * (ub - pb) + (ub - pb) ** 2))
+    high = d + math.sqrt(max(0.0, (ua - pa) ** 2 - 2 * phi * (ua - pa) * (pb - lb) + (pb - lb) ** 2))
+    return PairedComparison(n, both, only_a, only_b, neither, d, max(-1.0, low), min(1.0, high), p_value)
