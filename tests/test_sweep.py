@@ -126,3 +126,56 @@ def test_a_sweep_interrupted_after_its_first_trial_resumes_with_the_second_only(
         run = json.loads((Path(row["model"]).parent / "run.json").read_text())
         assert run["hyperparameters"]["learning_starts"] == 100 and run["args"]["seed"] == int(row["seed"])
     assert "## Over seeds" in (out / "tiny" / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_same_spec_runs_on_a_cluster_started_with_ray_start(tmp_path: Path) -> None:
+    """The cluster path: ``ray start --head`` (as the README shows), then ``--address``."""
+    import shutil
+    import socket
+
+    ray_cli = Path(sys.executable).with_name("ray")
+    assert ray_cli.is_file(), "ray's command line comes with the sweep extra"
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    temp = Path(f"/tmp/rt-{os.getpid()}-{port}")  # short: Ray's socket paths are length-limited
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "RAY_USAGE_STATS_ENABLED": "0"}
+    head_command = [str(ray_cli), "start", "--head", f"--port={port}", "--num-cpus=1"]
+    head_command += ["--include-dashboard=false", "--disable-usage-stats", "--block", f"--temp-dir={temp}"]
+    # --block: the head stops its processes when this command gets SIGINT (no machine-wide `ray stop`)
+    head = subprocess.Popen(
+        head_command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    try:
+        status = [str(ray_cli), "status", f"--address=127.0.0.1:{port}"]
+        deadline = time.monotonic() + 120
+        while subprocess.run(status, env=env, capture_output=True, timeout=60).returncode != 0:
+            assert time.monotonic() < deadline and head.poll() is None, head.stderr.read().decode()[-2000:]  # type: ignore[union-attr]
+            time.sleep(1)
+        spec = tmp_path / "cluster.yml"
+        spec.write_text(yaml.safe_dump({**TINY, "name": "cluster", "seeds": [0]}))
+        out = tmp_path / "sweeps"
+        command = [
+            sys.executable,
+            "-m",
+            "train.sweep",
+            str(spec),
+            "--out",
+            str(out),
+            "--address",
+            f"127.0.0.1:{port}",
+        ]
+        result = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr[-2000:]
+        with (out / "cluster" / "results.csv").open() as f:
+            rows = list(csv.DictReader(f))
+        assert [(r["seed"], r["status"]) for r in rows] == [("0", "final")]
+        # the sweep's driver ran on that cluster (its logs are in the head's temp dir), not on a new local Ray
+        assert list(temp.glob("session_*/logs/python-core-driver-*")), sorted(temp.glob("session_*/logs/*"))[
+            :20
+        ]
+    finally:
+        head.send_signal(signal.SIGINT)
+        head.wait(timeout=120)
+        shutil.rmtree(temp, ignore_errors=True)
