@@ -20,11 +20,13 @@ If ``README.md`` holds the markers ``<!-- results-headline:start -->`` and
 
 Training seeds: ``--seed-bundles AGENT=DIR ...`` (default ``hrl=models/seeds/hrl`` and
 ``td3=models/seeds/td3``, those that exist) names directories holding one bundle per training seed,
-``DIR/seed-<N>/``. Every seed bundle is evaluated on every scenario for ``--seed-episodes`` episodes
-(default 200, the same evaluation seeds), cached like the other cells under
-``<cache>/seeds/<agent>/seed-<N>/<scenario>/``, and the document gets a section "Spread over training
-seeds": success and collision rates, mean and [min, max] over the seeds and one row per seed, which
-seed the shipped bundle is, and whether it is the median seed by nominal success (the rule).
+``DIR/seed-<N>/``, or a sweep's directory (``runs/sweeps/<name>``: its finished trials' bundles).
+Every seed bundle is evaluated on every scenario for ``--seed-episodes`` episodes (default 200, the
+same evaluation seeds), cached like the other cells under
+``<cache>/seeds/<agent>/seed-<N>/<scenario>/``, and the document gets a section "Spread over
+training seeds": success and collision rates, mean and [min, max] over the seeds and one row per
+seed, which seed the shipped bundle is, and whether it is the median seed by nominal success (the
+rule).
 """
 
 from __future__ import annotations
@@ -186,7 +188,10 @@ def _seed_bundle_sets(values: Sequence[str] | None) -> tuple[dict[str, Path], di
         bundles = seed_bundles(directory)
         if not bundles:
             if given:
-                raise ValueError(f"--seed-bundles: no {SEED_PREFIX}<N>/ bundles in {str(directory)!r}")
+                raise ValueError(
+                    f"--seed-bundles: no {SEED_PREFIX}<N>/ bundles (nor a sweep's finished bundles) "
+                    f"in {str(directory)!r}"
+                )
             print(f"seed bundles of {agent}: none in {directory}", file=sys.stderr)
             continue
         found[agent] = bundles

@@ -1,12 +1,14 @@
 """Training seeds in the report: the ``seed-<N>/`` bundles, the median-seed rule, the spread section.
 
-``python -m evaluate.report --seed-bundles AGENT=DIR`` evaluates every ``DIR/seed-<N>/`` bundle on the
-same seeds as the other cells; this module finds them, tells which one the shipped bundle is and
-writes the section "Spread over training seeds".
+``python -m evaluate.report --seed-bundles AGENT=DIR`` evaluates every ``DIR/seed-<N>/`` bundle (or
+every finished trial's bundle of a sweep's directory ``DIR``) on the same seeds as the other cells;
+this module finds them, tells which one the shipped bundle is and writes the section "Spread over
+training seeds".
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -21,6 +23,8 @@ DEFAULT_SEED_BUNDLES: dict[str, str] = {"hrl": "models/seeds/hrl", "td3": "model
 #: Agents that load a bundle, hence can be given training-seed bundles.
 SEED_BUNDLE_AGENTS: tuple[str, ...] = tuple(a for a in AGENTS if a in PRETRAINED_BUNDLES)
 SEED_PREFIX = "seed-"
+#: The results table of a sweep's directory (``python -m train.sweep``).
+SWEEP_RESULTS = "results.csv"
 #: How the shipped bundle is chosen among the training seeds (stated and checked in the document).
 MEDIAN_SEED_RULE = "the shipped bundle is the median seed by nominal success"
 
@@ -40,13 +44,50 @@ def seed_number(seed: int | str | Path) -> int | None:
 
 
 def seed_bundles(directory: Path) -> dict[int, Path]:
-    """The training-seed bundles of a directory: ``seed-<N>/`` subdirectories with a
-    ``manifest.json``, by N (ascending)."""
+    """The training-seed bundles of a directory, by seed N (ascending): its ``seed-<N>/``
+    subdirectories with a ``manifest.json``, or, for a sweep's directory (``python -m train.sweep``,
+    with a ``results.csv``), the bundles of its finished trials (:func:`sweep_bundles`).
+
+    :raises ValueError: for a sweep whose trials are not one configuration over seeds.
+    """
+    if (directory / SWEEP_RESULTS).is_file():
+        return sweep_bundles(directory)
     found = {}
     for child in directory.iterdir() if directory.is_dir() else ():
         n = seed_number(child)
         if n is not None and child.is_dir() and (child / "manifest.json").is_file():
             found[n] = child
+    return dict(sorted(found.items()))
+
+
+def sweep_bundles(directory: Path) -> dict[int, Path]:
+    """The bundles of a sweep's finished trials by training seed: the ``model`` of each row of its
+    ``results.csv`` with status ``final`` that is a bundle directory (a ``pipeline`` or ``decision``
+    trial; a module trial's zip is not).
+
+    :param directory: the sweep's directory (``runs/sweeps/<name>``).
+    :raises ValueError: when the rows hold more than one configuration (``param:*`` values) or a
+        seed twice: the report's seed columns are the spread of one configuration over seeds.
+    """
+    with (directory / SWEEP_RESULTS).open(newline="") as f:
+        rows = [row for row in csv.DictReader(f) if row.get("status") == "final" and row.get("model")]
+    found: dict[int, Path] = {}
+    configurations = set()
+    for row in rows:
+        model = Path(row["model"])
+        model = model if model.is_absolute() else directory / model
+        if not (model / "manifest.json").is_file():
+            continue
+        configurations.add(tuple(sorted((k, v) for k, v in row.items() if k.startswith("param:"))))
+        seed = int(row["seed"])
+        if seed in found:
+            raise ValueError(f"sweep {str(directory)!r}: seed {seed} has two finished bundles")
+        found[seed] = model
+    if len(configurations) > 1:
+        raise ValueError(
+            f"sweep {str(directory)!r} holds {len(configurations)} configurations; the report's seed "
+            "columns take one configuration over seeds (a seeds sweep such as train/sweeps/seeds.yml)"
+        )
     return dict(sorted(found.items()))
 
 

@@ -7,6 +7,7 @@ episodes per cell; the models are untrained (built once per module), so only the
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import sys
@@ -253,3 +254,29 @@ def test_safety_targets_check_the_falsification_budget() -> None:
         in text
     )
     assert "- **not met**: falsification of `hrl` on `mixed`: at-fault collisions found <= 1 %: 1.5 %" in text
+
+
+def test_a_sweeps_finished_bundles_are_seed_bundles(tmp_path: Path) -> None:
+    sweep = tmp_path / "seeds-sweep"
+    rows = []
+    for seed, status in ((0, "final"), (1, "final"), (2, "error"), (3, "final")):
+        bundle = sweep / "trials" / f"t{seed}" / "run" / "bundle"
+        bundle.mkdir(parents=True)
+        if seed != 3:  # trial 3's model is a module zip, not a bundle
+            (bundle / "manifest.json").write_text("{}")
+        rows.append(
+            {"trial_id": f"t{seed}", "seed": seed, "param:x": 1, "status": status, "model": str(bundle)}
+        )
+    with (sweep / "results.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    found = report_seeds.seed_bundles(sweep)
+    assert found == {0: sweep / "trials/t0/run/bundle", 1: sweep / "trials/t1/run/bundle"}
+    rows[1]["param:x"] = 2  # two configurations: not one configuration over seeds
+    with (sweep / "results.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    with pytest.raises(ValueError, match="holds 2 configurations"):
+        report_seeds.seed_bundles(sweep)
