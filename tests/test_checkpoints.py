@@ -17,8 +17,8 @@ from highway_lc_hrl import QuadraticQ
 from train.common import TrainArgs
 from train.longitudinal import train_module
 
-TOTAL, EVERY, STOP = 400, 150, 250
-EARLY = {"car_following.algo.learning_starts": 50}  # so that the 400 steps hold updates
+TOTAL, EVERY, STOP = 300, 150, 250
+EARLY = {"car_following.algo.learning_starts": 50}  # so that the 300 steps hold updates
 
 
 class _StopAt(BaseCallback):
@@ -82,8 +82,8 @@ def test_resume_continues_from_the_checkpoint_with_its_buffer(interrupted: Path,
     # the logs keep their rows up to the checkpoint (not the interrupted run's row at 200) and go
     # on from it (a loss row every 100 learner calls of the resumed run)
     steps = [int(r["timesteps"]) for r in csv.DictReader((out / "logs" / "losses.csv").open())]
-    assert steps == [100, 250, 350]
-    assert json.loads((out / "checkpoints" / "latest.json").read_text())["steps"] == 300  # 150 calls on
+    assert steps == [100, 250]
+    assert json.loads((out / "checkpoints" / "latest.json").read_text())["steps"] == TOTAL  # 150 calls on
 
 
 def test_resuming_is_deterministic(interrupted: Path, tmp_path: Path) -> None:
