@@ -4,8 +4,8 @@ With ``--checkpoint-freq N`` a stage writes, every ``N`` learner calls (per env)
 directory ``<out>/checkpoints/step-<k>/`` (``model.zip``; ``replay_buffer.pkl`` for off-policy
 learners) and then, atomically, ``<out>/checkpoints/latest.json`` naming it, with the learner step
 ``k``, the wall time spent so far and the stage's identity (:func:`stage_identity`: stage,
-algorithm, seed, preset, budget, envs, preset overrides, env config, the frozen modules of a
-decision stage). Older checkpoint directories are removed once the new one is named, so a kill at
+algorithm, seed, preset, budget, envs, preset overrides, env config, the SHA-256 of the frozen
+modules of a decision stage). Older checkpoint directories are removed once the new one is named, so a kill at
 any moment leaves the last complete checkpoint.
 
 With ``--resume`` (or the pipeline's and the sweep's resume) a stage whose ``latest.json`` has this
@@ -31,6 +31,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from highway_lc_hrl.files import sha256
+
 CHECKPOINT_DIR = "checkpoints"
 LATEST = "latest.json"
 MODEL = "model.zip"
@@ -43,8 +45,13 @@ def stage_identity(args: Any, stage: str, total_timesteps: int, record: Mapping[
     :param args: the run's :class:`~train.common.TrainArgs`.
     :param stage: the stage's name.
     :param total_timesteps: the stage's learner steps.
-    :param record: the stage's ``run.json`` record (its ``algorithm``, ``env_config``, ``modules``).
+    :param record: the stage's ``run.json`` record (its ``algorithm``, ``env_config``, ``modules``);
+        the frozen modules of a decision stage count by their files' SHA-256, not their paths, so
+        that a run moved to another directory still resumes.
     """
+    modules = record.get("modules")
+    if isinstance(modules, Mapping):
+        modules = {name: sha256(path) for name, path in sorted(modules.items())}
     return json.loads(
         json.dumps(
             {
@@ -56,7 +63,7 @@ def stage_identity(args: Any, stage: str, total_timesteps: int, record: Mapping[
                 "n_envs": args.n_envs,
                 "overrides": args.overrides,
                 "env_config": record.get("env_config"),
-                "modules": record.get("modules"),
+                "modules": modules,
             },
             default=str,
         )
