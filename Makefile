@@ -24,7 +24,7 @@ typecheck: venv
 	$(VENV)/bin/mypy
 
 pytest: venv
-	$(VENV)/bin/pytest -q -n 2 --maxschedchunk 1
+	$(VENV)/bin/pytest -q -n 2 --maxschedchunk 1 --durations 15
 
 test: lint typecheck pytest
 

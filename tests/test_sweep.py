@@ -144,14 +144,17 @@ def test_the_same_spec_runs_on_a_cluster_started_with_ray_start(tmp_path: Path) 
     head_command = [str(ray_cli), "start", "--head", f"--port={port}", "--num-cpus=1"]
     head_command += ["--include-dashboard=false", "--disable-usage-stats", "--block", f"--temp-dir={temp}"]
     # --block: the head stops its processes when this command gets SIGINT (no machine-wide `ray stop`)
+    log = (tmp_path / "head.log").open("w")  # a file, not a pipe: a full pipe would block the head
     head = subprocess.Popen(
-        head_command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+        head_command, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
     )
     try:
         status = [str(ray_cli), "status", f"--address=127.0.0.1:{port}"]
         deadline = time.monotonic() + 120
         while subprocess.run(status, env=env, capture_output=True, timeout=60).returncode != 0:
-            assert time.monotonic() < deadline and head.poll() is None, head.stderr.read().decode()[-2000:]  # type: ignore[union-attr]
+            assert time.monotonic() < deadline and head.poll() is None, (tmp_path / "head.log").read_text()[
+                -2000:
+            ]
             time.sleep(1)
         spec = tmp_path / "cluster.yml"
         spec.write_text(yaml.safe_dump({**TINY, "name": "cluster", "seeds": [0]}))
@@ -177,5 +180,12 @@ def test_the_same_spec_runs_on_a_cluster_started_with_ray_start(tmp_path: Path) 
         ]
     finally:
         head.send_signal(signal.SIGINT)
-        head.wait(timeout=120)
-        shutil.rmtree(temp, ignore_errors=True)
+        try:
+            head.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)  # its own session: only the head's processes
+            head.wait(timeout=60)
+            raise
+        finally:
+            log.close()
+            shutil.rmtree(temp, ignore_errors=True)
