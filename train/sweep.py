@@ -281,7 +281,8 @@ def run_sweep(
 
     :param spec_path: the spec file.
     :param out: the sweeps' directory; the sweep's is ``<out>/<name>``.
-    :param address: a Ray cluster (``auto``, ``ray://host:10001``); ``None`` starts a local Ray.
+    :param address: a Ray cluster (``auto``, ``ray://host:10001``); ``None`` starts a new local Ray
+        (even when a cluster runs on this machine).
     :param resume: restore the sweep's experiment state instead of starting it anew.
     :return: the ``results.csv`` path.
     :raises ValueError: for a bad spec, or ``resume`` without a sweep to resume.
@@ -310,7 +311,14 @@ def run_sweep(
     # measured 20 times slower than the same run outside Ray); trials are the work here.
     os.environ.setdefault("RAY_worker_niceness", "0")
     if not ray.is_initialized():
-        ray.init(address=address, runtime_env=runtime_env, include_dashboard=False, log_to_driver=False)
+        # No address: a new local Ray ("local"); ray.init(None) would attach to any cluster already
+        # running on this machine (its `ray start` address file), which is not what was asked for.
+        ray.init(
+            address=address or "local",
+            runtime_env=runtime_env,
+            include_dashboard=False,
+            log_to_driver=False,
+        )
     trainable = tune.with_resources(_trainable, {"cpu": spec.cpus_per_trial})
     if resume:
         tuner = tune.Tuner.restore(str(experiment), trainable, resume_unfinished=True, resume_errored=True)
