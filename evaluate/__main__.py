@@ -2,6 +2,7 @@
 
     python -m evaluate --agent hrl --episodes 500 --seed 1000000 --scenario nominal \
         --out runs/eval/hrl-nominal --record 2
+    python -m evaluate --simulator sumo --agent hrl --episodes 20   # SUMO's traffic (extra 'sumo')
 
 Writes ``<out>/metrics.json`` (aggregate with 95 % intervals, env config, seeds, model checksum),
 ``<out>/episodes.csv`` (one row per episode) and, with ``--record K``, ``<out>/videos/*.mp4`` (the
@@ -26,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from evaluate.agents import AGENTS, ModelNotFoundError, build_agent
+from evaluate.agents import AGENTS, SIMULATORS, SUMO_AGENTS, ModelNotFoundError, build_agent
 from evaluate.core import EVAL_SEED, evaluate, stderr_progress
 from evaluate.report_tables import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
@@ -72,6 +73,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env-config", default=None, metavar="JSON", help="env config overrides, e.g. '{\"duration\": 20}'"
     )
+    p.add_argument(
+        "--simulator",
+        default="highway-env",
+        choices=SIMULATORS,
+        help="whose traffic: highway-env's (default) or SUMO's (sumo-lane-change-v0, extra 'sumo'; "
+        f"agents {', '.join(SUMO_AGENTS)})",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return p
 
@@ -108,11 +116,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
             file=sys.stderr,
         )
     try:
-        agent = build_agent(args.agent, args.bundle)
+        agent = build_agent(args.agent, args.bundle, args.simulator)
         agent.env_config(args.scenario, args.noise_std, overrides)  # validates the overrides early
     except (ModelNotFoundError, BundleError, ValueError, TypeError, OSError) as exc:
         p.error(str(exc))
-    default_out = str(Path("runs/eval") / f"{args.agent}-{args.scenario}")
+    suffix = "-sumo" if args.simulator == "sumo" else ""
+    default_out = str(Path("runs/eval") / f"{args.agent}-{args.scenario}{suffix}")
     try:
         # Before any episode: an unwritable --out must not throw a run away ("" is not the cwd).
         out = prepare_output_dir(args.out if args.out is not None else default_out)

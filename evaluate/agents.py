@@ -42,6 +42,14 @@ from highway_lc_hrl.envs.scenarios import scenario_config
 from highway_lc_hrl.files import pretrained_dir, sha256
 
 AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance", "idm-mobil", "flat-dqn")
+#: The simulators an agent runs in: highway-env's own traffic, or SUMO's (``sumo-lane-change-v0``,
+#: the extra ``sumo``), for the agents that drive ``lane-change-v0``.
+SIMULATORS: tuple[str, ...] = ("highway-env", "sumo")
+#: The env of each simulator for an agent of ``lane-change-v0``.
+SIMULATOR_ENV_IDS: dict[str, str] = {
+    "highway-env": "highway_lc_hrl:lane-change-v0",
+    "sumo": "highway_lc_hrl:sumo-lane-change-v0",
+}
 
 #: One-line definitions (the report prints them).
 DESCRIPTIONS: dict[str, str] = {
@@ -181,6 +189,28 @@ class EvalAgent:
         self.base_config = copy.deepcopy(dict(base_config))
         self.info = dict(info)
         self.training_config = copy.deepcopy(dict(training_config)) if training_config else None
+
+    @property
+    def simulator(self) -> str:
+        """``sumo`` for an agent moved to SUMO (:meth:`in_sumo`), else ``highway-env``."""
+        return "sumo" if self.env_id == SIMULATOR_ENV_IDS["sumo"] else "highway-env"
+
+    def in_sumo(self) -> EvalAgent:
+        """Move the agent to ``sumo-lane-change-v0`` (the same config, plus ``sumo``'s defaults).
+
+        :raises ValueError: for an agent whose env is not ``lane-change-v0`` (its ego is
+            highway-env's own vehicle, which the co-simulation does not drive).
+        """
+        if self.env_id != SIMULATOR_ENV_IDS["highway-env"]:
+            raise ValueError(
+                f"agent {self.name!r} does not run in SUMO: only the agents of lane-change-v0 do "
+                f"({', '.join(SUMO_AGENTS)}); its env is {self.env_id}"
+            )
+        from highway_lc_hrl.sumo.traffic import SUMO_DEFAULTS
+
+        self.env_id = SIMULATOR_ENV_IDS["sumo"]
+        self.base_config["sumo"] = dict(SUMO_DEFAULTS)
+        return self
 
     def training_differences(self) -> dict[str, Any]:
         """Scene keys whose training value differs from the evaluation's: ``{key: [training, eval]}``.
@@ -335,8 +365,14 @@ class _FlatDQNEvalAgent(EvalAgent):
         return _SB3Policy(self.model)
 
 
-def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
-    """The agent ``name`` with its model.
+#: The agents that run in SUMO (their env is ``lane-change-v0``).
+SUMO_AGENTS: tuple[str, ...] = ("hrl", "hrl-now", "td3", "gap-acceptance")
+
+
+def build_agent(name: str, model: str | Path | None = None, simulator: str = "highway-env") -> EvalAgent:
+    """The agent ``name`` with its model, in ``simulator``.
+
+    :param simulator: one of :data:`SIMULATORS`; ``sumo`` for :data:`SUMO_AGENTS` only.
 
     :param name: one of :data:`AGENTS`.
     :param model: for ``hrl`` / ``td3`` a bundle directory, for ``flat-dqn`` a bundle directory or an
@@ -348,6 +384,13 @@ def build_agent(name: str, model: str | Path | None = None) -> EvalAgent:
     """
     if name not in AGENTS:
         raise ValueError(f"unknown agent {name!r}; choose from {list(AGENTS)}")
+    if simulator not in SIMULATORS:
+        raise ValueError(f"unknown simulator {simulator!r}; choose from {list(SIMULATORS)}")
+    agent = _build_agent(name, model)
+    return agent.in_sumo() if simulator == "sumo" else agent
+
+
+def _build_agent(name: str, model: str | Path | None) -> EvalAgent:
     if name in ("gap-acceptance", "idm-mobil"):
         if model is not None:
             raise ValueError(f"agent {name!r} is rule-based and takes no --bundle")

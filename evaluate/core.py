@@ -151,6 +151,7 @@ def evaluate(
         "scenario": scenario,
         "noise_std": noise_std,
         "env_id": agent.env_id,
+        "simulator": agent.simulator,
         "episodes": episodes,
         "seeds": {"first": seed, "last": seed + episodes - 1, "rule": "episode i is reset with seed + i"},
         "sampling": {"safety": "every simulation frame", "comfort": "per-frame ego telemetry"},

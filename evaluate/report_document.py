@@ -24,6 +24,7 @@ from evaluate.report_seeds import (
 )
 from evaluate.report_tables import LEGEND, matrix_table, scenario_table
 from evaluate.report_targets import decision_targets, falsification_table, safety_targets
+from evaluate.simulators import existing_section
 from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 
@@ -246,6 +247,9 @@ def write_document(
     notes = run.get("notes", [])
     if notes:
         out += ["## Checks", "", *[f"- {note}" for note in notes], ""]
+    kept = existing_section(doc)  # "highway-env vs SUMO", made by python -m evaluate.simulators
+    if kept is not None:
+        out += [kept]
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text("\n".join(out).rstrip() + "\n")
     return headline

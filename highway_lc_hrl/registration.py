@@ -20,11 +20,17 @@ BASELINE_ENV_IDS: dict[str, str] = {
     "flat-lane-change-v0": "highway_lc_hrl.envs.baselines:FlatLaneChangeEnv",
 }
 
+#: The SUMO co-simulation (:mod:`highway_lc_hrl.sumo`, extra ``sumo``): registered id mapped to its
+#: entry point (making it needs SUMO installed).
+SUMO_ENV_IDS: dict[str, str] = {
+    "sumo-lane-change-v0": "highway_lc_hrl.sumo.env:SumoLaneChangeEnv",
+}
+
 
 def register_envs() -> None:
-    """Register every id of :data:`ENV_IDS` and :data:`BASELINE_ENV_IDS` once; calling it again is
-    a no-op."""
-    for env_id, entry_point in {**ENV_IDS, **BASELINE_ENV_IDS}.items():
+    """Register every id of :data:`ENV_IDS`, :data:`BASELINE_ENV_IDS` and :data:`SUMO_ENV_IDS`
+    once; calling it again is a no-op."""
+    for env_id, entry_point in {**ENV_IDS, **BASELINE_ENV_IDS, **SUMO_ENV_IDS}.items():
         if env_id in registry:
             continue
         register(id=env_id, entry_point=entry_point)

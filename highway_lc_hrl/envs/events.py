@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 from highway_lc_hrl.envs.scenario import CUT_IN
 from highway_lc_hrl.safety.corridor import TrackedVehicle
 from highway_lc_hrl.safety.rss import longitudinal_gap
-from highway_lc_hrl.vehicle.traffic import LaneKeepingIDMVehicle
+from highway_lc_hrl.vehicle.traffic import ScriptableTraffic
 
 if TYPE_CHECKING:
     from highway_lc_hrl.envs.base import LaneChangeBaseEnv
@@ -52,7 +52,8 @@ STRESS_EVENTS: tuple[str, ...] = (
     "cut_in_front",
     "stalled_vehicle",
 )
-#: Events that script a ``LaneKeepingIDMVehicle`` (its ``acceleration_override``).
+#: Events that script a vehicle's ``acceleration_override``
+#: (:class:`~highway_lc_hrl.vehicle.traffic.ScriptableTraffic`).
 SCRIPTED_EVENTS: tuple[str, ...] = ("leader_brake", "execution_brake", "gap_closing", "aggressive_follower")
 
 
@@ -109,10 +110,10 @@ class StressEvents:
         env = self.env
         t = env.time
         leader = env.leader
-        if "leader_brake" in self.state and isinstance(leader, LaneKeepingIDMVehicle):
+        if "leader_brake" in self.state and isinstance(leader, ScriptableTraffic):
             entry, cfg = self.state["leader_brake"], self.config["leader_brake"]
             self._brake(entry, cfg, leader, t, due=t >= entry["time"])
-        if "execution_brake" in self.state and isinstance(leader, LaneKeepingIDMVehicle):
+        if "execution_brake" in self.state and isinstance(leader, ScriptableTraffic):
             entry, cfg = self.state["execution_brake"], self.config["execution_brake"]
             start = env.lane_change_start_step
             if start is not None and "time" not in entry:
@@ -129,7 +130,7 @@ class StressEvents:
             entry = self.state["gap_closing"]
             if entry["state"] == "pending" and env.phase == "executing" and env.gap_rear is not None:
                 vehicle = env.gap_rear
-                if isinstance(vehicle, LaneKeepingIDMVehicle):
+                if isinstance(vehicle, ScriptableTraffic):
                     vehicle.acceleration_override = float(self.config["gap_closing"]["acceleration"])
                     entry.update(state="active", vehicle=vehicle)
             elif entry["state"] == "active" and env.phase not in ("executing", "aborting"):
@@ -141,7 +142,7 @@ class StressEvents:
             if (
                 entry["state"] == "pending"
                 and env.phase in ("adjusting", "executing")  # a gap decision given (the start may be at once)
-                and isinstance(vehicle, LaneKeepingIDMVehicle)
+                and isinstance(vehicle, ScriptableTraffic)
             ):
                 cfg = self.config["aggressive_follower"]
                 vehicle.acceleration_override = float(cfg["acceleration"])

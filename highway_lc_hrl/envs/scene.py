@@ -44,22 +44,34 @@ def segment_lane_index(lane: int) -> LaneIndex:
     return (SEGMENT_NODES[0], SEGMENT_NODES[1], int(lane))
 
 
-def build_road(config: LaneChangeConfig, scenario: Scenario, rng: np.random.Generator) -> Road:
-    """The straight road of the paper's scenario, long enough for the episode.
-
-    Lanes start a perception distance behind the rearmost vehicle and reach past every vehicle's
-    travel over the episode (at :data:`MAX_TRAVEL_SPEED`), so that nobody drives off a lane.
-    :class:`~highway_lc_hrl.road.FastRoad` with ``fast_simulation``, highway-env's ``Road`` otherwise.
+def road_extent(config: LaneChangeConfig, scenario: Scenario) -> tuple[float, float]:
+    """Where the lanes start and end along x [m]: a perception distance behind the rearmost
+    vehicle, and past every vehicle's travel over the episode (at :data:`MAX_TRAVEL_SPEED`) beyond
+    the segment's end or the foremost vehicle, a perception distance further.
 
     :param config: the episode's config.
     :param scenario: the sampled initial scene.
-    :param rng: the env's generator (highway-env's road keeps it).
+    :return: (start, end) [m].
     """
     perception = config["observation"]["perception_distance"]
     xs = [spec.x for spec in scenario.vehicles]
     start = min(xs) - perception
     travel = MAX_TRAVEL_SPEED * config["duration"]
     end = max(config["segment_length"], max(xs)) + perception + travel
+    return start, end
+
+
+def build_road(config: LaneChangeConfig, scenario: Scenario, rng: np.random.Generator) -> Road:
+    """The straight road of the paper's scenario, long enough for the episode.
+
+    The lanes span :func:`road_extent`, so that nobody drives off a lane.
+    :class:`~highway_lc_hrl.road.FastRoad` with ``fast_simulation``, highway-env's ``Road`` otherwise.
+
+    :param config: the episode's config.
+    :param scenario: the sampled initial scene.
+    :param rng: the env's generator (highway-env's road keeps it).
+    """
+    start, end = road_extent(config, scenario)
     network = straight_road_network(
         lanes_count=config["lanes_count"],
         lane_width=float(config["lane_width"]),

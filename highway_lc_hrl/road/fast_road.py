@@ -361,6 +361,14 @@ class FastRoad(Road):
 
         :param dt: timestep [s]
         """
+        self.step_vehicles(dt)
+        self.resolve_collisions(dt)
+
+    def step_vehicles(self, dt: float) -> None:
+        """The first half of :meth:`step`: integrate every vehicle over ``dt`` [s], no collisions.
+
+        A subclass whose vehicles move by other means (a co-simulation) extends this hook.
+        """
         vehicles = self.vehicles
         batch: list[Any] = []
         ok_by_type: dict[type, bool] = {}
@@ -385,6 +393,14 @@ class FastRoad(Road):
             for vehicle in batch:
                 vehicle.step(dt)
         self.invalidate()
+
+    def resolve_collisions(self, dt: float) -> None:
+        """The second half of :meth:`step`: highway-env's collision test on every pair that a
+        vectorised broad phase cannot rule out, in the parent's order.
+
+        :param dt: the timestep just integrated [s] (the parent's broad phase reaches ``v dt``).
+        """
+        vehicles = self.vehicles
         n = len(vehicles)
         if n > 1:
             positions = np.array([v.position for v in vehicles], dtype=np.float64).reshape(n, 2)

@@ -10,7 +10,7 @@ control laws) it defers to the parent. The two agree to rounding (see ``tests/te
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from highway_env.road.lane import StraightLane
@@ -63,6 +63,21 @@ def _velocity(vehicle: Any) -> tuple[float, float]:
 #: Methods whose parent implementation the fast path reproduces. A subclass overriding any of them
 #: gets the parent's (numpy) code path, so that its override is honoured.
 _REPRODUCED = ("acceleration", "desired_gap", "steering_control", "follow_road", "change_lane_policy")
+
+
+@runtime_checkable
+class ScriptableTraffic(Protocol):
+    """What the stress events (:mod:`highway_lc_hrl.envs.events`) script on a traffic vehicle: an
+    acceleration override [m/s^2] (``None``: its own model drives), its desired time headway
+    ``TIME_WANTED`` [s] and its ``target_lane_index`` (a lane change when it differs from its lane).
+
+    :class:`LaneKeepingIDMVehicle` has them; so has a co-simulated vehicle that forwards them to
+    its simulator (:class:`highway_lc_hrl.sumo.road.SumoVehicle`).
+    """
+
+    acceleration_override: float | None
+    TIME_WANTED: float
+    target_lane_index: Any
 
 
 class LaneKeepingIDMVehicle(IDMVehicle):
