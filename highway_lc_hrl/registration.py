@@ -20,6 +20,12 @@ BASELINE_ENV_IDS: dict[str, str] = {
     "flat-lane-change-v0": "highway_lc_hrl.envs.baselines:FlatLaneChangeEnv",
 }
 
+#: highway-env's own highway with our ego and discretionary lane changes to both sides
+#: (:mod:`highway_lc_hrl.envs.highway`): registered id mapped to its entry point.
+HIGHWAY_ENV_IDS: dict[str, str] = {
+    "highway-lane-change-v0": "highway_lc_hrl.envs.highway:HighwayLaneChangeEnv",
+}
+
 #: The SUMO co-simulation (:mod:`highway_lc_hrl.sumo`, extra ``sumo``): registered id mapped to its
 #: entry point (making it needs SUMO installed).
 SUMO_ENV_IDS: dict[str, str] = {
@@ -28,9 +34,10 @@ SUMO_ENV_IDS: dict[str, str] = {
 
 
 def register_envs() -> None:
-    """Register every id of :data:`ENV_IDS`, :data:`BASELINE_ENV_IDS` and :data:`SUMO_ENV_IDS`
+    """Register every id of :data:`ENV_IDS`, :data:`BASELINE_ENV_IDS`, :data:`HIGHWAY_ENV_IDS` and
+    :data:`SUMO_ENV_IDS`
     once; calling it again is a no-op."""
-    for env_id, entry_point in {**ENV_IDS, **BASELINE_ENV_IDS, **SUMO_ENV_IDS}.items():
+    for env_id, entry_point in {**ENV_IDS, **BASELINE_ENV_IDS, **HIGHWAY_ENV_IDS, **SUMO_ENV_IDS}.items():
         if env_id in registry:
             continue
         register(id=env_id, entry_point=entry_point)

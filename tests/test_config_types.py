@@ -18,7 +18,8 @@ from highway_lc_hrl.envs.config import (
     flat_lane_change_config,
     merge_config,
 )
-from highway_lc_hrl.envs.config_types import FlatLaneChangeConfig, LaneChangeConfig
+from highway_lc_hrl.envs.config_types import FlatLaneChangeConfig, HighwayLaneChangeConfig, LaneChangeConfig
+from highway_lc_hrl.envs.highway import highway_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
 from highway_lc_hrl.envs.validation import validate_config
 
@@ -61,6 +62,7 @@ def conforms(value: Any, tp: Any) -> bool:
 def test_the_view_has_every_key_of_the_table_and_no_other() -> None:
     assert set(get_type_hints(LaneChangeConfig)) == set(default_config())
     assert set(get_type_hints(FlatLaneChangeConfig)) == set(flat_lane_change_config())
+    assert set(get_type_hints(HighwayLaneChangeConfig)) == set(highway_config())
     # every bounded top-level key is in the view
     assert {k for k in BOUNDS if "." not in k} <= set(get_type_hints(LaneChangeConfig))
 
@@ -68,6 +70,7 @@ def test_the_view_has_every_key_of_the_table_and_no_other() -> None:
 def test_the_defaults_conform() -> None:
     assert conforms(default_config(), LaneChangeConfig)
     assert conforms(flat_lane_change_config(), FlatLaneChangeConfig)
+    assert conforms(highway_config(), HighwayLaneChangeConfig)
 
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))

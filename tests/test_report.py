@@ -175,9 +175,16 @@ def test_report_with_seed_bundles_writes_the_section_and_reuses_its_cache(
     args += ["--skip-figures", "--falsify-agents", "--readme", str(tmp_path / "README.md")]
     args += ["--cache", str(tmp_path / "cache"), "--doc", str(tmp_path / "results.md")]
     args += ["--seed-bundles", f"hrl={seeds}", "--seed-episodes", "2", "--hrl-bundle", str(seeds / "seed-1")]
+    from evaluate.simulators import SECTION_END, SECTION_START
+
+    kept = (
+        f"{SECTION_START}\n## highway-env vs SUMO\n\nmade by python -m evaluate.simulators\n{SECTION_END}\n"
+    )
+    (tmp_path / "results.md").write_text("# Results\n\nstale text\n\n" + kept)
     results = report.main(args)
     assert sorted(results) == [("gap-acceptance", "nominal")]  # the seed cells are not agent cells
     text = (tmp_path / "results.md").read_text()
+    assert "stale text" not in text and text.endswith(kept)  # the simulators' section is kept
     assert "## Spread over training seeds" in text and "### `hrl`: 2 training seeds" in text
     assert "`seed-1` (same model files: SHA-256 of every part)" in text
     assert "| | `seed-0` |" in text and "| | `seed-1` (shipped) |" in text

@@ -322,3 +322,28 @@ def test_evaluate_cli_runs_in_sumo(tmp_path) -> None:
     with pytest.raises(SystemExit) as exit_info:
         main(["--simulator", "sumo", "--agent", "idm-mobil", "--episodes", "1", "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2
+
+
+@needs_sumo
+def test_simulators_comparison_writes_its_section_and_reuses_its_cells(tmp_path, capsys) -> None:
+    from evaluate import simulators
+
+    doc = tmp_path / "results.md"
+    doc.write_text("# Results\n\nkept text\n")
+    argv = [
+        "--agents", "hrl", "--scenarios", "nominal", "--traffic", "highway-env", "sumo-idm",
+        "--episodes", "2", "--cache", str(tmp_path / "cache"), "--doc", str(doc),
+    ]  # fmt: skip
+    first = simulators.main(argv)
+    assert set(first) == {("highway-env", "hrl", "nominal"), ("sumo-idm", "hrl", "nominal")}
+    assert first[("sumo-idm", "hrl", "nominal")]["simulator"] == "sumo"
+    text = doc.read_text()
+    assert text.startswith("# Results\n\nkept text\n")
+    assert "## highway-env vs SUMO" in text and "| `hrl` | `sumo-idm` |" in text
+    capsys.readouterr()
+    simulators.main(argv)  # the same cells: read back from the cache, the section replaced in place
+    assert "2 cells cached, 0 to run" in capsys.readouterr().err
+    again = doc.read_text()
+    assert again.count(simulators.SECTION_START) == 1
+    assert simulators.existing_section(doc) is not None
+    assert simulators.existing_section(doc).strip().endswith(simulators.SECTION_END)

@@ -20,6 +20,7 @@ from typing import Any, Literal, TypedDict
 __all__ = [
     "ActionConfig",
     "FlatLaneChangeConfig",
+    "HighwayLaneChangeConfig",
     "LaneChangeConfig",
     "ObservationConfig",
     "RssConfig",
@@ -160,3 +161,18 @@ class FlatLaneChangeConfig(LaneChangeConfig):
     target_lane_reward: float
     time_penalty: float  # [1/s]
     target_speeds: Sequence[float]  # [m/s]
+
+
+class HighwayLaneChangeConfig(LaneChangeConfig):
+    """The config of ``highway-lane-change-v0``: :class:`LaneChangeConfig` plus highway-env's
+    highway keys (:data:`~highway_lc_hrl.envs.highway.HIGHWAY_KEYS`)."""
+
+    vehicles_density: float
+    ego_spacing: float
+    initial_lane_id: int | None
+    ego_speed: float  # [m/s]
+    road_length: float  # [m]
+    right_lane_reward: float
+    high_speed_reward: float
+    reward_speed_range: Sequence[float]  # [m/s]
+    normalize_reward: bool

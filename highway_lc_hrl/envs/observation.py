@@ -129,6 +129,15 @@ def candidate_gap_features(
     return tuple(values)
 
 
+def _gap_feature(name: str) -> str:
+    """The :data:`GAP_FEATURES` part of a candidate feature's name (``[side_]candidate_feature``)."""
+    for candidate in CANDIDATES:
+        marker = f"{candidate}_"
+        if marker in name:
+            return name.split(marker, 1)[1]
+    raise ValueError(f"{name!r} is not a candidate-gap feature")
+
+
 @dataclass(frozen=True, slots=True)
 class Measurements:
     """The relative state of eq. (1) in SI units, plus what the rewards need.
@@ -237,6 +246,9 @@ class LaneChangeObservation(ObservationType):
     :param observe_follower_speed: append ``dv_follow``.
     :param noise_std: sensor noise standard deviation, in units of each feature's scale.
     :param candidate_gaps: append the candidate-gap features (:data:`CANDIDATE_FEATURES`).
+    :param candidate_sides: with ``candidate_gaps``, the sides whose candidates are described, each
+        with its own :data:`CANDIDATE_FEATURES` prefixed by the side's name (``("left", "right")``
+        in ``highway-lane-change-v0``); empty (the default): the target lane's only, unprefixed.
     """
 
     env: LaneChangeBaseEnv
@@ -249,6 +261,7 @@ class LaneChangeObservation(ObservationType):
         observe_follower_speed: bool = False,
         noise_std: float = 0.0,
         candidate_gaps: bool = False,
+        candidate_sides: tuple[str, ...] = (),
         **kwargs: Any,
     ) -> None:
         super().__init__(env)
@@ -257,11 +270,17 @@ class LaneChangeObservation(ObservationType):
         self.observe_follower_speed = observe_follower_speed
         self.noise_std = float(noise_std)
         self.candidate_gaps = bool(candidate_gaps)
-        self.features = (
-            BASE_FEATURES
-            + (("dv_follow",) if observe_follower_speed else ())
-            + (CANDIDATE_FEATURES if candidate_gaps else ())
-        )
+        self.candidate_sides = tuple(candidate_sides)
+        candidates: tuple[str, ...] = ()
+        if candidate_gaps:
+            candidates = (
+                tuple(f"{side}_{name}" for side in self.candidate_sides for name in CANDIDATE_FEATURES)
+                if self.candidate_sides
+                else CANDIDATE_FEATURES
+            )
+        #: The candidate-gap features, in observation order.
+        self.candidate_features = candidates
+        self.features = BASE_FEATURES + (("dv_follow",) if observe_follower_speed else ()) + candidates
         low, high = env.config["acceleration_range"]
         self.acceleration_scale = max(abs(float(low)), abs(float(high)))
         p, v = self.perception_distance, SPEED_BOUND
@@ -275,8 +294,8 @@ class LaneChangeObservation(ObservationType):
             "a_ego": (float(low), float(high)),
             "dv_follow": (-2 * v, 2 * v),
         }
-        for name in CANDIDATE_FEATURES:
-            feature = name.split("_", 1)[1]  # exists, dx_front, dx_rear, dv_front, dv_rear
+        for name in candidates:
+            feature = _gap_feature(name)  # exists, dx_front, dx_rear, dv_front, dv_rear
             bounds[name] = (0.0, 1.0) if feature == "exists" else bounds[f"{feature[:2]}_leader"]
         self.scales = np.array([self._scale(name) for name in self.features], dtype=np.float64)
         raw_low = np.array([bounds[name][0] for name in self.features], dtype=np.float64)
@@ -292,8 +311,8 @@ class LaneChangeObservation(ObservationType):
     def _scale(self, name: str) -> float:
         if name.endswith("_exists"):
             return 1.0
-        if name.startswith(CANDIDATES):
-            name = name.split("_", 1)[1]
+        if name in self.candidate_features:
+            name = _gap_feature(name)
         if name.startswith("dx"):
             return self.perception_distance
         if name == "a_ego":

@@ -259,3 +259,41 @@ def reward_terms(
         "collision": float(config["collision_reward"]) if crashed_now else 0.0,
         "lane_change": float(config["lane_change_reward"]) if completed_now else 0.0,
     }
+
+
+# ---------------------------------------------------------------------- highway-lane-change-v0
+def high_speed_reward(forward_speed: float, speed_range: tuple[float, float]) -> float:
+    """highway-env's ``high_speed_reward`` term: the forward speed mapped linearly from
+    ``speed_range`` [m/s] onto [0, 1] and clipped (``HighwayEnv._rewards``).
+
+    :param forward_speed: ``v cos(heading)`` [m/s].
+    :param speed_range: (speed worth 0, speed worth 1) [m/s].
+    """
+    low, high = speed_range
+    return min(max((forward_speed - low) / (high - low), 0.0), 1.0)
+
+
+def right_lane_reward(lane: int, lanes_count: int) -> float:
+    """highway-env's ``right_lane_reward`` term: the lane number over the rightmost one's (lane 0
+    is the leftmost), 0 on a one-lane road."""
+    return lane / max(lanes_count - 1, 1)
+
+
+def highway_env_reward(
+    collision: float, right_lane: float, high_speed: float, on_road: float, weights: Mapping[str, Any]
+) -> float:
+    """highway-env's own ``HighwayEnv._reward`` of one step, from its terms (each in [0, 1]):
+    ``collision_reward c + right_lane_reward r + high_speed_reward s``, mapped from
+    ``[collision_reward, high_speed_reward + right_lane_reward]`` onto [0, 1] when
+    ``normalize_reward``, times ``on_road``.
+
+    :param weights: the config (its ``collision_reward``, ``right_lane_reward``,
+        ``high_speed_reward`` and ``normalize_reward``).
+    """
+    w_c, w_r, w_s = (
+        float(weights[k]) for k in ("collision_reward", "right_lane_reward", "high_speed_reward")
+    )
+    reward = w_c * collision + w_r * right_lane + w_s * high_speed
+    if weights["normalize_reward"]:
+        reward = (reward - w_c) / ((w_s + w_r) - w_c)
+    return reward * on_road

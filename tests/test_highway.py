@@ -1,0 +1,128 @@
+"""``highway-lane-change-v0``: highway-env's highway with our ego and lane changes to both sides."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import highway_lc_hrl  # noqa: F401
+from highway_lc_hrl.envs import rewards
+from highway_lc_hrl.envs.highway import SIDE_DECISIONS, HighwayLaneChangeEnv
+
+KEEP = 0
+LEFT_BESIDE = next(d for d, sc in SIDE_DECISIONS.items() if sc == ("left", "beside"))
+RIGHT_BESIDE = next(d for d, sc in SIDE_DECISIONS.items() if sc == ("right", "beside"))
+
+
+def _act(decision: int, acceleration: float = 0.0) -> dict:
+    return {"decision": decision, "acceleration": np.array([acceleration], dtype=np.float32)}
+
+
+def test_the_initial_traffic_is_highway_fast_v0s_for_a_seed() -> None:
+    ours = gym.make("highway_lc_hrl:highway-lane-change-v0")
+    theirs = gym.make("highway-fast-v0")
+    for seed in (0, 7):
+        ours.reset(seed=seed)
+        theirs.reset(seed=seed)
+        a, b = ours.unwrapped.road.vehicles, theirs.unwrapped.road.vehicles
+        assert len(a) == len(b) == 21
+        for mine, stock in zip(a, b, strict=True):
+            assert np.allclose(mine.position, stock.position) and float(mine.speed) == float(stock.speed)
+            assert mine.lane_index == stock.lane_index
+        assert type(a[1]).__name__ == "IDMVehicle" and a[1].enable_lane_change  # MOBIL traffic
+
+
+def test_both_env_checkers_pass() -> None:
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("highway_lc_hrl:highway-lane-change-v0", config={"duration": 3.0})
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=False)
+    assert env.action_space["decision"].n == 7 and env.observation_space.shape == (37,)
+
+
+def _sparse(lane: int) -> gym.Env:
+    # three cars far apart: the ego's neighbourhood is empty
+    config = {"vehicles_count": 3, "vehicles_density": 0.02, "initial_lane_id": lane, "duration": 25.0}
+    return gym.make("highway_lc_hrl:highway-lane-change-v0", config=config)
+
+
+def test_lane_changes_to_both_sides_and_none_past_the_edge() -> None:
+    env = _sparse(1)
+    env.reset(seed=1)
+    u: HighwayLaneChangeEnv = env.unwrapped
+
+    def until(decision: int, side: str, count: int) -> None:
+        for _ in range(100):
+            _, _, terminated, truncated, info = env.step(_act(decision))
+            assert not (terminated or truncated)
+            if info["lane_changes"][side] == count:
+                return
+        raise AssertionError(f"no {side} lane change completed in 10 s")
+
+    until(LEFT_BESIDE, "left", 1)
+    assert int(u.vehicle.lane_index[2]) == 0 and u.side == "left"
+    until(RIGHT_BESIDE, "right", 1)
+    assert int(u.vehicle.lane_index[2]) == 1 and u.side == "right"
+    until(RIGHT_BESIDE, "right", 2)
+    assert int(u.vehicle.lane_index[2]) == 2
+    # at the road's right edge a right decision keeps the lane
+    for _ in range(30):
+        _, _, _, _, info = env.step(_act(RIGHT_BESIDE))
+    assert int(u.vehicle.lane_index[2]) == 2 and info["lane_changes"] == {"left": 1, "right": 2}
+    assert u.phase == "following"
+
+
+def test_the_candidate_gaps_of_a_side_without_a_lane_read_as_absent() -> None:
+    env = _sparse(0)
+    obs, _ = env.reset(seed=2)
+    u = env.unwrapped
+    features = u.observation_type.decode(obs)
+    assert all(features[f"left_{c}_exists"] == 0.0 for c in ("behind", "beside", "ahead"))
+    assert features["right_beside_exists"] == 1.0  # the lane to the right always has the gap beside
+    assert features["right_beside_dx_front"] == pytest.approx(u.config["observation"]["perception_distance"])
+
+
+def test_traffic_changes_lane_and_the_reward_is_highway_envs() -> None:
+    env = gym.make("highway_lc_hrl:highway-lane-change-v0", config={"duration": 20.0})
+    env.reset(seed=3)
+    u = env.unwrapped
+    start = {id(v): v.lane_index for v in u.road.vehicles[1:]}
+    info: dict = {}
+    for _ in range(200):
+        _, reward, terminated, truncated, info = env.step(_act(KEEP))
+        if terminated or truncated:
+            break
+    moved = [v for v in u.road.vehicles[1:] if v.lane_index != start[id(v)]]
+    assert moved, "no MOBIL lane change in 20 s of highway-fast traffic"
+    terms = info["rewards"]
+    expected = rewards.highway_env_reward(
+        float(u.vehicle.crashed), terms["right_lane_reward"], terms["high_speed_reward"], 1.0, u.config
+    )
+    assert info["highway_env_reward"] == pytest.approx(expected)
+    forward = float(u.vehicle.speed) * np.cos(float(u.vehicle.heading))
+    assert terms["high_speed_reward"] == pytest.approx(np.clip((forward - 20.0) / 10.0, 0.0, 1.0))
+    assert reward == pytest.approx(expected + terms["comfort"])  # lane_change_reward 0 by default
+
+
+@pytest.mark.parametrize(
+    ("update", "message"),
+    [
+        ({"reward_speed_range": [30.0, 20.0]}, "reward_speed_range"),
+        ({"initial_lane_id": 3}, r"initial_lane_id' must be None or a lane in \[0, 3\)"),
+        ({"decision_space": "paper"}, "decision_space' must be 'gaps'"),
+        ({"vehicles_density": 0.0}, "vehicles_density' must be a finite number > 0"),
+        (
+            {"cut_in": {"time_range": [1.0, 2.0], "offset_range": [0.0, 1.0]}},
+            "events and sampler do not apply",
+        ),
+    ],
+)
+def test_bad_config_is_a_clear_error(update: dict, message: str) -> None:
+    env = gym.make("highway_lc_hrl:highway-lane-change-v0")
+    before = dict(env.unwrapped.config)
+    with pytest.raises(ValueError, match=message):
+        env.unwrapped.configure(update)
+    assert env.unwrapped.config == before
