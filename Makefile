@@ -12,8 +12,10 @@ venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --no-compile torch==2.13.0
-	$(PY) -m pip install --quiet --no-compile -e ".[dev]"
+	$(PY) -m pip install --quiet --no-compile torch==2.13.0 uv
+	# uv resolves and installs the rest faster than pip (torch 2.13.0, already installed, is kept);
+	# pip does it if uv cannot
+	$(VENV)/bin/uv pip install --python $(PY) --quiet -e ".[dev]" || $(PY) -m pip install --quiet --no-compile -e ".[dev]"
 	touch $(STAMP)
 
 lint: venv

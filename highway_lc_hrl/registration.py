@@ -24,6 +24,7 @@ BASELINE_ENV_IDS: dict[str, str] = {
 #: (:mod:`highway_lc_hrl.envs.highway`): registered id mapped to its entry point.
 HIGHWAY_ENV_IDS: dict[str, str] = {
     "highway-lane-change-v0": "highway_lc_hrl.envs.highway:HighwayLaneChangeEnv",
+    "highway-lane-change-decision-v0": "highway_lc_hrl.hierarchy.macro_step:HighwayLaneChangeDecisionEnv",
 }
 
 #: The SUMO co-simulation (:mod:`highway_lc_hrl.sumo`, extra ``sumo``): registered id mapped to its

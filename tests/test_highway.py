@@ -126,3 +126,63 @@ def test_bad_config_is_a_clear_error(update: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         env.unwrapped.configure(update)
     assert env.unwrapped.config == before
+
+
+def test_the_peer_recipe_trains_on_a_tiny_budget_with_the_recipes_settings(tmp_path) -> None:
+    import json
+    from dataclasses import replace
+
+    import torch as th
+    from stable_baselines3 import DQN
+
+    from train.common import TrainArgs
+    from train.highway_dqn import train_highway_dqn
+
+    early = {"highway_dqn.algo.learning_starts": 30}
+    args = TrainArgs(seed=0, total_timesteps=70, out=str(tmp_path / "a"), verbose=0, overrides=early)
+    a = train_highway_dqn(args)
+    b = train_highway_dqn(replace(args, out=str(tmp_path / "b")))
+    model_a, model_b = DQN.load(a), DQN.load(b)
+    pa, pb = model_a.policy.state_dict(), model_b.policy.state_dict()
+    assert all(th.equal(pa[k], pb[k]) for k in pa)  # the same seed, the same weights
+    assert model_a._n_updates >= 35 and model_a.gamma == 0.8 and model_a.batch_size == 32
+    assert model_a.target_update_interval == 50 and model_a.replay_buffer.buffer_size == 15000
+    assert [layer.out_features for layer in model_a.q_net.q_net if hasattr(layer, "out_features")] == [
+        256,
+        256,
+        5,
+    ]
+    record = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert record["env_id"] == "highway-fast-v0" and record["env_overrides"] == {}
+
+
+def test_the_hierarchy_trains_on_the_highway_and_its_bundle_acts_there(tmp_path) -> None:
+    import json
+
+    from highway_lc_hrl.files import pretrained_path
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+    from highway_lc_hrl.hierarchy.bundle import BundleError
+    from train.common import TrainArgs
+    from train.highway import train_highway
+
+    early = {"highway_decision.algo.learning_starts": 20}
+    args = TrainArgs(seed=0, total_timesteps=40, out=str(tmp_path / "run"), verbose=0, overrides=early)
+    bundle = train_highway(args, pretrained_path("hrl-v0"), "test")
+    manifest = json.loads((bundle / "manifest.json").read_text())
+    assert manifest["env_id"] == "highway_lc_hrl:highway-lane-change-v0"
+    record = json.loads((tmp_path / "run" / "decision" / "run.json").read_text())
+    assert record["env_id"] == "highway-lane-change-decision-v0" and record["env_config"] == {"gamma": 0.978}
+    agent = HierarchicalAgent.load(bundle)
+    assert agent.env_id == "highway_lc_hrl:highway-lane-change-v0" and agent.observation_shape == (37,)
+    assert agent.decision_model.action_space.n == 7
+    env = agent.make_env({"duration": 2.0})
+    obs, _ = env.reset(seed=0)
+    agent.reset()
+    action = agent.predict(obs)[0]
+    assert 0 <= action["decision"] < 7 and env.action_space.contains(action)
+    # the shipped lane-change bundle keeps acting in lane-change-v0 (no env_id: the default)
+    assert HierarchicalAgent.pretrained().env_id == "highway_lc_hrl:lane-change-v0"
+    manifest["env_id"] = "highway_lc_hrl:merge-v0"
+    (bundle / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BundleError, match="env_id 'highway_lc_hrl:merge-v0' is not an env an agent acts in"):
+        HierarchicalAgent.load(bundle)

@@ -40,6 +40,7 @@ def train_decision(
     gap_adjustment: str,
     module_algorithm: str = "QuadraticQ",
     callback: BaseCallback | None = None,
+    stage: str = "decision",
 ) -> Path:
     """Train the DQN decision layer; returns the saved model's path (``<out>/model.zip``).
 
@@ -48,11 +49,15 @@ def train_decision(
     :param gap_adjustment: path of the frozen gap-adjustment module (``.zip``).
     :param module_algorithm: the modules' class (``QuadraticQ`` or ``TD3``).
     :param callback: one more SB3 callback for the learning (see :func:`train.common.run_stage`).
+    :param stage: ``decision`` (``lane-change-decision-v0``, the paper's task) or
+        ``highway_decision`` (``highway-lane-change-decision-v0``, :mod:`train.highway`).
     :raises FileNotFoundError: when a module file does not exist, naming its option.
     """
     # 1. Settings.
+    if stage not in ("decision", "highway_decision"):
+        raise ValueError(f"stage must be 'decision' or 'highway_decision', got {stage!r}")
     setup_torch(args.seed)
-    settings = settings_for(args, "decision")
+    settings = settings_for(args, stage)
     total_timesteps = args.total_timesteps or settings.total_timesteps
     modules = {"car_following": car_following, "gap_adjustment": gap_adjustment}
     for name, path in modules.items():
@@ -60,7 +65,7 @@ def train_decision(
             raise FileNotFoundError(f"--{name.replace('_', '-')} {path!r}: no such model file")
 
     # 2. Envs: the SMDP over the frozen modules; the learner sees reward_scale times the rewards.
-    factory = EnvFactory(STAGES["decision"].gym_id, settings.env_config, modules, module_algorithm)
+    factory = EnvFactory(STAGES[stage].gym_id, settings.env_config, modules, module_algorithm)
     env = make_vec_env(
         factory, args.n_envs, args.seed, Path(args.out) / "monitor", reward_scale=settings.reward_scale
     )
@@ -80,11 +85,11 @@ def train_decision(
     return run_stage(
         model,
         args,
-        "decision",
+        stage,
         total_timesteps,
         factory,
         {
-            "env_id": STAGES["decision"].env_id,
+            "env_id": STAGES[stage].env_id,
             "env_config": settings.env_config,
             "algorithm": "DQN",
             "hyperparameters": {**settings.algo, "reward_scale": settings.reward_scale},

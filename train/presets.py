@@ -2,7 +2,8 @@
 
 A preset is a file ``train/hyperparams/<preset>.yml`` (:data:`PRESETS`) with an ``env`` section (env
 config keys every stage shares) and one section per stage of :data:`STAGES` (the paper's three,
-then the flat baseline), each with the keys of :data:`STAGE_KEYS`. DQN stages give their epsilon
+then the flat baseline and highway-env's DQN recipe), each with the keys of
+:data:`STAGE_KEYS`. DQN stages give their epsilon
 schedule in absolute learner steps (``exploration_steps``); :func:`dqn_kwargs` converts it.
 """
 
@@ -30,11 +31,14 @@ class Stage:
     :param env_gamma: set the env config's ``gamma`` to the learner's (the decision env sums a
         macro step's rewards with it; the module stages keep it for the record; the flat baseline's
         env sums its macro step undiscounted, so its config is left as it is).
+    :param shared_env: whether the preset's shared ``env`` section applies (this package's config
+        keys: not to a highway-env env of another package, which would take unknown keys silently).
     """
 
     env_id: str
     module: str = "highway_lc_hrl"
     env_gamma: bool = True
+    shared_env: bool = True
 
     @property
     def gym_id(self) -> str:
@@ -42,12 +46,14 @@ class Stage:
         return f"{self.module}:{self.env_id}"
 
 
-#: The stages, in the paper's order, then the flat baseline.
+#: The stages, in the paper's order, then the flat baseline and highway-env's canonical DQN recipe.
 STAGES: dict[str, Stage] = {
     "car_following": Stage("car-following-v0"),
     "gap_adjustment": Stage("gap-adjustment-v0"),
     "decision": Stage("lane-change-decision-v0"),
     "flat_dqn": Stage("flat-lane-change-v0", module="highway_lc_hrl.baselines", env_gamma=False),
+    "highway_dqn": Stage("highway-fast-v0", module="highway_env", env_gamma=False, shared_env=False),
+    "highway_decision": Stage("highway-lane-change-decision-v0", shared_env=False),
 }
 #: The keys a stage section may hold; ``total_timesteps`` and ``algo`` are required.
 STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "reward_scale")
@@ -176,7 +182,8 @@ def stage_settings(
         raise ValueError(f"unknown stage {stage!r}; choose from {tuple(STAGES)}")
     data = load_preset(preset, overrides)
     section = copy.deepcopy(data[stage])
-    env_config = {**copy.deepcopy(data["env"]), **section.get("env", {})}
+    shared = copy.deepcopy(data["env"]) if STAGES[stage].shared_env else {}
+    env_config = {**shared, **section.get("env", {})}
     key = "td3" if algorithm == "TD3" else "algo"
     if key not in section:
         raise ValueError(f"preset {preset!r}, stage {stage!r} has no {key!r} section for {algorithm}")

@@ -38,10 +38,11 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
-from highway_lc_hrl.envs.observation import CANDIDATE_FEATURES
 from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy.bundle import (
+    AGENT_ENV_IDS,
     ALGORITHMS,
+    DEFAULT_ENV_ID,
     LEGACY_DEFAULTS,
     PARTS,
     PRETRAINED_NAME,
@@ -136,6 +137,19 @@ def _box_text(space: Any, features: int | None = None) -> str:
     return f"Box(shape ({k},), low {low}, high {high})"
 
 
+def _env_class(env_id: str) -> Any:
+    """The env class registered as ``env_id``."""
+    import gymnasium as gym
+    from highway_env import utils
+
+    import highway_lc_hrl  # noqa: F401  (registers the ids)
+
+    entry_point = gym.spec(env_id.split(":", 1)[-1]).entry_point  # gym.spec takes no "module:" prefix
+    return (
+        utils.class_from_path(entry_point.replace(":", ".")) if isinstance(entry_point, str) else entry_point
+    )
+
+
 class HierarchicalAgent:
     """The decision DQN plus the car-following and gap-adjustment modules (see the module docstring).
 
@@ -147,6 +161,8 @@ class HierarchicalAgent:
         it and :meth:`make_env` rebuilds the env from it.
     :param metadata: free-form training record (seeds, training steps, command, durations) kept in
         the manifest.
+    :param env_id: the env it acts in: ``lane-change-v0`` (the paper's task, the default) or
+        ``highway-lane-change-v0`` (:data:`~highway_lc_hrl.hierarchy.bundle.AGENT_ENV_IDS`).
     """
 
     def __init__(
@@ -156,11 +172,15 @@ class HierarchicalAgent:
         gap_adjustment: BaseAlgorithm,
         env_config: Mapping[str, Any] | None = None,
         metadata: Mapping[str, Any] | None = None,
+        env_id: str = DEFAULT_ENV_ID,
     ) -> None:
-        from highway_lc_hrl.envs.config import default_config, merge_config
+        from highway_lc_hrl.envs.config import merge_config
         from highway_lc_hrl.envs.validation import validate_config
 
-        config = default_config()
+        if env_id not in AGENT_ENV_IDS:
+            raise ValueError(f"env_id must be one of {list(AGENT_ENV_IDS)}, got {env_id!r}")
+        self.env_id = env_id
+        config = _env_class(env_id).default_config()
         merge_config(config, env_config)
         validate_config(config)
         self.env_config: dict[str, Any] = config
@@ -177,17 +197,15 @@ class HierarchicalAgent:
     def _check_spaces(self) -> None:
         from gymnasium import spaces
 
-        from highway_lc_hrl.envs.action import decision_count
-
         space = str(self.env_config["decision_space"])
-        n = decision_count(space)
+        n = self._env_facts(0.0)[2]
         if (
             not isinstance(self.decision_model.action_space, spaces.Discrete)
             or self.decision_model.action_space.n != n
         ):
             raise ValueError(
-                f"the decision model must act in Discrete({n}) (env_config 'decision_space' {space!r}), "
-                f"got {self.decision_model.action_space}"
+                f"the decision model must act in Discrete({n}) (env_config 'decision_space' {space!r} "
+                f"of {self.env_id}), got {self.decision_model.action_space}"
             )
         module_shapes = set()
         for name, model in (
@@ -218,12 +236,12 @@ class HierarchicalAgent:
         from gymnasium import spaces
 
         probe_noise = 0.1
-        core, acceleration_space = self._env_spaces(0.0)
-        probe, _ = self._env_spaces(probe_noise)
+        core, acceleration_space, _, candidates = self._env_facts(0.0)
+        probe = self._env_facts(probe_noise)[0]
         widening = (probe.high - core.high) / probe_noise  # per unit of noise_std, >= 0
         observation = self.env_config.get("observation", {})
         # the decision model observes the whole observation, the modules eq. (1)'s leading features
-        eq1 = core.shape[0] - (len(CANDIDATE_FEATURES) if self.observes_candidate_gaps else 0)
+        eq1 = core.shape[0] - candidates
         for name, model in zip(PARTS, self._models(), strict=True):
             space = model.observation_space
             k = core.shape[0] if name == "decision" else eq1
@@ -260,14 +278,17 @@ class HierarchicalAgent:
                     f"env_config 'acceleration_range' is {self.env_config.get('acceleration_range')!r}"
                 )
 
-    def _env_spaces(self, noise_std: float) -> tuple[Any, Any]:
-        """(observation space, acceleration space) of ``lane-change-v0`` under ``env_config``.
+    def _env_facts(self, noise_std: float) -> tuple[Any, Any, int, int]:
+        """What the agent's env under ``env_config`` offers: (observation space, acceleration space,
+        number of decisions, number of candidate-gap features at the end of the observation).
 
         :param noise_std: the observation's ``noise_std`` to build it with.
         """
         env = self.make_env({"observation": {"noise_std": noise_std}})
         try:
-            return env.observation_space, env.action_space["acceleration"]
+            decisions = int(env.action_space["decision"].n)
+            candidates = len(env.unwrapped.observation_type.candidate_features)
+            return env.observation_space, env.action_space["acceleration"], decisions, candidates
         finally:
             env.close()
 
@@ -334,14 +355,14 @@ class HierarchicalAgent:
         return self.predict(observation)[0]
 
     def make_env(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None) -> Any:
-        """A ``lane-change-v0`` env with the agent's training config, updated by ``config``."""
+        """The agent's env (:attr:`env_id`) with its training config, updated by ``config``."""
         import gymnasium as gym
 
         from highway_lc_hrl.envs.config import merge_config
 
         merged = copy.deepcopy(self.env_config)
         merge_config(merged, config)
-        return gym.make("highway_lc_hrl:lane-change-v0", config=merged, render_mode=render_mode)
+        return gym.make(self.env_id, config=merged, render_mode=render_mode)
 
     # ------------------------------------------------------------------ bundles
     def save(self, directory: str | Path, optimizer_state: bool = False) -> Path:
@@ -353,7 +374,10 @@ class HierarchicalAgent:
             about half the size).
         :return: the directory.
         """
-        return write_bundle(directory, self._models(), self.env_config, self.metadata, optimizer_state)
+        env_id = None if self.env_id == DEFAULT_ENV_ID else self.env_id
+        return write_bundle(
+            directory, self._models(), self.env_config, self.metadata, optimizer_state, env_id=env_id
+        )
 
     def _models(self) -> tuple[BaseAlgorithm, BaseAlgorithm, BaseAlgorithm]:
         return self.decision_model, self.car_following_model, self.gap_adjustment_model
@@ -387,6 +411,7 @@ class HierarchicalAgent:
                 gap_adjustment,
                 env_config={**LEGACY_DEFAULTS, **manifest["env_config"]},
                 metadata=manifest.get("metadata"),
+                env_id=manifest.get("env_id", DEFAULT_ENV_ID),
             )
         except Exception as exc:  # config validation and env construction: ValueError, TypeError, ...
             raise BundleError(

@@ -48,6 +48,10 @@ PARTS = ("decision", "car_following", "gap_adjustment")
 #: The flat end-to-end baseline's bundle (``flat-dqn-v0``): one DQN.
 FLAT_FORMAT = "highway_lc_hrl.flat_agent"
 FLAT_PARTS = ("policy",)
+#: The env a hierarchical agent acts in, when its manifest names none (bundles before ``env_id``).
+DEFAULT_ENV_ID = "highway_lc_hrl:lane-change-v0"
+#: The envs a hierarchical agent may act in (manifest ``env_id``).
+AGENT_ENV_IDS: tuple[str, ...] = (DEFAULT_ENV_ID, "highway_lc_hrl:highway-lane-change-v0")
 #: The parts of each bundle format, in the order :func:`load_parts` returns them.
 FORMATS: dict[str, tuple[str, ...]] = {BUNDLE_FORMAT: PARTS, FLAT_FORMAT: FLAT_PARTS}
 #: Config keys added after bundles were first shipped, with the behaviour bundles had before them
@@ -112,6 +116,7 @@ def write_bundle(
     metadata: Mapping[str, Any],
     optimizer_state: bool = False,
     bundle_format: str = BUNDLE_FORMAT,
+    env_id: str | None = None,
 ) -> Path:
     """Write a bundle: one zip per part of the format and ``manifest.json``.
 
@@ -123,6 +128,8 @@ def write_bundle(
     :param optimizer_state: keep the optimisers' moment estimates in the zips (needed only to
         resume training a part; without them each QuadraticQ part is about half the size).
     :param bundle_format: one of :data:`FORMATS`.
+    :param env_id: the env the agent acts in (one of :data:`AGENT_ENV_IDS`; ``None``: not recorded,
+        :data:`DEFAULT_ENV_ID`).
     :return: the directory.
     """
     parts = _format_parts(bundle_format)
@@ -142,7 +149,7 @@ def write_bundle(
             for optimizer, state in zip(found, saved, strict=True):
                 optimizer.load_state_dict(state)
         files[part] = (file, algorithm_name(model))
-    return write_manifest(path, files, env_config, metadata, bundle_format)
+    return write_manifest(path, files, env_config, metadata, bundle_format, env_id)
 
 
 def write_manifest(
@@ -151,6 +158,7 @@ def write_manifest(
     env_config: Mapping[str, Any],
     metadata: Mapping[str, Any],
     bundle_format: str = BUNDLE_FORMAT,
+    env_id: str | None = None,
 ) -> Path:
     """Write the ``manifest.json`` of a bundle whose part zips are already in ``directory``.
 
@@ -160,9 +168,10 @@ def write_manifest(
     :param env_config: the env config the agent acts in.
     :param metadata: free-form training record kept in the manifest.
     :param bundle_format: one of :data:`FORMATS`.
+    :param env_id: the env the agent acts in (:data:`AGENT_ENV_IDS`), or ``None`` (not recorded).
     :return: the directory.
-    :raises BundleError: for a missing or extra part, a zip outside the directory, or an unknown
-        algorithm.
+    :raises BundleError: for a missing or extra part, a zip outside the directory, an unknown
+        algorithm or env id.
     """
     path = Path(directory)
     parts = _format_parts(bundle_format)
@@ -186,6 +195,10 @@ def write_manifest(
         "parts": entries,
         "metadata": jsonable(metadata),
     }
+    if env_id is not None:
+        if env_id not in AGENT_ENV_IDS:
+            raise BundleError(f"env_id {env_id!r}: an agent acts in one of {list(AGENT_ENV_IDS)}")
+        manifest["env_id"] = env_id
     (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return path
 
@@ -280,6 +293,12 @@ def read_manifest(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> 
         raise BundleError(
             f"bundle {str(path)!r}: the manifest's env_config must be a JSON object (the config the "
             f"agent was trained with), got {manifest.get('env_config')!r}"
+        )
+    env_id = manifest.get("env_id", DEFAULT_ENV_ID)
+    if env_id not in AGENT_ENV_IDS:
+        raise BundleError(
+            f"bundle {str(path)!r}: the manifest's env_id {env_id!r} is not an env an agent acts in "
+            f"({list(AGENT_ENV_IDS)})"
         )
     packages = manifest.get("packages")
     if packages is not None and not (

@@ -43,6 +43,9 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
+from highway_lc_hrl.envs.action import LaneChangeAction
+from highway_lc_hrl.envs.base import LaneChangeBaseEnv
+from highway_lc_hrl.envs.highway import HighwayLaneChangeEnv
 from highway_lc_hrl.envs.lane_change import LaneChangeEnv
 from highway_lc_hrl.envs.policies import GapSeekingPolicy, IDMFollowingPolicy
 
@@ -82,12 +85,13 @@ class MacroStepError(RuntimeError):
 class MacroStepWrapper(gym.Wrapper):
     """Turn ``lane-change-v0`` (control rate, ``Dict`` action) into the decision layer's SMDP.
 
-    :param env: a ``lane-change-v0`` env (possibly wrapped).
+    :param env: a ``lane-change-v0`` env (possibly wrapped), or ``highway-lane-change-v0``.
     :param car_following_policy: drives the ego after decision 0; default
         :class:`~highway_lc_hrl.envs.policies.IDMFollowingPolicy`.
     :param gap_adjustment_policy: drives it after any other decision; default
         :class:`~highway_lc_hrl.envs.policies.GapSeekingPolicy`.
-    :raises ValueError: for a non-callable policy or an inner env that is not ``lane-change-v0``.
+    :raises ValueError: for a non-callable policy or an inner env whose action is not a decision and
+        an acceleration (``lane-change-v0``, ``highway-lane-change-v0``).
     """
 
     def __init__(
@@ -98,15 +102,18 @@ class MacroStepWrapper(gym.Wrapper):
     ) -> None:
         super().__init__(env)
         base = env.unwrapped
-        if not isinstance(base, LaneChangeEnv):
-            raise ValueError(f"MacroStepWrapper wraps a lane-change-v0 env, got {type(base).__name__}")
+        if not (isinstance(base, LaneChangeBaseEnv) and issubclass(base.ACTION_TYPE, LaneChangeAction)):
+            raise ValueError(
+                "MacroStepWrapper wraps an env whose action is a decision and an acceleration "
+                f"(lane-change-v0, highway-lane-change-v0), got {type(base).__name__}"
+            )
         for name, policy in (
             ("car_following_policy", car_following_policy),
             ("gap_adjustment_policy", gap_adjustment_policy),
         ):
             if policy is not None and not callable(policy):
                 raise ValueError(f"{name} must be a callable observation -> acceleration, got {policy!r}")
-        self.base: LaneChangeEnv = base
+        self.base: LaneChangeBaseEnv = base
         self.car_following_policy: LongitudinalPolicy = car_following_policy or IDMFollowingPolicy(base)
         self.gap_adjustment_policy: LongitudinalPolicy = gap_adjustment_policy or GapSeekingPolicy(base)
         self.action_space = gym.spaces.Discrete(base.action_type.decision_count)
@@ -205,6 +212,30 @@ class LaneChangeDecisionEnv(MacroStepWrapper):
     ) -> None:
         super().__init__(
             LaneChangeEnv(config=config, render_mode=render_mode),
+            car_following_policy=car_following_policy,
+            gap_adjustment_policy=gap_adjustment_policy,
+        )
+
+
+class HighwayLaneChangeDecisionEnv(MacroStepWrapper):
+    """``highway-lane-change-decision-v0``: :class:`MacroStepWrapper` around a new
+    ``highway-lane-change-v0`` (7 decisions: keep, or a gap on either side).
+
+    :param config: the env config (``decision_period`` and ``gamma`` set the macro step).
+    :param render_mode: as for every highway-env env.
+    :param car_following_policy: see :class:`MacroStepWrapper`.
+    :param gap_adjustment_policy: see :class:`MacroStepWrapper`.
+    """
+
+    def __init__(
+        self,
+        config: dict | None = None,
+        render_mode: str | None = None,
+        car_following_policy: LongitudinalPolicy | None = None,
+        gap_adjustment_policy: LongitudinalPolicy | None = None,
+    ) -> None:
+        super().__init__(
+            HighwayLaneChangeEnv(config=config, render_mode=render_mode),
             car_following_policy=car_following_policy,
             gap_adjustment_policy=gap_adjustment_policy,
         )

@@ -98,3 +98,48 @@ flat_dqn:
     exploration_steps: 15000
     policy_kwargs:
       net_arch: [64, 64]
+
+# highway-env's canonical learning recipe (train/highway_dqn.py), the peer of highway-lane-change-v0:
+# scripts/sb3_highway_dqn.py of the HighwayEnv repository, unchanged: SB3 DQN on highway-fast-v0
+# with its own Kinematics observation and DiscreteMetaAction, MLP [256, 256], lr 5e-4, buffer
+# 15,000, learning_starts 200, batch 32, gamma 0.8, train_freq 1, one gradient step, target update
+# every 50 steps, 20,000 steps; epsilon as SB3's defaults (1 -> 0.05 over 10 % of the run). The
+# same in both presets: it is the recipe a highway-env user would run.
+highway_dqn:
+  total_timesteps: 20000
+  algo:
+    learning_rate: 5.0e-4
+    buffer_size: 15000
+    learning_starts: 200
+    batch_size: 32
+    gamma: 0.8
+    train_freq: 1
+    gradient_steps: 1
+    target_update_interval: 50
+    exploration_initial_eps: 1.0
+    exploration_final_eps: 0.05
+    exploration_steps: 2000
+    policy_kwargs:
+      net_arch: [256, 256]
+
+# The decision layer on highway-lane-change-v0 (train/highway.py): the learner and budget of
+# highway-env's recipe above (MLP [256, 256], lr 5e-4, buffer 15,000, batch 32, target update 50,
+# 20,000 decisions of 1 s, epsilon 1 -> 0.05 over 2,000), so that the comparison isolates the
+# hierarchy; gamma 0.978 per 0.1 s control step is the recipe's 0.8 per 1 s decision (0.978^10).
+# The env's rewards are highway-env's own (per control step, in [0, 1]): no reward scale.
+highway_decision:
+  total_timesteps: 20000
+  algo:
+    learning_rate: 5.0e-4
+    buffer_size: 15000
+    learning_starts: 200
+    batch_size: 32
+    gamma: 0.978
+    train_freq: 1
+    gradient_steps: 1
+    target_update_interval: 50
+    exploration_initial_eps: 1.0
+    exploration_final_eps: 0.05
+    exploration_steps: 2000
+    policy_kwargs:
+      net_arch: [256, 256]
