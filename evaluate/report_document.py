@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from evaluate import highway
 from evaluate.agents import (
     DESCRIPTIONS,
 )
@@ -24,6 +25,8 @@ from evaluate.report_seeds import (
 )
 from evaluate.report_tables import LEGEND, matrix_table, scenario_table
 from evaluate.report_targets import decision_targets, falsification_table, safety_targets
+from evaluate.simulators import SECTION_END as SIMULATORS_END
+from evaluate.simulators import SECTION_START as SIMULATORS_START
 from evaluate.simulators import existing_section
 from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS
@@ -247,9 +250,11 @@ def write_document(
     notes = run.get("notes", [])
     if notes:
         out += ["## Checks", "", *[f"- {note}" for note in notes], ""]
-    kept = existing_section(doc)  # "highway-env vs SUMO", made by python -m evaluate.simulators
-    if kept is not None:
-        out += [kept]
+    # sections other commands make: python -m evaluate.simulators, python -m evaluate.highway
+    for start, end in ((SIMULATORS_START, SIMULATORS_END), (highway.SECTION_START, highway.SECTION_END)):
+        kept = existing_section(doc, start, end)
+        if kept is not None:
+            out += [kept]
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text("\n".join(out).rstrip() + "\n")
     return headline

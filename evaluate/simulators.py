@@ -149,12 +149,17 @@ def section(
     return "\n".join(lines) + "\n"
 
 
-def write_section(doc: Path, text: str) -> None:
-    """Put the section between its markers in ``doc`` (appended when it has none)."""
+def write_section(doc: Path, text: str, start: str = SECTION_START, end: str = SECTION_END) -> None:
+    """Put a section between its markers in ``doc`` (appended when it has none).
+
+    :param text: the section, its markers included.
+    :param start: its opening marker.
+    :param end: its closing marker.
+    """
     current = doc.read_text() if doc.is_file() else ""
-    if SECTION_START in current and SECTION_END in current:
-        before, rest = current.split(SECTION_START, 1)
-        _, after = rest.split(SECTION_END, 1)
+    if start in current and end in current:
+        before, rest = current.split(start, 1)
+        _, after = rest.split(end, 1)
         updated = before + text.rstrip("\n") + after
     else:
         updated = current.rstrip("\n") + ("\n\n" if current else "") + text
@@ -162,14 +167,14 @@ def write_section(doc: Path, text: str) -> None:
     doc.write_text(updated)
 
 
-def existing_section(doc: Path) -> str | None:
-    """The section as ``doc`` holds it (with its markers), or ``None``."""
+def existing_section(doc: Path, start: str = SECTION_START, end: str = SECTION_END) -> str | None:
+    """A section as ``doc`` holds it (with its markers), or ``None``."""
     if not doc.is_file():
         return None
     text = doc.read_text()
-    if SECTION_START not in text or SECTION_END not in text:
+    if start not in text or end not in text:
         return None
-    return SECTION_START + text.split(SECTION_START, 1)[1].split(SECTION_END, 1)[0] + SECTION_END + "\n"
+    return start + text.split(start, 1)[1].split(end, 1)[0] + end + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str, str], dict[str, Any]]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -186,3 +188,49 @@ def test_the_hierarchy_trains_on_the_highway_and_its_bundle_acts_there(tmp_path)
     (bundle / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(BundleError, match="env_id 'highway_lc_hrl:merge-v0' is not an env an agent acts in"):
         HierarchicalAgent.load(bundle)
+
+
+def test_the_collision_witness_agrees_with_the_executors_attribution() -> None:
+    from highway_lc_hrl.safety.fault import CollisionWitness
+
+    # the ego drives flat out into a slow leader, no guard: at fault, role leader (by the executor)
+    config = {
+        "safety_guard": None,
+        "rss": None,
+        "vehicles_count": 3,
+        "initial_condition": {"ego_speed": 30.0, "leader_speed": 15.0, "leader_distance": 40.0},
+    }
+    env = gym.make("highway_lc_hrl:lane-change-v0", config=config)
+    env.reset(seed=3)
+    u = env.unwrapped
+    witness = CollisionWitness(u.road, u.vehicle)
+    frames = {"n": 0}
+
+    def observe(_env: object) -> None:
+        frames["n"] += 1
+        witness.observe(frames["n"] / u.config["simulation_frequency"])
+
+    u.add_frame_callback(observe)
+    info: dict = {}
+    for _ in range(100):
+        _, _, terminated, _, info = env.step(_act(0, 5.0))
+        if terminated:
+            break
+    assert info["crashed"] and witness.collision is not None
+    assert witness.collision.at_fault == info["at_fault_collision"] is True
+    assert witness.collision.kind == info["collision"]["kind"] == "front"
+
+
+def test_the_highway_comparison_writes_its_section(tmp_path) -> None:
+    from evaluate import highway
+
+    doc = tmp_path / "results.md"
+    doc.write_text("# Results\n")
+    args = ["--agents", "idm-mobil", "--episodes", "1", "--out", str(tmp_path / "runs"), "--doc", str(doc)]
+    results = highway.main(args)
+    (episode,) = results["idm-mobil"][0]
+    assert episode.seed == 1_000_000 and 25.0 <= episode.duration <= 30.0 and episode.distance > 400.0
+    assert episode.peak_lateral_acceleration >= 0.0 and math.isfinite(episode.highway_env_return)
+    text = doc.read_text()
+    assert text.startswith("# Results\n") and "| `idm-mobil` | 0 | 1 |" in text
+    assert (tmp_path / "runs" / "idm-mobil" / "seed-0" / "episodes.csv").is_file()

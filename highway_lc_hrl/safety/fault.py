@@ -191,3 +191,57 @@ def classify_ego_collision(executor: LaneChangeExecutor, roles: Mapping[str, Any
         role=by_id.get(id(other.vehicle), "other"),
         other_crashed_at=executor.crash_time(other.vehicle),
     )
+
+
+class CollisionWitness:
+    """The fault rule for an ego no executor tracks (highway-env's own egos, any road): every
+    vehicle's lane claims in one lane frame, updated at each :meth:`observe`, and the ego's first
+    collision classified by :func:`classify_collision` as :func:`classify_ego_collision` does for an
+    executor's ego (same partner choice, claim times and wreck rule).
+
+    :param road: the road.
+    :param ego: the ego vehicle.
+    :param horizon: the lateral prediction horizon of the lane claims [s] (the executor's default).
+    """
+
+    def __init__(self, road: Any, ego: Any, horizon: float = 2.0) -> None:
+        self.corridor = Corridor(road, ego.lane_index, horizon)
+        self.ego = ego
+        #: vehicle id -> lane number -> time [s] since which it claims that lane.
+        self.claims: dict[int, dict[int, float]] = {}
+        #: vehicle id -> the first time [s] it was seen crashed.
+        self.crash_times: dict[int, float] = {}
+        #: The ego's first collision, once it happened.
+        self.collision: Collision | None = None
+
+    def observe(self, time: float) -> None:
+        """Track every vehicle after a simulation frame; classify the ego's collision when it first
+        crashes.
+
+        :param time: the episode time [s].
+        """
+        tracked = self.corridor.snapshot()
+        for t in tracked:
+            previous = self.claims.get(id(t.vehicle), {})
+            self.claims[id(t.vehicle)] = {k: previous.get(k, time) for k in t.lanes}
+        for t in tracked:
+            if getattr(t.vehicle, "crashed", False):
+                self.crash_times.setdefault(id(t.vehicle), time)
+        if self.collision is not None or not self.ego.crashed:
+            return
+        ego = next(t for t in tracked if t.vehicle is self.ego)
+        others = [t for t in tracked if t.vehicle is not self.ego and getattr(t.vehicle, "crashed", False)]
+        if not others:
+            lane = self.corridor.nearest_lane(ego.y)
+            self.collision = Collision("other", "front", True, "no other vehicle found", time, lane)
+            return
+        other = min(others, key=lambda t: footprint_separation(ego, t))
+        self.collision = classify_collision(
+            ego,
+            other,
+            self.claims[id(self.ego)],
+            self.claims[id(other.vehicle)],
+            self.corridor,
+            time,
+            other_crashed_at=self.crash_times.get(id(other.vehicle)),
+        )
