@@ -21,14 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
 from evaluate.agents import AGENTS, SIMULATORS, SUMO_AGENTS, ModelNotFoundError, build_agent
-from evaluate.core import EVAL_SEED, evaluate, stderr_progress
+from evaluate.core import EVAL_SEED, command_line, evaluate, stderr_progress
 from evaluate.report_tables import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 from highway_lc_hrl.files import prepare_output_dir
@@ -127,9 +126,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         out = prepare_output_dir(args.out if args.out is not None else default_out)
     except ValueError as exc:
         p.error(f"--out: {exc}")
-    command = "python -m evaluate " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
-    )
+    command = command_line("python -m evaluate", argv)
     data = evaluate(
         agent,
         args.scenario,

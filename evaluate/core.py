@@ -12,9 +12,10 @@ per-frame telemetry (``record_trajectory=True``): the same resolution for every 
 from __future__ import annotations
 
 import json
+import shlex
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,12 @@ from highway_lc_hrl.recording import record_episodes
 EVAL_SEED = 1_000_000
 #: Format of metrics.json (bumped when its meaning changes; the report's cache checks it).
 FORMAT_VERSION = 3
+
+
+def command_line(prog: str, argv: Sequence[str] | None) -> str:
+    """The command that ran, for the records: ``prog`` and the arguments (``sys.argv[1:]`` when
+    ``argv`` is None), shell-quoted."""
+    return " ".join([prog, *(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))])
 
 
 def source_fingerprint() -> str:

@@ -31,7 +31,6 @@ import csv
 import itertools
 import math
 import multiprocessing
-import shlex
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -45,7 +44,7 @@ from highway_env.envs.highway_env import HighwayEnvFast
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
 
-from evaluate.core import EVAL_SEED
+from evaluate.core import EVAL_SEED, command_line
 from highway_lc_hrl.evaluation.stats import mean_confidence_interval, wilson_interval
 from highway_lc_hrl.safety.fault import CollisionWitness
 from highway_lc_hrl.vehicle.telemetry import moving_average_jerk
@@ -390,9 +389,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[int, list[HighwayE
         if not models:
             p.error(f"no models of {agent} under {roots[agent]} (see python -m evaluate.highway --help)")
         jobs += [(agent, k, m) for k, m in models.items()]
-    command = "python -m evaluate.highway " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
-    )
+    command = command_line("python -m evaluate.highway", argv)
     start = time.perf_counter()
     results: dict[str, dict[int, list[HighwayEpisode]]] = {a: {} for a in args.agents}
 

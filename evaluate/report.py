@@ -49,7 +49,7 @@ from evaluate.agents import (
     build_agent,
     default_model_path,
 )
-from evaluate.core import EVAL_SEED
+from evaluate.core import EVAL_SEED, command_line
 from evaluate.report_cells import (
     Job,
     cached_cell,
@@ -228,9 +228,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     except (ModelNotFoundError, ValueError) as exc:
         p.error(str(exc))
     cache = Path(args.cache)
-    command = "python -m evaluate.report " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
-    )
+    command = command_line("python -m evaluate.report", argv)
 
     # 1. Which cells need computing.
     results: dict[tuple[str, str], dict[str, Any]] = {}

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import shlex
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -31,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from evaluate.agents import SUMO_AGENTS, build_agent
-from evaluate.core import EVAL_SEED, evaluate
+from evaluate.core import EVAL_SEED, command_line, evaluate
 from evaluate.report_cells import cached_cell, expected_cell
 from evaluate.report_tables import cell_text
 from highway_lc_hrl.envs.scenarios import SCENARIOS
@@ -190,9 +189,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str, str], dict[s
 
         if not sumo_available():
             p.error("SUMO is not installed: pip install 'highway-lc-hrl[sumo]'")
-    command = "python -m evaluate.simulators " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
-    )
+    command = command_line("python -m evaluate.simulators", argv)
     cache = Path(args.cache)
     start = time.perf_counter()
     results: dict[tuple[str, str, str], dict[str, Any]] = {}

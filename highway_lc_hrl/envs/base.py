@@ -162,6 +162,12 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         return bool(self.ACTION_TYPE.HAS_DECISION and self.config["decision_space"] == "gaps")
 
     @property
+    def candidate_sides(self) -> tuple[str, ...]:
+        """The sides whose candidate gaps the observation describes, each prefixed by its name; empty:
+        the target lane's only (:class:`~highway_lc_hrl.envs.observation.LaneChangeObservation`)."""
+        return ()
+
+    @property
     def max_steps(self) -> int:
         """Episode length limit [control steps]: ``duration * policy_frequency``."""
         return round(self.config["duration"] * self.config["policy_frequency"])
@@ -169,7 +175,10 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
     def define_spaces(self) -> None:
         """Install :class:`LaneChangeObservation` and this task's action type."""
         self.observation_type = LaneChangeObservation(
-            self, **self.config["observation"], candidate_gaps=self.observes_candidate_gaps
+            self,
+            **self.config["observation"],
+            candidate_gaps=self.observes_candidate_gaps,
+            candidate_sides=self.candidate_sides,
         )
         self.action_type = self.ACTION_TYPE(self)
         self.observation_space = self.observation_type.space()

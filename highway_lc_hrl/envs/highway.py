@@ -48,7 +48,7 @@ from highway_lc_hrl.envs.base import LaneChangeBaseEnv
 from highway_lc_hrl.envs.config import default_config
 from highway_lc_hrl.envs.config_types import HighwayLaneChangeConfig
 from highway_lc_hrl.envs.events import StressEvents
-from highway_lc_hrl.envs.observation import LaneChangeObservation, candidate_gap_features, measure
+from highway_lc_hrl.envs.observation import candidate_gap_features, measure
 from highway_lc_hrl.road import FastRoad, straight_road_network
 from highway_lc_hrl.safety.gaps import CANDIDATES, candidate_gaps
 from highway_lc_hrl.safety.settings import ExecutorSettings, Phase
@@ -198,14 +198,15 @@ class HighwayLaneChangeEnv(LaneChangeBaseEnv):
         validate_highway_config({**base, **(config or {})})
         super().configure(config)
 
-    def define_spaces(self) -> None:
-        """Our observation with the candidate gaps of both sides, the 7-decision action."""
-        self.observation_type = LaneChangeObservation(
-            self, **self.config["observation"], candidate_gaps=True, candidate_sides=SIDES
-        )
-        self.action_type = self.ACTION_TYPE(self)
-        self.observation_space = self.observation_type.space()
-        self.action_space = self.action_type.space()
+    @property
+    def observes_candidate_gaps(self) -> bool:
+        """Always: the decision layer chooses among both sides' candidate gaps."""
+        return True
+
+    @property
+    def candidate_sides(self) -> tuple[str, ...]:
+        """Both sides (:data:`SIDES`), whether or not the ego's lane has a neighbour there."""
+        return SIDES
 
     # ------------------------------------------------------------------ the scene
     def _reset(self) -> None:

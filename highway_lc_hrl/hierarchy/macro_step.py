@@ -38,7 +38,7 @@ freshly built ``lane-change-v0``, constructed from a config dict like every high
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, SupportsFloat
+from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -203,6 +203,9 @@ class LaneChangeDecisionEnv(MacroStepWrapper):
     :param gap_adjustment_policy: see :class:`MacroStepWrapper`.
     """
 
+    #: The control-rate env it builds and wraps.
+    INNER_ENV: ClassVar[type[LaneChangeBaseEnv]] = LaneChangeEnv
+
     def __init__(
         self,
         config: dict | None = None,
@@ -211,31 +214,14 @@ class LaneChangeDecisionEnv(MacroStepWrapper):
         gap_adjustment_policy: LongitudinalPolicy | None = None,
     ) -> None:
         super().__init__(
-            LaneChangeEnv(config=config, render_mode=render_mode),
+            self.INNER_ENV(config=config, render_mode=render_mode),
             car_following_policy=car_following_policy,
             gap_adjustment_policy=gap_adjustment_policy,
         )
 
 
-class HighwayLaneChangeDecisionEnv(MacroStepWrapper):
+class HighwayLaneChangeDecisionEnv(LaneChangeDecisionEnv):
     """``highway-lane-change-decision-v0``: :class:`MacroStepWrapper` around a new
-    ``highway-lane-change-v0`` (7 decisions: keep, or a gap on either side).
+    ``highway-lane-change-v0`` (7 decisions: keep, or a gap on either side); the same parameters."""
 
-    :param config: the env config (``decision_period`` and ``gamma`` set the macro step).
-    :param render_mode: as for every highway-env env.
-    :param car_following_policy: see :class:`MacroStepWrapper`.
-    :param gap_adjustment_policy: see :class:`MacroStepWrapper`.
-    """
-
-    def __init__(
-        self,
-        config: dict | None = None,
-        render_mode: str | None = None,
-        car_following_policy: LongitudinalPolicy | None = None,
-        gap_adjustment_policy: LongitudinalPolicy | None = None,
-    ) -> None:
-        super().__init__(
-            HighwayLaneChangeEnv(config=config, render_mode=render_mode),
-            car_following_policy=car_following_policy,
-            gap_adjustment_policy=gap_adjustment_policy,
-        )
+    INNER_ENV: ClassVar[type[LaneChangeBaseEnv]] = HighwayLaneChangeEnv
