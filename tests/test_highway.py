@@ -168,11 +168,12 @@ def test_the_hierarchy_trains_on_the_highway_and_its_bundle_acts_there(tmp_path)
     from train.highway import train_highway
 
     early = {"highway_decision.algo.learning_starts": 20}
-    args = TrainArgs(seed=0, total_timesteps=40, out=str(tmp_path / "run"), verbose=0, overrides=early)
+    out = tmp_path / "models" / "seed-0"
+    args = TrainArgs(seed=0, total_timesteps=40, out=str(out), verbose=0, overrides=early)
     bundle = train_highway(args, pretrained_path("hrl-v0"), "test")
     manifest = json.loads((bundle / "manifest.json").read_text())
     assert manifest["env_id"] == "highway_lc_hrl:highway-lane-change-v0"
-    record = json.loads((tmp_path / "run" / "decision" / "run.json").read_text())
+    record = json.loads((out / "decision" / "run.json").read_text())
     assert record["env_id"] == "highway-lane-change-decision-v0" and record["env_config"] == {"gamma": 0.978}
     agent = HierarchicalAgent.load(bundle)
     assert agent.env_id == "highway_lc_hrl:highway-lane-change-v0" and agent.observation_shape == (37,)
@@ -182,6 +183,18 @@ def test_the_hierarchy_trains_on_the_highway_and_its_bundle_acts_there(tmp_path)
     agent.reset()
     action = agent.predict(obs)[0]
     assert 0 <= action["decision"] < 7 and env.action_space.contains(action)
+    # the comparison runs it on the highway, its episode measured like the others'
+    from evaluate import highway
+
+    doc = tmp_path / "results.md"
+    runs = ["--agents", "hrl-highway", "--episodes", "1", "--hrl-models", str(tmp_path / "models")]
+    results = highway.main([*runs, "--out", str(tmp_path / "runs"), "--doc", str(doc)])
+    (episode,) = results["hrl-highway"][0]
+    assert (
+        episode.duration > 1.0
+        and episode.mean_speed > 10.0
+        and "| `hrl-highway` | 0 | 1 |" in doc.read_text()
+    )
     # the shipped lane-change bundle keeps acting in lane-change-v0 (no env_id: the default)
     assert HierarchicalAgent.pretrained().env_id == "highway_lc_hrl:lane-change-v0"
     manifest["env_id"] = "highway_lc_hrl:merge-v0"
