@@ -208,6 +208,11 @@ def test_flat_keys_are_in_the_config_table_and_only_in_the_flat_env() -> None:
         gym.make("highway_lc_hrl:lane-change-v0", config={"time_penalty": 1.0})
     with pytest.raises(ValueError, match="target_lane_reward"):
         FlatLaneChangeEnv(config={"target_lane_reward": float("nan")})
+    env = FlatLaneChangeEnv()
+    before = {k: env.config[k] for k in ("duration", "target_speeds")}
+    with pytest.raises(ValueError, match="target_speeds"):
+        env.configure({"duration": 5.0, "target_speeds": [30.0, 20.0]})
+    assert {k: env.config[k] for k in before} == before and env.pending_config is None  # nothing changed
 
 
 # ============================================================================ critical gaps by hand

@@ -185,10 +185,12 @@ class FlatLaneChangeEnv(ExternalEgoEnv):
         """As the base env, and checks the extra keys.
 
         :param config: keys to change (highway-env style).
-        :raises ValueError: for a bad ``target_lane_reward``, ``time_penalty`` or ``target_speeds``.
+        :raises ValueError: for a bad ``target_lane_reward``, ``time_penalty`` or ``target_speeds``
+            (checked on the merged config first: nothing is changed then).
         """
+        base = self.pending_config if self.pending_config is not None else self.config
+        validate_flat_lane_change_config({**base, **(config or {})})
         super().configure(config)
-        validate_flat_lane_change_config(self.config)
 
     def _ego_class(self) -> type[TrackedEgo]:
         return MetaActionEgo
