@@ -247,3 +247,18 @@ def test_the_highway_comparison_writes_its_section(tmp_path) -> None:
     text = doc.read_text()
     assert text.startswith("# Results\n") and "| `idm-mobil` | 0 | 1 |" in text
     assert (tmp_path / "runs" / "idm-mobil" / "seed-0" / "episodes.csv").is_file()
+
+
+def test_the_shipped_highway_bundle_loads_and_acts_on_the_highway() -> None:
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+
+    agent = HierarchicalAgent.pretrained("hrl-highway-v0")
+    assert agent.env_id == "highway_lc_hrl:highway-lane-change-v0" and agent.metadata["seed"] == 0
+    env = agent.make_env({"duration": 3.0})
+    obs, _ = env.reset(seed=1_000_000)
+    agent.reset()
+    for _ in range(30):
+        obs, _, terminated, truncated, info = env.step(agent.predict(obs)[0])
+        if terminated or truncated:
+            break
+    assert not info["crashed"] and info["speed"] > 15.0
