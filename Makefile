@@ -14,8 +14,10 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --no-compile torch==2.13.0 uv
 	# uv resolves and installs the rest faster than pip (torch 2.13.0, already installed, is kept);
-	# pip does it if uv cannot
-	$(VENV)/bin/uv pip install --python $(PY) --quiet -e ".[dev]" || $(PY) -m pip install --quiet --no-compile -e ".[dev]"
+	# pip does it if uv cannot. Bytecode is compiled at install (uv's --compile-bytecode, then torch's
+	# on 2 cores): without it every test subprocess compiles what it imports (pytest took 8 min, not 5)
+	$(VENV)/bin/uv pip install --python $(PY) --quiet --compile-bytecode -e ".[dev]" || $(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m compileall -q -j 2 $(VENV)/lib/python3*/site-packages/torch > /dev/null || true
 	touch $(STAMP)
 
 lint: venv
