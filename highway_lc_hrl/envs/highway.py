@@ -39,7 +39,7 @@ from dataclasses import replace
 from typing import Any, ClassVar
 
 from highway_env import utils
-from highway_env.road.road import LaneIndex
+from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.kinematics import Vehicle
 
 from highway_lc_hrl.envs import rewards
@@ -234,7 +234,8 @@ class HighwayLaneChangeEnv(LaneChangeBaseEnv):
     def _create_highway(self) -> None:
         """highway-env's ``HighwayEnv._create_road`` and ``_create_vehicles`` with our ego."""
         config = self.config
-        self.road = FastRoad(
+        road_class = FastRoad if config["fast_simulation"] else Road
+        self.road = road_class(
             network=straight_road_network(
                 lanes_count=config["lanes_count"],
                 lane_width=float(config["lane_width"]),

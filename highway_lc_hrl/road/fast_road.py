@@ -16,9 +16,14 @@ keeps the parent's semantics and answers the same questions faster:
 - **Closest lane.** :meth:`closest_lane_index` is highway-env's ``get_closest_lane_index`` in floats
   for straight lanes, used by :class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle`.
 
+- **Stock IDM + MOBIL traffic.** highway-env's own ``IDMVehicle`` (and any subclass keeping its
+  methods) is acted and stepped by :mod:`highway_lc_hrl.vehicle.idm_twins`, its methods in floats;
+  the vehicles stay highway-env's class.
+
 Fallbacks: a lane that is not a ``StraightLane``, or ``neighbour_vehicles_connected_lanes=True``, is
 answered by the parent's code; so are the ``act``/``step`` of vehicle classes other than
-:class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle` (each vehicle's own methods run). The index is
+:class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle` and stock ``IDMVehicle`` (each vehicle's own
+methods run). The index is
 rebuilt after every :meth:`step`, whenever the number of vehicles or objects changes or
 ``road.vehicles`` / ``road.objects`` is replaced by another list (highway-env's interval predictors
 do this), when the queried vehicle is in ``road.vehicles`` but not in the index (it was put there by
@@ -51,6 +56,7 @@ from highway_lc_hrl.road.batch_rules import (
     not_zero_array,
 )
 from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable, wrap_to_pi
+from highway_lc_hrl.vehicle import idm_twins
 from highway_lc_hrl.vehicle.laws import bicycle_step_array, idm_acceleration_array, idm_desired_gap_array
 
 _TWO_PI = 2.0 * math.pi
@@ -225,12 +231,16 @@ class FastRoad(Road):
         table = self._lane_table()
         batch: list[Any] = []
         ok_by_type: dict[type, bool] = {}
+        twin_by_type: dict[type, bool] = {}
         for vehicle in self.vehicles:
             cls = type(vehicle)
             ok = ok_by_type.get(cls)
             if ok is None:
                 ok = ok_by_type[cls] = batch_act_ok(cls)
-            if (
+                twin_by_type[cls] = idm_twins.fast_path_ok(cls)
+            if twin_by_type[cls]:
+                idm_twins.act(vehicle)
+            elif (
                 ok
                 and not vehicle.crashed
                 and vehicle.acceleration_override is None
@@ -372,12 +382,16 @@ class FastRoad(Road):
         vehicles = self.vehicles
         batch: list[Any] = []
         ok_by_type: dict[type, bool] = {}
+        twin_by_type: dict[type, bool] = {}
         for vehicle in vehicles:
             cls = type(vehicle)
             ok = ok_by_type.get(cls)
             if ok is None:
                 ok = ok_by_type[cls] = batch_step_ok(cls)
-            if (
+                twin_by_type[cls] = idm_twins.fast_path_ok(cls)
+            if twin_by_type[cls]:
+                idm_twins.step(vehicle, dt)
+            elif (
                 ok
                 and not vehicle.crashed
                 and vehicle.impact is None

@@ -9,7 +9,6 @@ control laws) it defers to the parent. The two agree to rounding (see ``tests/te
 
 from __future__ import annotations
 
-import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -18,47 +17,15 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
 
-from highway_lc_hrl.vehicle.laws import bicycle_step, idm_acceleration, idm_desired_gap, stopping_acceleration
-
-_TWO_PI = 2.0 * math.pi
-_QUARTER_PI = math.pi / 4.0
-
-
-def _not_zero(x: float, eps: float = 1e-2) -> float:
-    """Float twin of ``highway_env.utils.not_zero``."""
-    if abs(x) > eps:
-        return x
-    return eps if x >= 0 else -eps
-
-
-def _clip(x: float, low: float, high: float) -> float:
-    """Float twin of ``np.clip`` on a scalar: ``min(max(x, low), high)``."""
-    return min(max(x, low), high)
-
-
-def _wrap_to_pi(x: float) -> float:
-    """Float twin of ``highway_env.utils.wrap_to_pi``."""
-    return ((x + math.pi) % _TWO_PI) - math.pi
-
-
-def _straight_coordinates(lane: StraightLane, x: float, y: float) -> tuple[float, float]:
-    """(longitudinal, lateral) coordinates [m] of a world point on a straight lane."""
-    dx = x - float(lane.start[0])
-    dy = y - float(lane.start[1])
-    d0 = float(lane.direction[0])
-    d1 = float(lane.direction[1])
-    return dx * d0 + dy * d1, dx * -d1 + dy * d0
-
-
-def _velocity(vehicle: Any) -> tuple[float, float]:
-    """World velocity [m/s] of a road object, without building a numpy array when possible."""
-    if type(vehicle).velocity is Vehicle.velocity:
-        speed = float(vehicle.speed)
-        heading = float(vehicle.heading)
-        return speed * math.cos(heading), speed * math.sin(heading)
-    vx, vy = vehicle.velocity
-    return float(vx), float(vy)
-
+from highway_lc_hrl.vehicle.idm_twins import (
+    acceleration,
+    clip,
+    integrate,
+    straight_coordinates,
+    straight_steering,
+    update_lane,
+)
+from highway_lc_hrl.vehicle.laws import stopping_acceleration
 
 #: Methods whose parent implementation the fast path reproduces. A subclass overriding any of them
 #: gets the parent's (numpy) code path, so that its override is honoured.
@@ -163,19 +130,16 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             self._apply_override()
             return
         x, y = self.position.tolist()
-        s, lat = _straight_coordinates(lane, x, y)
+        s, lat = straight_coordinates(lane, x, y)
         if s > lane.length - lane.VEHICLE_LENGTH / 2:
             # The lane ends here: highway-env's follow_road may hand over to a next road.
             super().act(action)
             self._apply_override()
             return
-        steering = _clip(
-            self._straight_steering(lane, lat), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE
-        )
+        steering = clip(straight_steering(self, lane, lat), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
         front, _ = self.road.neighbour_vehicles(self, self.lane_index)
-        acceleration = self._idm_acceleration(lane, s, front)
-        acceleration = _clip(acceleration, -self.ACC_MAX, self.ACC_MAX)
-        Vehicle.act(self, {"steering": steering, "acceleration": acceleration})
+        command = clip(acceleration(self, self, front), -self.ACC_MAX, self.ACC_MAX)
+        Vehicle.act(self, {"steering": steering, "acceleration": command})
         self._apply_override()
 
     def _apply_override(self) -> None:
@@ -187,44 +151,6 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             self.action["acceleration"] = min(float(override), idm)
         elif idm >= -self.LANE_CHANGE_MAX_BRAKING_IMPOSED:
             self.action["acceleration"] = float(override)
-
-    def _straight_steering(self, lane: StraightLane, lateral: float) -> float:
-        """``ControlledVehicle.steering_control`` on a straight lane, in floats [rad]."""
-        speed = float(self.speed)
-        lateral_speed_command = -self.KP_LATERAL * lateral
-        heading_command = math.asin(_clip(lateral_speed_command / _not_zero(speed), -1.0, 1.0))
-        heading_ref = float(lane.heading) + _clip(heading_command, -_QUARTER_PI, _QUARTER_PI)
-        heading_rate_command = self.KP_HEADING * _wrap_to_pi(heading_ref - float(self.heading))
-        slip_angle = math.asin(_clip(self.LENGTH / 2 / _not_zero(speed) * heading_rate_command, -1.0, 1.0))
-        steering_angle = math.atan(2 * math.tan(slip_angle))
-        return _clip(steering_angle, -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
-
-    def _idm_acceleration(self, lane: StraightLane, s: float, front: Any) -> float:
-        """``IDMVehicle.acceleration`` for this vehicle on a straight lane, in floats [m/s^2]."""
-        speed = float(self.speed)
-        target_speed = float(self.target_speed)
-        if lane.speed_limit is not None:
-            target_speed = _clip(target_speed, 0.0, float(lane.speed_limit))
-        if not front:
-            return idm_acceleration(
-                speed, abs(_not_zero(target_speed)), None, 0.0, self.COMFORT_ACC_MAX, self.DELTA
-            )
-        fx, fy = front.position.tolist()
-        d = _straight_coordinates(lane, fx, fy)[0] - s
-        heading = float(self.heading)
-        cos_h, sin_h = math.cos(heading), math.sin(heading)
-        fvx, fvy = _velocity(front)
-        dv = (speed * cos_h - fvx) * cos_h + (speed * sin_h - fvy) * sin_h
-        d_star = idm_desired_gap(
-            speed,
-            dv,
-            self.DISTANCE_WANTED + speed * self.TIME_WANTED,
-            self.COMFORT_ACC_MAX,
-            -self.COMFORT_ACC_MIN,
-        )
-        return idm_acceleration(
-            speed, abs(_not_zero(target_speed)), _not_zero(d), d_star, self.COMFORT_ACC_MAX, self.DELTA
-        )
 
     # ------------------------------------------------------------------ dynamics
     def step(self, dt: float) -> None:
@@ -239,40 +165,12 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             self.action["acceleration"] = stopping_acceleration(
                 self.action["acceleration"], float(self.speed), dt
             )
-        position = self.position
-        x, y = position.tolist()
-        x, y, heading, speed, _, _, _ = bicycle_step(
-            x,
-            y,
-            float(self.heading),
-            float(self.speed),
-            self.action["steering"],
-            self.action["acceleration"],
-            self.LENGTH,
-            dt,
-        )
-        position[0] = x
-        position[1] = y
-        if self.impact is not None:
-            position += self.impact
-            self.crashed = True
-            self.impact = None
-        self.heading = heading
-        self.speed = speed
+        integrate(self, dt)
         self.on_state_update()
 
     def on_state_update(self) -> None:
         """Refresh the lane index, through the road's fast closest-lane search when it has one."""
-        road = self.road
-        finder = getattr(road, "closest_lane_index", None) if road else None
-        if finder is None:
-            super().on_state_update()
-            return
-        x, y = self.position.tolist()
-        self.lane_index = finder(x, y, float(self.heading))
-        self.lane = road.network.get_lane(self.lane_index)
-        if road.record_history:
-            self.history.appendleft(self.create_from(self))
+        update_lane(self)
 
 
 class StalledCar(Obstacle):
