@@ -57,9 +57,11 @@ ISO_LATERAL = 3.0
 
 
 class _FrameRoad(Road):
-    """highway-env's ``Road`` calling ``frame_hook()`` after every ``step``."""
+    """highway-env's ``Road`` calling ``frame_hook()`` (when set) after every ``step``."""
 
-    frame_hook: Any = None
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.frame_hook: Any = None
 
     def step(self, dt: float) -> None:
         super().step(dt)
@@ -68,15 +70,15 @@ class _FrameRoad(Road):
 
 
 class RecordedHighwayFast(HighwayEnvFast):
-    """``highway-fast-v0`` unchanged but for a per-frame hook on its road, and (``idm_mobil``) the
-    ego replaced by highway-env's ``IDMVehicle`` with MOBIL at the same pose.
+    """``highway-fast-v0`` unchanged but for a per-frame hook on its road (``road.frame_hook``, set
+    after each reset), and (``idm_mobil``) the ego replaced by highway-env's ``IDMVehicle`` with MOBIL
+    at the same pose.
 
     :param idm_mobil: drive the ego by IDM + MOBIL (desired speed: the top of ``reward_speed_range``).
     """
 
     def __init__(self, idm_mobil: bool = False, **kwargs: Any) -> None:
         self.idm_mobil = idm_mobil
-        self.frame_hook: Any = None
         super().__init__(**kwargs)
 
     def _create_road(self) -> None:
@@ -86,7 +88,6 @@ class RecordedHighwayFast(HighwayEnvFast):
             np_random=self.np_random,
             record_history=self.config["show_trajectories"],
         )
-        self.road.frame_hook = lambda: self.frame_hook() if self.frame_hook is not None else None
 
     def _create_vehicles(self) -> None:
         super()._create_vehicles()
@@ -223,7 +224,7 @@ def run_agent(
         if agent == "hrl-highway":
             handle = base.add_frame_callback(recorder)
         else:
-            base.frame_hook = recorder
+            base.road.frame_hook = recorder
         total = 0.0
         done = False
         while not done:
@@ -240,7 +241,7 @@ def run_agent(
         if agent == "hrl-highway":
             base.remove_frame_callback(handle)
         else:
-            base.frame_hook = None
+            base.road.frame_hook = None
         collision = recorder.witness.collision
         results.append(
             episode_metrics(

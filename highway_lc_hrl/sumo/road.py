@@ -173,10 +173,13 @@ class SumoRoad(FastRoad):
         """Send ``vehicle``'s pose to SUMO (as ``vehicle_id``) after each of its steps."""
         self.mirrored[vehicle] = vehicle_id
 
-    def sync(self) -> None:
-        """Every :class:`SumoVehicle` takes SUMO's current state."""
+    def sync(self, proxies: list[SumoVehicle] | None = None) -> None:
+        """Every :class:`SumoVehicle` takes SUMO's current state.
+
+        :param proxies: the road's :meth:`proxies`, when the caller has them already.
+        """
         states = self.session.states
-        for vehicle in self.proxies():
+        for vehicle in self.proxies() if proxies is None else proxies:
             state = states.get(vehicle.vehicle_id)
             if state is None:
                 raise RuntimeError(f"SUMO lost vehicle {vehicle.vehicle_id!r}")
@@ -193,13 +196,16 @@ class SumoRoad(FastRoad):
         for vehicle, vehicle_id in self.mirrored.items():
             x, y = (float(c) for c in vehicle.position)
             session.move(vehicle_id, *self.frame.to_sumo(x, y, float(vehicle.heading), float(vehicle.LENGTH)))
-        for proxy in self.proxies():
+        proxies = self.proxies()
+        for proxy in proxies:
             speed = proxy.imposed_speed(dt)
             if speed is not None:
                 session.impose_speed(proxy.vehicle_id, speed)
         self.last_sumo_collisions = session.step()
-        self.sync()
-        by_id = {v.vehicle_id: v for v in self.proxies()}
+        self.sync(proxies)
+        if not self.last_sumo_collisions:
+            return
+        by_id: dict[str, Any] = {v.vehicle_id: v for v in proxies}
         by_id.update({vehicle_id: vehicle for vehicle, vehicle_id in self.mirrored.items()})
         for collision in self.last_sumo_collisions:
             pair = [by_id.get(collision.collider), by_id.get(collision.victim)]
