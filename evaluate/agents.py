@@ -331,10 +331,7 @@ class _FlatDQNEvalAgent(EvalAgent):
     a bare SB3 DQN zip (a user's own; evaluated with the flat env's default config)."""
 
     def __init__(self, model: Path) -> None:
-        from stable_baselines3 import DQN
-        from stable_baselines3.dqn.policies import DQNPolicy
-
-        from highway_lc_hrl.hierarchy.bundle import FLAT_FORMAT, BundleError, load_parts, read_manifest
+        from highway_lc_hrl.hierarchy.bundle import FLAT_FORMAT, load_model, load_parts, read_manifest
 
         training: dict[str, Any] | None = None
         metadata: Any = {}
@@ -344,18 +341,7 @@ class _FlatDQNEvalAgent(EvalAgent):
             training, metadata = manifest["env_config"], manifest.get("metadata", {})
             file = model / manifest["parts"]["policy"]["file"]
         else:
-            try:
-                self.model = DQN.load(model, device="cpu")
-            except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
-                raise BundleError(
-                    f"agent 'flat-dqn': model {str(model)!r} cannot be loaded as DQN: "
-                    f"{type(exc).__name__}: {exc}"
-                ) from exc
-            if not isinstance(self.model.policy, DQNPolicy):
-                raise BundleError(
-                    f"agent 'flat-dqn': model {str(model)!r} holds a {type(self.model.policy).__name__}, "
-                    "not a DQN policy"
-                )
+            self.model = load_model(model, "DQN", f"agent 'flat-dqn': model {str(model)!r}")
             file = model
         config = merged_config(FlatLaneChangeEnv.default_config(), agent_part(training))
         info = {"model": str(model), "sha256": sha256(file), "training": metadata}

@@ -532,7 +532,7 @@ def _broken_copy(source: Path, target: Path) -> Path:
         ("out-empty", "--out: out_dir must be a non-empty directory path"),
         ("broken-bundle", "part 'decision' (decision.zip) cannot be loaded as DQN"),
         ("broken-flat-zip", "agent 'flat-dqn': model '{tmp}/flat.zip' cannot be loaded as DQN"),
-        ("flat-zip-is-qq", "holds a QuadraticQPolicy, not a DQN policy"),
+        ("flat-zip-is-qq", "is declared DQN but holds a QuadraticQPolicy, not a DQNPolicy"),
         ("flat-bundle-is-hrl", "is not a highway_lc_hrl.flat_agent manifest (format 'highway_lc_hrl.hierar"),
     ],
 )

@@ -377,20 +377,32 @@ def load_parts(
     for part in _format_parts(manifest["format"]):
         file = part_file(path, manifest, part)
         name = manifest["parts"][part]["algorithm"]
-        try:
-            model = ALGORITHMS[name].load(file, device=device)
-        except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
-            raise BundleError(
-                f"bundle {str(path)!r}: part {part!r} ({file.name}) cannot be loaded as {name}: "
-                f"{type(exc).__name__}: {exc}"
-            ) from exc
-        if not isinstance(model.policy, POLICY_CLASSES[name]):
-            raise BundleError(
-                f"bundle {str(path)!r}: part {part!r} ({file.name}) is declared {name} in the manifest "
-                f"but holds a {type(model.policy).__name__}, not a {POLICY_CLASSES[name].__name__}"
-            )
-        models.append(model)
+        models.append(
+            load_model(file, name, f"bundle {str(path)!r}: part {part!r} ({file.name})", device=device)
+        )
     return models
+
+
+def load_model(file: str | Path, algorithm: str, what: str, device: str = "cpu") -> BaseAlgorithm:
+    """One SB3 zip loaded as ``algorithm`` (a key of :data:`ALGORITHMS`), its policy class checked.
+
+    :param file: the zip.
+    :param algorithm: the algorithm it must hold.
+    :param what: how the error messages name it (``"bundle 'b': part 'decision' (decision.zip)"``).
+    :param device: torch device for the model.
+    :raises BundleError: when the zip cannot be loaded as ``algorithm`` or its policy is not that
+        algorithm's (the message names both).
+    """
+    try:
+        model = ALGORITHMS[algorithm].load(file, device=device)
+    except Exception as exc:  # SB3, zipfile, pickle and torch raise many types on a bad zip
+        raise BundleError(f"{what} cannot be loaded as {algorithm}: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(model.policy, POLICY_CLASSES[algorithm]):
+        raise BundleError(
+            f"{what} is declared {algorithm} but holds a {type(model.policy).__name__}, "
+            f"not a {POLICY_CLASSES[algorithm].__name__}"
+        )
+    return model
 
 
 def release_series(version: str) -> str:
