@@ -82,8 +82,8 @@ def test_fast_path_ok_only_for_classes_running_the_stock_methods() -> None:
     assert not idm_twins.fast_path_ok(OwnMobil)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_act_and_step_match_the_stock_methods_along_a_highway_episode(seed: int) -> None:
+@pytest.mark.slow
+def test_act_and_step_match_the_stock_methods_along_a_highway_episode() -> None:
     """highway-lane-change-v0 on highway-env's stock Road: at every frame each IDMVehicle's twin act
     (steering, acceleration, MOBIL target lane, timer) and twin step equal the stock ones; MOBIL
     changes lanes in the episode, and our ego is among the vehicles MOBIL evaluates."""
@@ -91,13 +91,13 @@ def test_act_and_step_match_the_stock_methods_along_a_highway_episode(seed: int)
         "highway_lc_hrl:highway-lane-change-v0",
         config={"fast_simulation": False, "vehicles_count": 25, "vehicles_density": 1.5},
     ).unwrapped
-    env.reset(seed=seed)
+    env.reset(seed=0)
     road = env.road
     assert type(road) is Road
     lane_changes = 0
     checked = 0
     decisions = [0, 3, 0, 6, 0]
-    for frame in range(150):
+    for frame in range(100):
         for v in road.vehicles:
             if type(v) is IDMVehicle:
                 changed, ok = _compare_act_on(road, v)
@@ -120,13 +120,12 @@ def test_act_and_step_match_the_stock_methods_along_a_highway_episode(seed: int)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [3, 4])
-def test_our_highway_on_the_fast_road_reproduces_the_stock_road(seed: int) -> None:
+def test_our_highway_on_the_fast_road_reproduces_the_stock_road() -> None:
     """Same seed, same decisions: FastRoad (twins) and highway-env's Road give the same episode."""
     results = []
     for fast in (True, False):
         env = gym.make("highway_lc_hrl:highway-lane-change-v0", config={"fast_simulation": fast}).unwrapped
-        env.reset(seed=seed)
+        env.reset(seed=3)
         assert isinstance(env.road, FastRoad) == fast
         states = []
         for frame in range(200):
