@@ -22,13 +22,20 @@ distance, lane changes to each side (the ego's nearest lane changing), peak late
 reward per second of driving, so that a 1 Hz and a 10 Hz env compare). Writes
 ``runs/highway/<agent>/seed-<k>/episodes.csv`` and the section "highway-env's highway" of
 ``docs/results.md`` between its markers.
+
+Each (agent, training seed) cell is cached beside its episodes (``cell.json``): a rerun reuses a
+cell made with the same model (its SHA-256), episodes, evaluation seed, highway-env version and
+code (the package's and the evaluators' sources), and runs the others; ``--fresh`` runs them all.
+So a comparison interrupted, or extended by a new training seed, only runs what it lacks.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import itertools
+import json
 import math
 import multiprocessing
 import sys
@@ -268,6 +275,87 @@ def write_csv(path: Path, rows: Sequence[HighwayEpisode]) -> None:
             writer.writerow(asdict(row))
 
 
+#: Version of ``cell.json``; a cell of another version is run again.
+CELL_FORMAT = 1
+_FIELD_TYPES = {"bool": lambda text: text == "True", "int": int, "float": float, "str": str}
+
+
+def read_csv(path: Path) -> list[HighwayEpisode]:
+    """The episodes :func:`write_csv` wrote."""
+    fields = {f.name: _FIELD_TYPES[str(f.type)] for f in dataclasses.fields(HighwayEpisode)}
+    with path.open(newline="") as f:
+        return [
+            HighwayEpisode(**{name: fields[name](value) for name, value in row.items()})  # type: ignore[arg-type]
+            for row in csv.DictReader(f)
+        ]
+
+
+def cell_identity(
+    agent: str, training_seed: int, model: str | None, episodes: int, seed: int
+) -> dict[str, Any]:
+    """What a cached cell must have been made with to be reused (the model by content, not path)."""
+    import highway_env
+
+    from evaluate.core import source_fingerprint
+    from highway_lc_hrl.files import sha256
+
+    if model is None:
+        model_sha256 = None
+    elif agent == "hrl-highway":
+        model_sha256 = sha256(Path(model) / "manifest.json")  # the manifest holds every part's SHA-256
+    else:
+        model_sha256 = sha256(model)
+    return {
+        "format": CELL_FORMAT,
+        "agent": agent,
+        "training_seed": training_seed,
+        "model_sha256": model_sha256,
+        "episodes": episodes,
+        "seed": seed,
+        "highway_env": highway_env.__version__,
+        "source_sha256": source_fingerprint(),
+        "evaluator_sha256": sha256(Path(__file__)),
+    }
+
+
+def cached_cell(directory: Path, identity: Mapping[str, Any]) -> tuple[list[HighwayEpisode], float] | None:
+    """The episodes and run time [s] of the cell in ``directory`` if it was made as ``identity``."""
+    record, episodes = directory / "cell.json", directory / "episodes.csv"
+    if not (record.is_file() and episodes.is_file()):
+        return None
+    try:
+        data = json.loads(record.read_text())
+    except json.JSONDecodeError:
+        return None
+    if any(data.get(key) != value for key, value in identity.items()):
+        return None
+    rows = read_csv(episodes)
+    if len(rows) != identity["episodes"]:
+        return None
+    return rows, float(data["seconds"])
+
+
+def write_cell(
+    directory: Path,
+    identity: Mapping[str, Any],
+    model: str | None,
+    rows: list[HighwayEpisode],
+    seconds: float,
+) -> None:
+    """The cell's episodes.csv and cell.json (``identity``, the model path, the run time [s])."""
+    write_csv(directory / "episodes.csv", rows)
+    record = {**identity, "model": model, "seconds": round(seconds, 1)}
+    (directory / "cell.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def _timed_run(
+    agent: str, training_seed: int, model: str | None, episodes: int, seed: int
+) -> tuple[list[HighwayEpisode], float]:
+    start = time.perf_counter()
+    rows = run_agent(agent, training_seed, model, episodes, seed)
+    return rows, time.perf_counter() - start
+
+
 def _models(agent: str, root: Path) -> dict[int, str | None]:
     if agent == "idm-mobil":
         return {0: None}
@@ -303,12 +391,25 @@ def summary(rows: Sequence[HighwayEpisode]) -> dict[str, Any]:
     }
 
 
+def _cells_text(cells: tuple[int, int, float] | None) -> str:
+    if cells is None:
+        return ""
+    run, reused, cell_seconds = cells
+    return (
+        f" ({run} cells run, {reused} reused from the cache; the cells' own run times sum to "
+        f"{cell_seconds:.0f} s)"
+    )
+
+
 def _rate(value: float) -> str:
     return f"{100 * value:.1f}"
 
 
 def section(
-    results: Mapping[str, Mapping[int, Sequence[HighwayEpisode]]], command: str, seconds: float
+    results: Mapping[str, Mapping[int, Sequence[HighwayEpisode]]],
+    command: str,
+    seconds: float,
+    cells: tuple[int, int, float] | None = None,
 ) -> str:
     """The markdown section (between its markers)."""
     header = (
@@ -320,8 +421,8 @@ def section(
         SECTION_START,
         "## highway-env's highway",
         "",
-        f"> Generated by `{command}` in {seconds:.0f} s; do not edit by hand, rerun the command. "
-        "Per-episode data under `runs/highway/<agent>/seed-<k>/episodes.csv`.",
+        f"> Generated by `{command}` in {seconds:.0f} s{_cells_text(cells)}; do not edit by hand, rerun "
+        "the command. Per-episode data under `runs/highway/<agent>/seed-<k>/episodes.csv`.",
         "",
         "The same initial traffic for every agent (highway-env's `highway-fast-v0` scene for the seed): "
         "`hrl-highway`, our hierarchy on `highway-lane-change-v0` (`python -m train.highway`: a decision "
@@ -370,7 +471,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--hrl-models", default="models/highway", help="seed-<k>/bundle directories")
     p.add_argument("--dqn-models", default="models/highway-dqn", help="seed-<k>/model.zip files")
-    p.add_argument("--out", default="runs/highway")
+    p.add_argument("--out", default="runs/highway", help="episodes and cell cache (default runs/highway)")
+    p.add_argument("--fresh", action="store_true", help="run every cell, reusing none from --out")
     p.add_argument("--doc", default="docs/results.md")
     return p
 
@@ -393,27 +495,41 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[int, list[HighwayE
     command = command_line("python -m evaluate.highway", argv)
     start = time.perf_counter()
     results: dict[str, dict[int, list[HighwayEpisode]]] = {a: {} for a in args.agents}
+    out = Path(args.out)
+    identities = {(a, k): cell_identity(a, k, m, args.episodes, args.seed) for a, k, m in jobs}
+    cell_seconds = 0.0
+    to_run = []
+    for agent, k, model in jobs:
+        cached = None if args.fresh else cached_cell(out / agent / f"seed-{k}", identities[agent, k])
+        if cached is None:
+            to_run.append((agent, k, model))
+        else:
+            results[agent][k], seconds = cached
+            cell_seconds += seconds
+    print(f"{len(jobs) - len(to_run)} cells cached, {len(to_run)} to run", file=sys.stderr)
 
-    def finish(agent: str, k: int, rows: list[HighwayEpisode]) -> None:
+    def finish(agent: str, k: int, model: str | None, rows: list[HighwayEpisode], seconds: float) -> None:
+        nonlocal cell_seconds
         results[agent][k] = rows
-        write_csv(Path(args.out) / agent / f"seed-{k}" / "episodes.csv", rows)
-        print(f"{agent}/seed-{k}: {len(rows)} episodes", file=sys.stderr)
+        cell_seconds += seconds
+        write_cell(out / agent / f"seed-{k}", identities[agent, k], model, rows, seconds)
+        print(f"{agent}/seed-{k}: {len(rows)} episodes, {seconds:.0f} s", file=sys.stderr)
 
     if args.workers == 1:
-        for agent, k, model in jobs:
-            finish(agent, k, run_agent(agent, k, model, args.episodes, args.seed))
-    else:
+        for agent, k, model in to_run:
+            finish(agent, k, model, *_timed_run(agent, k, model, args.episodes, args.seed))
+    elif to_run:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=args.workers, mp_context=context) as pool:
             futures = {
-                pool.submit(run_agent, agent, k, model, args.episodes, args.seed): (agent, k)
-                for agent, k, model in jobs
+                pool.submit(_timed_run, agent, k, model, args.episodes, args.seed): (agent, k, model)
+                for agent, k, model in to_run
             }
             for future in as_completed(futures):
-                agent, k = futures[future]
-                finish(agent, k, future.result())
+                finish(*futures[future], *future.result())
     ordered = {a: dict(sorted(results[a].items())) for a in args.agents}
-    text = section(ordered, command, time.perf_counter() - start)
+    cells = (len(to_run), len(jobs) - len(to_run), cell_seconds)
+    text = section(ordered, command, time.perf_counter() - start, cells)
     write_section(Path(args.doc), text, SECTION_START, SECTION_END)
     print(text)
     return ordered

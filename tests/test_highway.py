@@ -247,6 +247,34 @@ def test_the_highway_comparison_writes_its_section(tmp_path) -> None:
     text = doc.read_text()
     assert text.startswith("# Results\n") and "| `idm-mobil` | 0 | 1 |" in text
     assert (tmp_path / "runs" / "idm-mobil" / "seed-0" / "episodes.csv").is_file()
+    assert "1 cells run, 0 reused" in text
+
+
+def test_the_highway_comparison_reuses_its_cells_only_when_made_alike(tmp_path, monkeypatch) -> None:
+    from evaluate import highway
+
+    doc = tmp_path / "results.md"
+    args = ["--agents", "idm-mobil", "--episodes", "1", "--out", str(tmp_path / "runs"), "--doc", str(doc)]
+    first = highway.main(args)
+    calls = []
+    real = highway.run_agent
+
+    def counting(*a: object) -> list:
+        calls.append(a)
+        return real(*a)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(highway, "run_agent", counting)
+    again = highway.main(args)
+    assert calls == [] and again == first  # the cached episodes, read back field for field
+    assert "0 cells run, 1 reused" in doc.read_text()
+    highway.main([*args, "--fresh"])
+    assert len(calls) == 1
+    highway.main([*args[:3], "2", *args[4:]])  # other episodes: run again
+    assert len(calls) == 2
+    cell = tmp_path / "runs" / "idm-mobil" / "seed-0" / "cell.json"
+    cell.write_text(cell.read_text().replace('"format": 1', '"format": 0'))
+    highway.main([*args[:3], "2", *args[4:]])  # another cache format: run again
+    assert len(calls) == 3
 
 
 def test_the_shipped_highway_bundle_loads_and_acts_on_the_highway() -> None:
