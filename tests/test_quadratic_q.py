@@ -367,6 +367,27 @@ def _seeded_run(seed: int) -> tuple[dict[str, th.Tensor], list[float]]:
     return _params(model), env.get_episode_rewards()
 
 
+def test_foreach_adam_is_the_default_and_learns_bit_for_bit_as_the_loop() -> None:
+    """The multi-tensor Adam (on by default) gives the weights of torch's per-tensor loop."""
+    runs = []
+    for optimizer_kwargs in (None, {"foreach": False}):
+        env = Monitor(IdentityEnvBox(ep_length=20))
+        model = QuadraticQ(
+            "MlpPolicy",
+            env,
+            seed=5,
+            policy_kwargs=None if optimizer_kwargs is None else {"optimizer_kwargs": optimizer_kwargs},
+            **TINY,
+        )
+        assert model.policy.optimizer.param_groups[0]["foreach"] is (optimizer_kwargs is None)
+        model.learn(300)
+        runs.append(_params(model))
+    _assert_same_params(*runs)
+    assert model.policy.optimizer_kwargs == {"foreach": False}  # the user's kwargs, unchanged
+    sgd = QuadraticQ("MlpPolicy", env, policy_kwargs={"optimizer_class": th.optim.SGD}, **TINY)
+    assert sgd.policy.optimizer.param_groups[0]["foreach"] is None  # not ours to choose
+
+
 def test_same_seed_gives_identical_runs() -> None:
     params_1, curve_1 = _seeded_run(7)
     params_2, curve_2 = _seeded_run(7)

@@ -32,6 +32,7 @@ from torch.nn import functional as F
 __all__ = [
     "DEFAULT_ACTIVATION_FN",
     "DEFAULT_NET_ARCH",
+    "FOREACH_OPTIMIZERS",
     "MlpPolicy",
     "QuadraticQNetwork",
     "QuadraticQPolicy",
@@ -252,6 +253,10 @@ class QuadraticQNetwork(BasePolicy):
         return data
 
 
+#: Optimizers whose ``foreach`` (multi-tensor) update :class:`QuadraticQPolicy` turns on by default.
+FOREACH_OPTIMIZERS: tuple[type[th.optim.Optimizer], ...] = (th.optim.Adam, th.optim.AdamW)
+
+
 class QuadraticQPolicy(BasePolicy):
     """Policy of :class:`~highway_lc_hrl.algos.quadratic_q.QuadraticQ`: online and target quadratic Q-nets.
 
@@ -272,7 +277,10 @@ class QuadraticQPolicy(BasePolicy):
     :param features_extractor_kwargs: keyword arguments for the features extractor
     :param normalize_images: whether to divide image observations by 255
     :param optimizer_class: optimizer class (Adam by default)
-    :param optimizer_kwargs: extra keyword arguments for the optimizer, besides the learning rate
+    :param optimizer_kwargs: extra keyword arguments for the optimizer, besides the learning rate;
+        for the optimizers of :data:`FOREACH_OPTIMIZERS` ``foreach`` defaults to ``True`` (torch's
+        multi-tensor update: the same arithmetic as its per-tensor loop, bit for bit, with fewer
+        kernel calls; torch picks it by default on GPUs only)
     """
 
     q_net: QuadraticQNetwork
@@ -332,10 +340,13 @@ class QuadraticQPolicy(BasePolicy):
         self.q_net_target = self.make_q_net()
         self.q_net_target.load_state_dict(self.q_net.state_dict())
         self.q_net_target.set_training_mode(False)
+        kwargs = dict(self.optimizer_kwargs)
+        if self.optimizer_class in FOREACH_OPTIMIZERS:
+            kwargs.setdefault("foreach", True)
         self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
             self.q_net.parameters(),
             lr=lr_schedule(1),
-            **self.optimizer_kwargs,
+            **kwargs,
         )
 
     def make_q_net(self) -> QuadraticQNetwork:
