@@ -386,6 +386,19 @@ def test_foreach_adam_is_the_default_and_learns_bit_for_bit_as_the_loop() -> Non
     assert model.policy.optimizer_kwargs == {"foreach": False}  # the user's kwargs, unchanged
     sgd = QuadraticQ("MlpPolicy", env, policy_kwargs={"optimizer_class": th.optim.SGD}, **TINY)
     assert sgd.policy.optimizer.param_groups[0]["foreach"] is None  # not ours to choose
+    # train() clips with foreach=True: the same norm and gradients as the per-tensor loop
+    gen = th.Generator().manual_seed(0)
+    for scale in (1e-3, 1.0, 1e3):
+        grads = [th.randn(p.shape, generator=gen) * scale for p in model.policy.q_net.parameters()]
+        norms = []
+        for foreach in (None, True):
+            params = [th.zeros(g.shape, requires_grad=True) for g in grads]
+            for p, g in zip(params, grads, strict=True):
+                p.grad = g.clone()
+            norm = th.nn.utils.clip_grad_norm_(params, 10.0, foreach=foreach)
+            norms.append((norm, [p.grad for p in params]))
+        assert th.equal(norms[0][0], norms[1][0])
+        assert all(th.equal(a, b) for a, b in zip(norms[0][1], norms[1][1], strict=True))
 
 
 def test_same_seed_gives_identical_runs() -> None:

@@ -335,7 +335,8 @@ class QuadraticQ(OffPolicyAlgorithm):
 
             self.policy.optimizer.zero_grad()
             loss.backward()
-            grad_norm = th.nn.utils.clip_grad_norm_(self._q_parameters, self.max_grad_norm)
+            # foreach: one multi-tensor norm and scale (the per-tensor loop's numbers, bit for bit)
+            grad_norm = th.nn.utils.clip_grad_norm_(self._q_parameters, self.max_grad_norm, foreach=True)
             loss_value, grad_norm_value = (float(v) for v in th.stack((loss.detach(), grad_norm)).tolist())
             if not math.isfinite(loss_value):
                 raise NonFiniteError(
