@@ -384,6 +384,11 @@ def test_foreach_adam_is_the_default_and_learns_bit_for_bit_as_the_loop() -> Non
         runs.append(_params(model))
     _assert_same_params(*runs)
     assert model.policy.optimizer_kwargs == {"foreach": False}  # the user's kwargs, unchanged
+    fused = QuadraticQ("MlpPolicy", env, policy_kwargs={"optimizer_kwargs": {"fused": True}}, **TINY)
+    assert (
+        fused.policy.optimizer.param_groups[0]["fused"]
+        and not fused.policy.optimizer.param_groups[0]["foreach"]
+    )
     sgd = QuadraticQ("MlpPolicy", env, policy_kwargs={"optimizer_class": th.optim.SGD}, **TINY)
     assert sgd.policy.optimizer.param_groups[0]["foreach"] is None  # not ours to choose
     # train() clips with foreach=True: the same norm and gradients as the per-tensor loop

@@ -278,9 +278,9 @@ class QuadraticQPolicy(BasePolicy):
     :param normalize_images: whether to divide image observations by 255
     :param optimizer_class: optimizer class (Adam by default)
     :param optimizer_kwargs: extra keyword arguments for the optimizer, besides the learning rate;
-        for the optimizers of :data:`FOREACH_OPTIMIZERS` ``foreach`` defaults to ``True`` (torch's
-        multi-tensor update: the same arithmetic as its per-tensor loop, bit for bit, with fewer
-        kernel calls; torch picks it by default on GPUs only)
+        for the optimizers of :data:`FOREACH_OPTIMIZERS` ``foreach`` defaults to ``True`` unless
+        ``fused`` is asked for (torch's multi-tensor update: the same arithmetic as its per-tensor
+        loop, bit for bit, with fewer kernel calls; torch picks it by default on GPUs only)
     """
 
     q_net: QuadraticQNetwork
@@ -341,8 +341,8 @@ class QuadraticQPolicy(BasePolicy):
         self.q_net_target.load_state_dict(self.q_net.state_dict())
         self.q_net_target.set_training_mode(False)
         kwargs = dict(self.optimizer_kwargs)
-        if self.optimizer_class in FOREACH_OPTIMIZERS:
-            kwargs.setdefault("foreach", True)
+        if self.optimizer_class in FOREACH_OPTIMIZERS and not kwargs.get("fused"):
+            kwargs.setdefault("foreach", True)  # torch refuses foreach with fused
         self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
             self.q_net.parameters(),
             lr=lr_schedule(1),
