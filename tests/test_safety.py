@@ -401,6 +401,56 @@ def test_a_stopped_car_in_the_lane_the_ego_has_left_does_not_hold_it_back() -> N
     assert executor.guard_bound() == pytest.approx(-5.0)
 
 
+def test_a_stopped_car_the_ego_is_laterally_safe_from_does_not_hold_it_back_by_a_corner() -> None:
+    """The deadlock of a slow lane change beside a stopped car: the ego's footprint still overlaps
+    the lane of origin by centimetres, it is laterally safe from the car (RSS Definition 7), and the
+    guard must not brake it to a standstill there (a stopped ego does not move on its path y(x))."""
+    road = _road()
+    ego = _ego(road, 2, speed=2.0)
+    stopped = _stopped(road, 2, 7.0)  # 2 m bumper gap ahead, centred in the lane of origin
+    executor = _executor(road, ego, far_lane_caution=False)
+    ego.start_lane_change(lane(1))
+    executor.phase = Phase.EXECUTING
+    # lane boundary at 1.5 W; the ego (2 m wide) overlaps lane 2 by 0.1 m, 0.775 m beside the car
+    ego.position = np.array([0.0, 1.5 * W - 1.0 + 0.1])
+    executor.refresh(0.0)
+    executor.proper_response = False
+    assert executor.ego_footprint_lanes == frozenset({1, 2})
+    assert executor.settings.rss is not None
+    d_lat = lateral_safe_distance(0.0, 0.0, executor.settings.rss)
+    assert 0.775 > d_lat  # 0.3875 with the default parameters
+    front = next(t for t in executor.tracked if t.vehicle is stopped)
+    assert executor.passed_beside(2, front)
+    assert executor.guard_bound() == pytest.approx(5.0)
+    # 0.3 m beside it: closer than the RSS lateral distance, the car still bounds the ego
+    ego.position = np.array([0.0, 2 * W - 2.0 - 0.3])
+    executor.refresh(0.1)
+    executor.proper_response = False
+    assert not executor.passed_beside(2, next(t for t in executor.tracked if t.vehicle is stopped))
+    assert executor.guard_bound() < -4.0
+    # the lane the manoeuvre heads for is never passed beside, nor a lane beyond it that the ego's
+    # predicted footprint sweeps into, nor any lane when none runs
+    assert not executor.passed_beside(1, front)
+    far = TrackedVehicle(stopped, front.s, -2 * W, 0.0, 0.0, 5.0, 2.0, frozenset({0}), False)
+    assert not executor.passed_beside(0, far)
+    executor.phase = Phase.FOLLOWING
+    assert not executor.passed_beside(2, front)
+    # aborting, the lane of origin is the one it heads for; the target lane is passed beside
+    executor.phase = Phase.ABORTING
+    assert not executor.passed_beside(2, front)
+    # (frame y, lane 2 at 0: the ego at -2 - 0.3 = -2.3; side gaps 1.6 m and 0.2 m)
+    clear = TrackedVehicle(stopped, front.s, -5.9, 0.0, 0.0, 5.0, 2.0, frozenset({1}), False)
+    touching = TrackedVehicle(stopped, front.s, -4.5, 0.0, 0.0, 5.0, 2.0, frozenset({1}), False)
+    assert executor.ego_state.y == pytest.approx(-2.3)
+    assert executor.passed_beside(1, clear) and not executor.passed_beside(1, touching)
+    # a car moving towards the ego sweeps its lateral speed over the horizon: not laterally safe
+    executor.phase = Phase.EXECUTING
+    ego.position = np.array([0.0, 1.5 * W - 1.0 + 0.1])
+    executor.refresh(0.2)
+    drifting = TrackedVehicle(stopped, front.s, front.y, 1.0, -0.25, 5.0, 2.0, frozenset({2}), False)
+    assert executor.passed_beside(2, front) and not executor.passed_beside(2, drifting)
+
+
 def test_queue_bound_worked_by_hand() -> None:
     road = _road()
     ego = _ego(road, 2, speed=25.0)

@@ -22,7 +22,8 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
 - **guard** (:meth:`SafetyRules.guard_bound`): an upper bound on the commanded
   acceleration: the IDM law towards the front vehicle of each lane the ego's footprint claims and
   of the lane a running manoeuvre heads for (T while executing, O while aborting), claimers
-  included, and the RSS proper response ``-b_min`` while the
+  included (but not a claimer of the lane the ego is leaving that it is already laterally safe
+  from, :meth:`SafetyRules.passed_beside`), and the RSS proper response ``-b_min`` while the
   situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
   both below their safe values) or while neither continuing nor returning is safe; with
   ``lateral_acceleration_limit`` set, while a manoeuvre runs, also the bound that keeps the speed
@@ -312,13 +313,46 @@ class SafetyRules:
             lanes.add(self.origin_number)
         return frozenset(lanes)
 
+    def passed_beside(self, lane: int, front: TrackedVehicle) -> bool:
+        """Whether ``front``, the nearest claimer ahead in ``lane``, no longer holds the ego back
+        because the ego is leaving that lane beside it: a manoeuvre runs, ``lane`` is the lane it
+        leaves (O while executing, T while aborting; not the lane it heads for, nor a lane beyond
+        it that the ego's predicted footprint sweeps into), and the two are laterally safe by RSS
+        Definition 7 (:func:`~highway_lc_hrl.safety.rss.lateral_safe_distance`, ``mu`` and the
+        lateral speeds included; footprints axis-aligned in the lane frame, as everywhere in the
+        corridor), ``front``'s swept over the prediction horizon by its lateral speed.
+
+        Without it an ego whose corner still overlaps the lane of origin by centimetres is braked to
+        a standstill behind a stopped car it is already beside, and a stopped ego does not move on
+        its path ``y(x)``: the lane change never completes. False without ``rss``.
+        """
+        p = self.settings.rss
+        if p is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
+            return False
+        leaving = self.origin_number if self.phase == Phase.EXECUTING else self.target_number
+        if lane != leaving:
+            return False
+        ego = self.ego_state
+        sweep = front.v_lat * self.settings.prediction_horizon
+        y_low, y_high = min(front.y, front.y + sweep), max(front.y, front.y + sweep)
+        front_width = front.width + (y_high - y_low)
+        front_y = 0.5 * (y_low + y_high)
+        lat_gap = rss.lateral_gap(ego.y, ego.width, front_y, front_width)
+        # car 1 is the one on the negative (left) side; speeds positive from car 1 towards car 2
+        if ego.y <= front_y:
+            d_lat = rss.lateral_safe_distance(ego.v_lat, front.v_lat, p)
+        else:
+            d_lat = rss.lateral_safe_distance(front.v_lat, ego.v_lat, p)
+        return lat_gap >= d_lat
+
     def guard_bound(self) -> float:
         """Upper bound [m/s^2] the guard puts on the ego's acceleration command.
 
         The IDM acceleration with an unbounded desired speed, ``a_max (1 - (s*/s)^2)``,
         ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the bumper-to-bumper gap, ``dv``
         the closing speed, ``a_max`` the action box's upper bound) towards the nearest claimer ahead
-        in each lane the ego occupies (both lanes while a manoeuvre runs); with ``rss``, at most the
+        in each lane the ego occupies (both lanes while a manoeuvre runs) unless the ego is leaving
+        that lane beside it (:meth:`passed_beside`); with ``rss``, at most the
         proper response ``-b_min`` while one of them is in a dangerous situation with the ego or
         while :attr:`proper_response` is set, and the emergency brake ``-emergency_deceleration``
         (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
@@ -337,7 +371,7 @@ class SafetyRules:
         v = ego.v_lon
         for lane in sorted(self.guarded_lanes()):
             front, _ = nearest_in_lane(self.tracked, lane, ego.s)
-            if front is None:
+            if front is None or self.passed_beside(lane, front):
                 continue
             if guard is not None:
                 gap = front.s - ego.s - 0.5 * (ego.length + front.length)
