@@ -219,13 +219,19 @@ class SafetyRules:
             lon_gap, d_lon = self._lon(ego, other)
         else:
             lon_gap, d_lon = self._lon(other, ego)
-        lat_gap = rss.lateral_gap(ego.y, ego.width, other.y, other.width)
+        return rss.is_dangerous(lon_gap, d_lon, *self._lateral(other.y, other.width, other.v_lat))
+
+    def _lateral(self, y: float, width: float, v_lat: float) -> tuple[float, float]:
+        """(side gap, RSS safe lateral distance) [m] between the ego and a car of that lateral
+        centre, width and lateral speed (frame units; needs ``rss``)."""
+        p = self.settings.rss
+        assert p is not None
+        ego = self.ego_state
+        gap = rss.lateral_gap(ego.y, ego.width, y, width)
         # car 1 is the one on the negative (left) side; speeds positive from car 1 towards car 2
-        if ego.y <= other.y:
-            d_lat = rss.lateral_safe_distance(ego.v_lat, other.v_lat, p)
-        else:
-            d_lat = rss.lateral_safe_distance(other.v_lat, ego.v_lat, p)
-        return rss.is_dangerous(lon_gap, d_lon, lat_gap, d_lat)
+        if ego.y <= y:
+            return gap, rss.lateral_safe_distance(ego.v_lat, v_lat, p)
+        return gap, rss.lateral_safe_distance(v_lat, ego.v_lat, p)
 
     # ------------------------------------------------------------------ the rules
     def gap_is_safe(self) -> bool:
@@ -326,24 +332,15 @@ class SafetyRules:
         a standstill behind a stopped car it is already beside, and a stopped ego does not move on
         its path ``y(x)``: the lane change never completes. False without ``rss``.
         """
-        p = self.settings.rss
-        if p is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
+        if self.settings.rss is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
             return False
         leaving = self.origin_number if self.phase == Phase.EXECUTING else self.target_number
         if lane != leaving:
             return False
-        ego = self.ego_state
         sweep = front.v_lat * self.settings.prediction_horizon
         y_low, y_high = min(front.y, front.y + sweep), max(front.y, front.y + sweep)
-        front_width = front.width + (y_high - y_low)
-        front_y = 0.5 * (y_low + y_high)
-        lat_gap = rss.lateral_gap(ego.y, ego.width, front_y, front_width)
-        # car 1 is the one on the negative (left) side; speeds positive from car 1 towards car 2
-        if ego.y <= front_y:
-            d_lat = rss.lateral_safe_distance(ego.v_lat, front.v_lat, p)
-        else:
-            d_lat = rss.lateral_safe_distance(front.v_lat, ego.v_lat, p)
-        return lat_gap >= d_lat
+        gap, safe = self._lateral(0.5 * (y_low + y_high), front.width + (y_high - y_low), front.v_lat)
+        return gap >= safe
 
     def guard_bound(self) -> float:
         """Upper bound [m/s^2] the guard puts on the ego's acceleration command.
