@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,6 +29,7 @@ import numpy as np
 from highway_env.envs.common.observation import KinematicObservation
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
+from benchmarks.timing import seconds_per_step
 from highway_lc_hrl.envs import CarFollowingEnv
 
 
@@ -78,19 +78,8 @@ def make(variant: str, vehicles: int) -> gym.Env:
 
 def time_variant(variant: str, vehicles: int, steps: int, seed: int) -> float:
     """Seconds per env step over ``steps`` steps (episodes reset as they end)."""
-    env = make(variant, vehicles)
-    env.reset(seed=seed)
     actions = [np.array([0.3 * np.sin(0.05 * i)], dtype=np.float32) for i in range(steps)]
-    episode = 0
-    start = time.perf_counter()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            episode += 1
-            env.reset(seed=seed + episode)
-    elapsed = time.perf_counter() - start
-    env.close()
-    return elapsed / steps
+    return seconds_per_step(make(variant, vehicles), actions, seed)
 
 
 def main(args: Args) -> list[dict[str, Any]]:

@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import gymnasium as gym
 import numpy as np
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
+from benchmarks.timing import seconds_per_step
 
 VARIANTS = ("ours", "stock-road")
 
@@ -44,20 +44,14 @@ def make(variant: str) -> gym.Env:
 
 def time_variant(variant: str, steps: int, seed: int) -> float:
     """Seconds per env step over ``steps`` steps (episodes reset as they end)."""
-    env = make(variant)
-    env.reset(seed=seed)
-    episode = 0
-    start = time.perf_counter()
-    for i in range(steps):
-        decision = (0, 2, 0, 5)[(i // 40) % 4]
-        action = {"decision": decision, "acceleration": np.array([0.3 * np.sin(0.05 * i)], np.float32)}
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            episode += 1
-            env.reset(seed=seed + episode)
-    elapsed = time.perf_counter() - start
-    env.close()
-    return elapsed / steps
+    actions = [
+        {
+            "decision": (0, 2, 0, 5)[(i // 40) % 4],
+            "acceleration": np.array([0.3 * np.sin(0.05 * i)], np.float32),
+        }
+        for i in range(steps)
+    ]
+    return seconds_per_step(make(variant), actions, seed)
 
 
 def main(steps: int, repeats: int, seed: int) -> dict[str, float]:
