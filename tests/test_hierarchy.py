@@ -535,7 +535,13 @@ def test_amend_env_config_changes_an_executor_setting_and_says_so(models: tuple,
     ]
 
 
-def test_shipped_bundle_runs_with_the_lateral_envelope_it_records() -> None:
+def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> None:
+    # Trained with the lateral envelope and the comfort floor (no amendment needed since 2026-12-18):
+    # the manifest's env config is what the agent runs with, the floor included.
     agent = HierarchicalAgent.pretrained()
     assert agent.env_config["lateral_acceleration_limit"] == 3.0
-    assert agent.metadata["env_config_amendments"][0]["changes"]["lateral_acceleration_limit"]["from"] is None
+    assert agent.env_config["deceleration_limit"] == 2.5
+    assert "env_config_amendments" not in agent.metadata
+    env = agent.make_env()
+    assert env.unwrapped.config["deceleration_limit"] == 2.5
+    env.close()

@@ -7,8 +7,10 @@ and Q-function come from the Riccati equation (``tests/_quadratic_q_lqr_env.py``
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -350,6 +352,15 @@ def test_save_load_and_set_parameters(tmp_path: Path) -> None:
     assert loaded.buffer_size == 250 and loaded.batch_size == 32 and loaded.exploration_steps == 300_000
     # The optimizer state comes back too: it is what makes continued training identical.
     assert loaded.policy.optimizer.state_dict()["state"]
+    # The parameter lists are not saved (they are the networks' tensors, saved with the policy)
+    # and are rebuilt as views of the loaded networks, which the updates and polyak then move.
+    with zipfile.ZipFile(tmp_path / "qq.zip") as archive:
+        data = json.loads(archive.read("data"))
+    assert not {"_q_parameters", "_q_target_parameters", "q_net", "q_net_target"} & set(data)
+    assert all(p is q for p, q in zip(loaded._q_parameters, loaded.q_net.parameters(), strict=True))
+    assert all(
+        p is q for p, q in zip(loaded._q_target_parameters, loaded.q_net_target.parameters(), strict=True)
+    )
 
     other = QuadraticQ("MlpPolicy", env, seed=123, policy_kwargs=dict(net_arch=dict(b=[32, 32])))
     assert not np.array_equal(other.predict(obs, deterministic=True)[0], before)

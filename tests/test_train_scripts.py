@@ -77,6 +77,22 @@ def test_decision_script_and_bundle(modules: dict[str, Path], tmp_path: Path) ->
     )
     record = json.loads((path.parent / "run.json").read_text())
     assert record["algorithm"] == "DQN" and record["env_id"] == "lane-change-decision-v0"
+    assert record["env_profiles"] == stage_settings("fast", "decision").env_profiles
+    # per-episode traffic profiles (here other ones): trained over, recorded, not in the env config
+    profiles = [{"weight": 1.0, "env": {}}, {"weight": 1.0, "env": {"vehicles_count": 12}}]
+    profiled = train_decision(
+        TrainArgs(
+            seed=0,
+            total_timesteps=40,
+            out=str(tmp_path / "profiled"),
+            verbose=0,
+            overrides={"decision.env_profiles": profiles},
+        ),
+        str(modules["car_following"]),
+        str(modules["gap_adjustment"]),
+    )
+    record = json.loads((profiled.parent / "run.json").read_text())
+    assert record["env_profiles"] == profiles and "vehicles_count" not in record["env_config"]
     with pytest.raises(FileNotFoundError, match="--gap-adjustment"):
         train_decision(
             TrainArgs(out=str(tmp_path / "x"), verbose=0), str(modules["car_following"]), "nope.zip"
@@ -174,6 +190,12 @@ def test_every_preset_has_every_stage_in_one_schema() -> None:
         (lambda d: d["decision"].update(total_timesteps=0), "'total_timesteps' must be an int >= 1"),
         (lambda d: d["decision"].pop("algo"), "'algo' must be a mapping"),
         (lambda d: d["decision"].update(reward_scale=-1.0), "'reward_scale' must be a finite number > 0"),
+        (
+            lambda d: d["decision"].update(
+                env_profiles=[{"weight": 1, "env": {}}, {"weight": -1, "env": {}}]
+            ),
+            r"stage 'decision': env_profiles\[1\].weight must be a finite number > 0",
+        ),
     ],
 )
 def test_presets_reject_bad_sections(
@@ -250,6 +272,9 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert finished_stage(out / "car_following", "car_following", changed, "QuadraticQ") is None
     overridden = replace(args, overrides={"car_following.algo.learning_rate": 1e-3})
     assert finished_stage(out / "car_following", "car_following", overridden, "QuadraticQ") is None
+    nine = [{"weight": 1.0, "env": {"vehicles_count": 9}}]
+    profiled = replace(args, overrides={"decision.env_profiles": nine})
+    assert finished_stage(out / "decision", "decision", profiled, "DQN") is None
     (out / "gap_adjustment" / "model.zip").unlink()
     assert finished_stage(out / "gap_adjustment", "gap_adjustment", args, "QuadraticQ") is None
     # a retrained module: the decision layer over it is trained again too

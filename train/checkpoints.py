@@ -45,11 +45,14 @@ def stage_identity(args: Any, stage: str, total_timesteps: int, record: Mapping[
     :param args: the run's :class:`~train.common.TrainArgs`.
     :param stage: the stage's name.
     :param total_timesteps: the stage's learner steps.
-    :param record: the stage's ``run.json`` record (its ``algorithm``, ``env_config``, ``modules``);
+    :param record: the stage's ``run.json`` record (its ``algorithm``, ``env_config``,
+        ``env_profiles``, ``modules``);
         the frozen modules of a decision stage count by their files' SHA-256, not their paths, so
         that a run moved to another directory still resumes.
     """
     modules = record.get("modules")
+    # Profiles count only when a stage has them: the identity of a run without stays as it was.
+    profiles = {"env_profiles": record["env_profiles"]} if record.get("env_profiles") else {}
     if isinstance(modules, Mapping):
         modules = {name: sha256(path) for name, path in sorted(modules.items())}
     return json.loads(
@@ -64,6 +67,7 @@ def stage_identity(args: Any, stage: str, total_timesteps: int, record: Mapping[
                 "overrides": args.overrides,
                 "env_config": record.get("env_config"),
                 "modules": modules,
+                **profiles,
             },
             default=str,
         )

@@ -16,7 +16,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,6 +192,8 @@ class EnvFactory:
     :param modules: for ``lane-change-decision-v0``: the frozen longitudinal modules, paths of the
         ``car_following`` and ``gap_adjustment`` models (loaded in the process that builds the env).
     :param module_algorithm: the modules' class, a key of ``highway_lc_hrl.hierarchy.bundle.ALGORITHMS``.
+    :param profiles: per-episode config profiles of the env (:class:`train.env_profiles.EnvProfiles`);
+        None or empty: every episode under ``config``.
     """
 
     def __init__(
@@ -200,6 +202,7 @@ class EnvFactory:
         config: Mapping[str, Any],
         modules: Mapping[str, str] | None = None,
         module_algorithm: str = "QuadraticQ",
+        profiles: Sequence[Mapping[str, Any]] | None = None,
     ) -> None:
         if modules is not None and set(modules) != {"car_following", "gap_adjustment"}:
             raise ValueError(f"modules must name 'car_following' and 'gap_adjustment', got {sorted(modules)}")
@@ -207,6 +210,7 @@ class EnvFactory:
         self.config = dict(config)
         self.modules = dict(modules) if modules is not None else None
         self.module_algorithm = module_algorithm
+        self.profiles = [dict(p) for p in profiles] if profiles else []
 
     def __call__(self, index: int = 0) -> gym.Env:
         kwargs: dict[str, Any] = {}
@@ -217,7 +221,12 @@ class EnvFactory:
             cls = ALGORITHMS[self.module_algorithm]
             for name, path in self.modules.items():
                 kwargs[f"{name}_policy"] = LongitudinalModule(cls.load(path, device="cpu"))
-        return gym.make(self.env_id, config=self.config, **kwargs)
+        env = gym.make(self.env_id, config=self.config, **kwargs)
+        if self.profiles:
+            from train.env_profiles import EnvProfiles
+
+            env = EnvProfiles(env, self.profiles)
+        return env
 
 
 def setup_torch(seed: int) -> None:

@@ -64,8 +64,11 @@ def train_decision(
         if not Path(path).is_file():
             raise FileNotFoundError(f"--{name.replace('_', '-')} {path!r}: no such model file")
 
-    # 2. Envs: the SMDP over the frozen modules; the learner sees reward_scale times the rewards.
-    factory = EnvFactory(STAGES[stage].gym_id, settings.env_config, modules, module_algorithm)
+    # 2. Envs: the SMDP over the frozen modules, each episode under one of the preset's env profiles
+    #    (if any); the learner sees reward_scale times the rewards.
+    factory = EnvFactory(
+        STAGES[stage].gym_id, settings.env_config, modules, module_algorithm, settings.env_profiles
+    )
     env = make_vec_env(
         factory, args.n_envs, args.seed, Path(args.out) / "monitor", reward_scale=settings.reward_scale
     )
@@ -91,6 +94,7 @@ def train_decision(
         {
             "env_id": STAGES[stage].env_id,
             "env_config": settings.env_config,
+            "env_profiles": settings.env_profiles,
             "algorithm": "DQN",
             "hyperparameters": {**settings.algo, "reward_scale": settings.reward_scale},
             "modules": modules,

@@ -36,6 +36,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, BundleError, part_file
+from train.checkpoints import stage_identity
 from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
@@ -46,33 +47,40 @@ def finished_stage(
 ) -> tuple[Path, float] | None:
     """The model and training time of ``stage`` if ``out`` holds a finished run of it with these settings.
 
-    A stage counts as finished when ``out/model.zip`` and ``out/run.json`` exist and the run's seed,
-    preset, ``--total-timesteps``, ``--n-envs``, algorithm and env config are this run's (and, for
-    the decision layer, the frozen modules it was trained over).
+    A stage counts as finished when ``out/model.zip`` and ``out/run.json`` exist and the run's
+    :func:`~train.checkpoints.stage_identity` (the rule a checkpoint is resumed by: seed, preset,
+    learner steps, ``--n-envs``, overrides, algorithm, env config and profiles, and for the decision
+    layer the frozen modules by content) is this run's.
 
     :param out: the stage's directory (``<pipeline out>/<stage>``).
     :param stage: ``car_following``, ``gap_adjustment`` or ``decision``.
     :param args: this run's arguments.
     :param algorithm: the stage's learner (``QuadraticQ``, ``TD3``, ``DQN``).
-    :param modules: the decision layer's module files by stage, as recorded in its ``run.json``.
+    :param modules: the decision layer's module files by stage (None: not compared).
     :returns: (model path, seconds it took) or None when the stage must be trained.
     """
     model, record = out / "model.zip", out / "run.json"
     if not (model.is_file() and record.is_file()):
         return None
     run = json.loads(record.read_text())
-    recorded = run.get("args", {})
-    same = (
-        run.get("stage") == stage
-        and run.get("algorithm") == algorithm
-        and recorded.get("seed") == args.seed
-        and recorded.get("preset") == args.preset
-        and recorded.get("total_timesteps") == args.total_timesteps
-        and recorded.get("n_envs") == args.n_envs
-        and recorded.get("overrides", {}) == args.overrides
-        and run.get("env_config") == settings_for(args, stage, algorithm).env_config
-        and (modules is None or run.get("modules") == dict(modules))
-    )
+    settings = settings_for(args, stage, algorithm)
+    expected = {
+        "algorithm": algorithm,
+        "env_config": settings.env_config,
+        "env_profiles": settings.env_profiles,
+        "modules": dict(modules) if modules is not None else run.get("modules"),
+    }
+    try:
+        recorded = stage_identity(
+            TrainArgs(**{k: v for k, v in run.get("args", {}).items() if k != "extra"}),
+            str(run.get("stage")),
+            int(run.get("total_timesteps", -1)),
+            run,
+        )
+    except (TypeError, ValueError, OSError):  # another format, or a module file gone since
+        return None
+    steps = args.total_timesteps or settings.total_timesteps
+    same = recorded == stage_identity(args, stage, steps, expected)
     return (model, round(float(run.get("seconds", 0.0)), 1)) if same else None
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -56,7 +56,7 @@ STAGES: dict[str, Stage] = {
     "highway_decision": Stage("highway-lane-change-decision-v0", shared_env=False),
 }
 #: The keys a stage section may hold; ``total_timesteps`` and ``algo`` are required.
-STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "reward_scale")
+STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "env_profiles", "reward_scale")
 
 
 class StageSettings(NamedTuple):
@@ -66,19 +66,23 @@ class StageSettings(NamedTuple):
     :param algo: the learner's keyword arguments (the ``algo`` section, or ``td3`` for TD3).
     :param total_timesteps: learner steps [env steps; decisions for the DQN stages].
     :param reward_scale: factor on the rewards the learner sees (the logs keep the true ones).
+    :param env_profiles: the training envs' per-episode config profiles (``[{weight, env}]``,
+        :mod:`train.env_profiles`); empty: every episode under ``env_config``.
     """
 
     env_config: dict[str, Any]
     algo: dict[str, Any]
     total_timesteps: int
     reward_scale: float
+    env_profiles: list[dict[str, Any]]
 
 
 def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The parsed and checked preset file: an ``env`` section and one section per stage of :data:`STAGES`.
 
     Every stage section holds ``total_timesteps`` (an int >= 1) and ``algo`` (a mapping), and may
-    hold ``td3`` (a mapping), ``env`` (a mapping) and ``reward_scale`` (a number > 0).
+    hold ``td3`` (a mapping), ``env`` (a mapping), ``env_profiles`` (a list of ``{weight, env}``,
+    :mod:`train.env_profiles`) and ``reward_scale`` (a number > 0).
 
     :param preset: one of :data:`PRESETS`, a file ``train/hyperparams/<preset>.yml``.
     :param overrides: dotted keys set over the file before the checks (:func:`apply_overrides`).
@@ -156,6 +160,8 @@ def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
     for key in ("algo", "td3", "env"):
         if (key == "algo" or key in section) and not isinstance(section.get(key), dict):
             raise ValueError(f"{where}: {key!r} must be a mapping, got {section.get(key)!r}")
+    if "env_profiles" in section:
+        check_env_profiles(where, section["env_profiles"])
     scale = section.get("reward_scale", 1.0)
     if (
         isinstance(scale, bool)
@@ -163,6 +169,41 @@ def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
         or not (math.isfinite(scale) and scale > 0)
     ):
         raise ValueError(f"{where}: 'reward_scale' must be a finite number > 0, got {scale!r}")
+
+
+def check_env_profiles(where: str, profiles: Any) -> list[dict[str, Any]]:
+    """The profiles as plain dicts, checked for shape: a non-empty list of ``{weight, env}``.
+
+    The env keys themselves are checked against the env config by
+    :class:`train.env_profiles.EnvProfiles`, when the envs are built.
+
+    :param where: what holds them, for the error message (``preset ..., stage ...``).
+    :param profiles: the ``env_profiles`` value.
+    :raises ValueError: for a value that is not such a list, naming the entry and the problem.
+    """
+    if not isinstance(profiles, Sequence) or isinstance(profiles, str) or not profiles:
+        raise ValueError(
+            f"{where}: 'env_profiles' must be a non-empty list of {{weight, env}}, got {profiles!r}"
+        )
+    result = []
+    for i, entry in enumerate(profiles):
+        name = f"{where}: env_profiles[{i}]"
+        if not isinstance(entry, Mapping) or set(entry) != {"weight", "env"}:
+            raise ValueError(
+                f"{name} must be a mapping with exactly the keys 'weight' and 'env', got {entry!r}"
+            )
+        weight = entry["weight"]
+        if (
+            isinstance(weight, bool)
+            or not isinstance(weight, int | float)
+            or not math.isfinite(weight)
+            or weight <= 0
+        ):
+            raise ValueError(f"{name}.weight must be a finite number > 0, got {weight!r}")
+        if not isinstance(entry["env"], Mapping):
+            raise ValueError(f"{name}.env must be a mapping of env config keys, got {entry['env']!r}")
+        result.append({"weight": float(weight), "env": copy.deepcopy(dict(entry["env"]))})
+    return result
 
 
 def stage_settings(
@@ -190,8 +231,10 @@ def stage_settings(
     algo = section[key]
     if STAGES[stage].env_gamma and "gamma" in algo:
         env_config["gamma"] = algo["gamma"]
+    where = f"preset {preset!r}, stage {stage!r}"
+    profiles = check_env_profiles(where, section["env_profiles"]) if "env_profiles" in section else []
     return StageSettings(
-        env_config, algo, section["total_timesteps"], float(section.get("reward_scale", 1.0))
+        env_config, algo, section["total_timesteps"], float(section.get("reward_scale", 1.0)), profiles
     )
 
 

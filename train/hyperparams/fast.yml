@@ -3,7 +3,12 @@
 # 300,000) so that `python -m train.pipeline --preset fast --parallel` fits in 30 minutes on 2 cores.
 # Every choice the paper leaves open is listed, with its reason, in docs/paper-mapping.md.
 
-env: {}
+# The comfort floor (docs/paper-mapping.md, "Modules trained under the floor"): every stage learns
+# with the learned modules' deceleration command floored at -2.5 m/s^2 (the safety layer's braking is
+# not floored), so the shipped modules brake like an ACC (ISO 15622). The paper preset keeps the
+# paper's setting (no floor).
+env:
+  deceleration_limit: 2.5
 
 car_following:
   total_timesteps: 80000
@@ -61,6 +66,16 @@ gap_adjustment:
 
 decision:
   reward_scale: 0.05  # DQN's Huber loss learns values of order 1; the logs keep the true rewards
+  # The training envs' traffic, drawn per episode (train/env_profiles.py): half the episodes the
+  # paper's (the defaults), the rest denser traffic, so the decision layer learns which gap to take
+  # when gaps are short (docs/paper-mapping.md, "Where dense fails"). Evaluation is unaffected.
+  env_profiles:
+    - weight: 0.5
+      env: {}
+    - weight: 0.25
+      env: {vehicles_count: 12, traffic_headway_range: [1.0, 2.5], gap_length_range: [30.0, 80.0]}
+    - weight: 0.25
+      env: {vehicles_count: 16, traffic_headway_range: [0.7, 1.6], gap_length_range: [15.0, 50.0]}
   total_timesteps: 120000
   algo:
     learning_rate: 5.0e-4

@@ -483,7 +483,15 @@ class QuadraticQ(OffPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "q_net", "q_net_target"]
+        # The networks are saved with the policy; the parameter lists are views of them, rebuilt by
+        # ``_setup_model`` on load (pickled, they doubled a saved model's size).
+        return [
+            *super()._excluded_save_params(),
+            "q_net",
+            "q_net_target",
+            "_q_parameters",
+            "_q_target_parameters",
+        ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer"], []
