@@ -158,13 +158,23 @@ def settings_for(args: TrainArgs, stage: str, algorithm: str = "QuadraticQ") -> 
     :raises ValueError: for an unknown stage.
     """
     settings = stage_settings(args.preset, stage, algorithm, args.overrides)
-    env_config = copy.deepcopy(settings.env_config)
-    for key, value in args.env_config.items():  # nested dicts (observation, rss, ...) key by key
-        if isinstance(value, Mapping) and isinstance(env_config.get(key), Mapping):
-            env_config[key] = {**env_config[key], **value}
+    return settings._replace(env_config=merge_env_keys(settings.env_config, args.env_config))
+
+
+def merge_env_keys(config: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of the env keys ``config`` with ``update``'s over them; a nested mapping (``observation``,
+    ``rss``, ...) present in both is merged key by key, as the env's own ``configure`` does.
+
+    :param config: env config keys (not changed).
+    :param update: keys to set over them (not changed).
+    """
+    merged = copy.deepcopy(dict(config))
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = {**merged[key], **copy.deepcopy(dict(value))}
         else:
-            env_config[key] = copy.deepcopy(value)
-    return settings._replace(env_config=env_config)
+            merged[key] = copy.deepcopy(value)
+    return merged
 
 
 def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:

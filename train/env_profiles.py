@@ -23,6 +23,7 @@ import numpy as np
 
 from highway_lc_hrl.envs.config import merge_config
 from highway_lc_hrl.envs.validation import validate_config
+from train.common import merge_env_keys
 from train.presets import check_env_profiles
 
 __all__ = ["EnvProfiles"]
@@ -78,12 +79,7 @@ class EnvProfiles(gym.Wrapper):
         if seed is not None:
             self._rng = np.random.default_rng([_STREAM, int(seed)])
         self.profile = int(self._rng.choice(len(self.overlays), p=self.probabilities))
-        config = copy.deepcopy(self.overlays[self.profile])
-        for key, value in ((options or {}).get("config") or {}).items():
-            if isinstance(value, Mapping) and isinstance(config.get(key), Mapping):
-                config[key] = {**config[key], **copy.deepcopy(dict(value))}  # nested keys one by one
-            else:
-                config[key] = copy.deepcopy(value)
+        config = merge_env_keys(self.overlays[self.profile], (options or {}).get("config") or {})
         obs, info = self.env.reset(seed=seed, options={**(options or {}), "config": config})
         info["env_profile"] = self.profile
         return obs, info

@@ -163,12 +163,15 @@ def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
     if "env_profiles" in section:
         check_env_profiles(where, section["env_profiles"])
     scale = section.get("reward_scale", 1.0)
-    if (
-        isinstance(scale, bool)
-        or not isinstance(scale, int | float)
-        or not (math.isfinite(scale) and scale > 0)
-    ):
+    if not _is_positive_number(scale):
         raise ValueError(f"{where}: 'reward_scale' must be a finite number > 0, got {scale!r}")
+
+
+def _is_positive_number(value: Any) -> bool:
+    """Whether ``value`` is a finite int or float > 0 (a bool is not a number here)."""
+    return (
+        not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value) and value > 0
+    )
 
 
 def check_env_profiles(where: str, profiles: Any) -> list[dict[str, Any]]:
@@ -193,12 +196,7 @@ def check_env_profiles(where: str, profiles: Any) -> list[dict[str, Any]]:
                 f"{name} must be a mapping with exactly the keys 'weight' and 'env', got {entry!r}"
             )
         weight = entry["weight"]
-        if (
-            isinstance(weight, bool)
-            or not isinstance(weight, int | float)
-            or not math.isfinite(weight)
-            or weight <= 0
-        ):
+        if not _is_positive_number(weight):
             raise ValueError(f"{name}.weight must be a finite number > 0, got {weight!r}")
         if not isinstance(entry["env"], Mapping):
             raise ValueError(f"{name}.env must be a mapping of env config keys, got {entry['env']!r}")
