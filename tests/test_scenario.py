@@ -13,6 +13,7 @@ from highway_lc_hrl.envs.scenario import (
     EGO,
     LEADER,
     OTHER,
+    STALLED,
     TARGET_FOLLOWER,
     TARGET_LEADER,
     feasible_distance,
@@ -116,3 +117,55 @@ def test_impossible_ranges_raise() -> None:
     config = {**default_config(), "gap_length_range": [6.0, 7.0]}
     with pytest.raises(ValueError, match="gap_length_range"):
         sample_scenario(config, np.random.default_rng(0), LENGTH)
+
+
+def test_traffic_time_headways_are_drawn_per_driver_after_the_scene() -> None:
+    """``traffic_time_headway_range``: each driver but the ego and a stalled car gets its own T in
+    the range; the positions and speeds of the same draws do not change; unset, every T is None."""
+    config = {**default_config(), "vehicles_count": 12, "stalled_vehicle": {"distance_range": [60.0, 80.0]}}
+    with_headways = {**config, "traffic_time_headway_range": [0.8, 1.5]}
+    plain = [sample_scenario(config, np.random.default_rng(seed), LENGTH) for seed in range(50)]
+    drawn = [sample_scenario(with_headways, np.random.default_rng(seed), LENGTH) for seed in range(50)]
+    headways = []
+    for a, b in zip(plain, drawn, strict=True):
+        assert all(spec.time_headway is None for spec in a.vehicles)
+        assert [(s.role, s.lane, s.x, s.speed) for s in a.vehicles] == [
+            (s.role, s.lane, s.x, s.speed) for s in b.vehicles
+        ]
+        for spec in b.vehicles:
+            if spec.role in (EGO, STALLED):
+                assert spec.time_headway is None
+            else:
+                assert spec.time_headway is not None and 0.8 <= spec.time_headway <= 1.5
+                headways.append(spec.time_headway)
+    assert np.mean(headways) == pytest.approx(1.15, abs=0.03)  # uniform on [0.8, 1.5]
+    assert len(set(headways)) == len(headways)  # one draw per driver
+
+
+def test_env_gives_each_driver_its_time_headway() -> None:
+    env = CarFollowingEnv(config={"traffic_time_headway_range": [1.0, 1.2]})
+    env.reset(seed=4)
+    specs = {spec.x: spec for spec in env.scenario.vehicles if spec.role != EGO}
+    traffic = [v for v in env.road.vehicles if v is not env.vehicle]
+    assert len(traffic) == len(specs)
+    for vehicle in traffic:
+        assert 1.0 <= vehicle.TIME_WANTED <= 1.2
+    assert len({v.TIME_WANTED for v in traffic}) == len(traffic)
+    assert type(traffic[0]).TIME_WANTED == 1.5  # the class keeps highway-env's value
+    default = CarFollowingEnv()
+    default.reset(seed=4)
+    assert all(v.TIME_WANTED == 1.5 for v in default.road.vehicles if v is not default.vehicle)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("1.0", "must be a number"),
+        ([1.0], r"\[min, max\] pair"),
+        ([1.5, 1.0], "min > max"),
+        ([0.0, 1.0], r"in \[0.1, 10.0\] s"),
+    ],
+)
+def test_bad_traffic_time_headway_range_is_refused(value: object, message: str) -> None:
+    with pytest.raises(ValueError, match=f"traffic_time_headway_range.*{message}"):
+        CarFollowingEnv(config={"traffic_time_headway_range": value})

@@ -303,6 +303,8 @@ def test_bad_config_is_refused_before_anything_changes(sumo_env: gym.Env) -> Non
         u.configure({"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"})
     with pytest.raises(ValueError, match="fast_simulation"):
         u.configure({"fast_simulation": False})
+    with pytest.raises(ValueError, match="traffic_time_headway_range"):
+        u.configure({"traffic_time_headway_range": [1.0, 1.5]})
     u.configure({"sumo": {"car_following": "Krauss"}})
     sumo_env.reset(seed=0)  # configure applies at the next reset, as in lane-change-v0
     assert u.config["sumo"] == {**SUMO_DEFAULTS, "car_following": "Krauss"}  # merged key by key

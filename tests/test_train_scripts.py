@@ -233,6 +233,9 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert agent.metadata["training_steps"] == {"car_following": 150, "gap_adjustment": 150, "decision": 150}
     assert "python -m train.pipeline" in agent.metadata["command"]
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
+    for stage in ("car_following", "gap_adjustment", "decision"):  # each stage's record travels too
+        record = json.loads((out / "bundle" / "logs" / stage / "run.json").read_text())
+        assert record == json.loads((out / stage / "run.json").read_text())
 
     def resume() -> subprocess.CompletedProcess[str]:
         return subprocess.run(
@@ -313,6 +316,14 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert agent.metadata["modules_from"]["bundle"] == str(out / "bundle")
     assert f"--modules-from {out / 'bundle'}" in agent.metadata["command"]
     assert (held / "bundle" / "logs" / "car_following" / "episodes.csv").is_file()
+    # the modules' records come from the source bundle, the decision layer's from this run
+    for stage in ("car_following", "gap_adjustment"):
+        assert (held / "bundle" / "logs" / stage / "run.json").read_text() == (
+            out / "bundle" / "logs" / stage / "run.json"
+        ).read_text()
+    assert (held / "bundle" / "logs" / "decision" / "run.json").read_text() == (
+        held / "decision" / "run.json"
+    ).read_text()
     refused = subprocess.run(
         [*command[:-1], str(tmp_path / "other"), "--seed", "1", "--modules-from", str(out / "bundle")],
         cwd=ROOT,

@@ -245,12 +245,14 @@ def run_pipeline(
         },
     )
     bundle = agent.save(out / "bundle")
-    # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent.
+    # The training logs travel with the bundle, so that Fig. 6 can be drawn from a shipped agent,
+    # and so does each stage's run.json (its command, settings and time).
     for stage in (*MODULE_STAGES, "decision"):
         from_bundle = modules_from is not None and stage in MODULE_STAGES
         logs = Path(modules_from) / "logs" / stage if from_bundle else out / stage / "logs"
-        for name in ("episodes.csv", "losses.csv", "progress.csv"):
-            source = logs / name
+        sources = {name: logs / name for name in ("episodes.csv", "losses.csv", "progress.csv")}
+        sources["run.json"] = logs / "run.json" if from_bundle else out / stage / "run.json"
+        for name, source in sources.items():
             if source.is_file():
                 (bundle / "logs" / stage).mkdir(parents=True, exist_ok=True)
                 shutil.copy2(source, bundle / "logs" / stage / name)

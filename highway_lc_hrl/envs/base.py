@@ -300,7 +300,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
 
     def _make_traffic(self, traffic_class: type[IDMVehicle], spec: VehicleSpec) -> IDMVehicle:
         position, heading = self.spawn_pose(spec)
-        return traffic_class(
+        vehicle = traffic_class(
             self.road,
             position,
             heading=heading,
@@ -309,6 +309,9 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             target_speed=spec.speed,
             enable_lane_change=False,
         )
+        if spec.time_headway is not None:
+            vehicle.TIME_WANTED = spec.time_headway  # this driver only (config traffic_time_headway_range)
+        return vehicle
 
     def render(self) -> np.ndarray | None:
         """Render with :class:`~highway_lc_hrl.envs.rendering.LaneChangeViewer` (Fig. 5 colours).

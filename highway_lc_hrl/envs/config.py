@@ -61,6 +61,7 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "gap_length_range": [40.0, 120.0],  # [m] target follower to target leader, centre to centre
     "gap_offset_range": [-30.0, 30.0],  # [m] centre of the target gap relative to the ego
     "traffic_headway_range": [1.5, 4.0],  # [s] time headway between other traffic vehicles
+    "traffic_time_headway_range": None,  # [s] per-vehicle IDM desired time headway T ~ U (None: the class's)
     "feasibility_deceleration": 4.0,  # [m/s^2] initial gaps admit braking to the leader's speed
     "initial_condition": None,  # optional dict fixing parts of the initial state (see presets)
     # --- stress events (None: off); see highway_lc_hrl.envs.scenarios for the presets
@@ -288,6 +289,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "gap_length_range": (1.0, 1000.0, "m"),
     "gap_offset_range": (-500.0, 500.0, "m"),
     "traffic_headway_range": (0.1, 60.0, "s"),
+    "traffic_time_headway_range": (0.1, 10.0, "s"),
     "feasibility_deceleration": (0.5, 20.0, "m/s^2"),
     "initial_condition.ego_speed": (0.1, 40.0, "m/s"),
     "initial_condition.leader_speed": (0.1, 40.0, "m/s"),

@@ -102,6 +102,7 @@ class LaneChangeConfig(TypedDict):
     gap_length_range: Sequence[float]  # [m]
     gap_offset_range: Sequence[float]  # [m]
     traffic_headway_range: Sequence[float]  # [s]
+    traffic_time_headway_range: Sequence[float] | None  # [s]
     feasibility_deceleration: float  # [m/s^2]
     initial_condition: Mapping[str, float] | None
     # stress events

@@ -24,13 +24,17 @@ Positions are vehicle centres along x [m]; the ego enters at x = 0, the start of
   the target leader, behind the target follower, or a further lane) uniformly at random and is
   placed at a time headway ``h ~ U(traffic_headway_range)`` from the chain's last vehicle (and at
   least the feasibility distance).
+- Drivers (``traffic_time_headway_range``, not in the paper): when set, every vehicle but the ego
+  and a stalled car gets its own IDM desired time headway ``T ~ U(traffic_time_headway_range)``,
+  drawn after everything above (so the positions and speeds of a seed do not change); unset, every
+  vehicle keeps its class's ``TIME_WANTED`` (highway-env's 1.5 s).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -58,12 +62,14 @@ class VehicleSpec:
     :param lane: lane index on the segment (0 is the leftmost).
     :param x: longitudinal position of the centre [m].
     :param speed: initial (and IDM desired) speed [m/s].
+    :param time_headway: the driver's IDM desired time headway T [s]; ``None``: its class's.
     """
 
     role: str
     lane: int
     x: float
     speed: float
+    time_headway: float | None = None
 
 
 @dataclass(frozen=True)
@@ -231,4 +237,10 @@ def sample_scenario(config: LaneChangeConfig, rng: np.random.Generator, vehicle_
             x = last_x - distance
         chain[2], chain[3] = x, v
         vehicles.append(VehicleSpec(OTHER, lane, x, v))
+    if config["traffic_time_headway_range"] is not None:
+        t_low, t_high = config["traffic_time_headway_range"]
+        vehicles = [
+            spec if spec.role in (EGO, STALLED) else replace(spec, time_headway=_uniform(rng, t_low, t_high))
+            for spec in vehicles
+        ]
     return Scenario(tuple(vehicles), entry_delay)

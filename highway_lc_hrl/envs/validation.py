@@ -194,6 +194,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _range(config, "gap_length_range", positive=True)
     _range(config, "gap_offset_range")
     _range(config, "traffic_headway_range", positive=True)
+    if config["traffic_time_headway_range"] is not None:
+        _range(config, "traffic_time_headway_range", positive=True)
     _positive(config, "feasibility_deceleration")
     _validate_initial_condition(config["initial_condition"])
     if _boolean(config, "mirror_lanes"):

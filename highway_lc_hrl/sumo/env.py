@@ -25,7 +25,7 @@ an env reset before raises a clear error at its next step until it is reset agai
 
 Extra config key: ``sumo`` (:data:`~highway_lc_hrl.sumo.traffic.SUMO_DEFAULTS`), merged key by key.
 ``fast_simulation`` must stay ``True`` (the road is a :class:`~highway_lc_hrl.road.FastRoad`) and
-``other_vehicles_type`` at its default (the traffic is SUMO's).
+``other_vehicles_type`` and ``traffic_time_headway_range`` at their defaults (the traffic is SUMO's).
 """
 
 from __future__ import annotations
@@ -121,6 +121,12 @@ class SumoLaneChangeEnv(LaneChangeEnv):
             raise ValueError(
                 "config 'other_vehicles_type' cannot be set in sumo-lane-change-v0: the traffic is SUMO's "
                 f"(config 'sumo', keys {sorted(SUMO_DEFAULTS)}), got {traffic!r}"
+            )
+        headways = config.get("traffic_time_headway_range", base["traffic_time_headway_range"])
+        if headways is not None:
+            raise ValueError(
+                "config 'traffic_time_headway_range' must be None in sumo-lane-change-v0: SUMO's car-"
+                f"following models keep their own time headways (config 'sumo'), got {headways!r}"
             )
         super().configure(config)
 

@@ -67,15 +67,25 @@ gap_adjustment:
 decision:
   reward_scale: 0.05  # DQN's Huber loss learns values of order 1; the logs keep the true rewards
   # The training envs' traffic, drawn per episode (train/env_profiles.py): half the episodes the
-  # paper's (the defaults), the rest denser traffic, so the decision layer learns which gap to take
-  # when gaps are short (docs/paper-mapping.md, "Where dense fails"). Evaluation is unaffected.
+  # paper's (the defaults), the rest denser traffic whose drivers keep their own IDM time headway,
+  # so the decision layer learns which gap to take when gaps are short and when they stay short
+  # (docs/paper-mapping.md, "Where dense fails", "Drivers who keep short gaps"). Evaluation is
+  # unaffected.
   env_profiles:
     - weight: 0.5
       env: {}
     - weight: 0.25
-      env: {vehicles_count: 12, traffic_headway_range: [1.0, 2.5], gap_length_range: [30.0, 80.0]}
+      env:
+        vehicles_count: 12
+        traffic_headway_range: [1.0, 2.5]
+        gap_length_range: [30.0, 80.0]
+        traffic_time_headway_range: [1.0, 2.0]
     - weight: 0.25
-      env: {vehicles_count: 16, traffic_headway_range: [0.7, 1.6], gap_length_range: [15.0, 50.0]}
+      env:
+        vehicles_count: 16
+        traffic_headway_range: [0.7, 1.6]
+        gap_length_range: [15.0, 50.0]
+        traffic_time_headway_range: [0.8, 1.5]
   total_timesteps: 120000
   algo:
     learning_rate: 5.0e-4
