@@ -47,6 +47,23 @@ class _OneLineErrorParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {line} (see --help)\n")
 
 
+#: ``--keep-budget`` not given: the bundle's own.
+_BUNDLE_DEFAULT = object()
+
+
+def _keep_budget(text: str) -> float | None:
+    """``--keep-budget``: seconds >= 0, or ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0 or 'none', got {text!r}") from None
+    if not (value >= 0.0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0 or 'none', got {text!r}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     """The command-line parser."""
     p = _OneLineErrorParser(
@@ -78,6 +95,14 @@ def parser() -> argparse.ArgumentParser:
         choices=SIMULATORS,
         help="whose traffic: highway-env's (default) or SUMO's (sumo-lane-change-v0, extra 'sumo'; "
         f"agents {', '.join(SUMO_AGENTS)})",
+    )
+    p.add_argument(
+        "--keep-budget",
+        type=_keep_budget,
+        default=_BUNDLE_DEFAULT,
+        metavar="SECONDS",
+        help="hrl and td3: how long per episode the agent may keep the lane before it must choose a "
+        "gap (a number >= 0, or 'none' for no budget); default the bundle's (its manifest)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return p
@@ -117,6 +142,13 @@ def main(argv: Sequence[str] | None = None) -> dict:
     try:
         agent = build_agent(args.agent, args.bundle, args.simulator)
         agent.env_config(args.scenario, args.noise_std, overrides)  # validates the overrides early
+        if args.keep_budget is not _BUNDLE_DEFAULT:
+            if args.agent not in ("hrl", "td3"):
+                raise ValueError(
+                    f"--keep-budget applies to the agents with a learned decision layer (hrl, td3), "
+                    f"not {args.agent!r}"
+                )
+            agent.set_keep_budget(args.keep_budget)  # type: ignore[attr-defined]
     except (ModelNotFoundError, BundleError, ValueError, TypeError, OSError) as exc:
         p.error(str(exc))
     suffix = "-sumo" if args.simulator == "sumo" else ""

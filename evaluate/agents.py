@@ -267,6 +267,7 @@ class _HierarchicalEvalAgent(EvalAgent):
             "model": str(bundle),
             "sha256": sha256(bundle),
             "parts": {k: v.get("algorithm") for k, v in manifest["parts"].items()},
+            "keep_budget": self.agent.keep_budget,
             "training": manifest.get("metadata", {}),
         }
         base = merged_config(default_config(), agent_part(self.agent.env_config))
@@ -274,6 +275,15 @@ class _HierarchicalEvalAgent(EvalAgent):
 
     def make_policy(self, env: gym.Env) -> Any:
         return self.agent
+
+    def set_keep_budget(self, budget: float | None) -> None:
+        """Evaluate with another keep budget [s] than the bundle's
+        (:attr:`HierarchicalAgent.keep_budget`; ``None``: none); recorded in :attr:`info`.
+
+        :raises ValueError, TypeError: for a budget the agent refuses.
+        """
+        self.agent.keep_budget = budget
+        self.info["keep_budget"] = self.agent.keep_budget
 
 
 class _AlwaysNow:

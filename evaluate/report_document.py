@@ -79,6 +79,11 @@ def _model_lines(results: Mapping[tuple[str, str], Mapping[str, Any]], agents: S
             f"- `{agent}`: `{info['model']}` (SHA-256 `{info['sha256'][:16]}...`), made by "
             f"`{training.get('command', 'unknown')}`; training steps {json.dumps(steps)}, "
             f"wall time [s] {json.dumps(seconds)}."
+            + (
+                f" Keep budget (`keep_budget`): {info['keep_budget']} s."
+                if info.get("keep_budget") is not None
+                else ""
+            )
         )
     return lines
 

@@ -270,6 +270,21 @@ def test_cli_end_to_end(
     assert [int(r.split(",")[0]) for r in rows[1:]] == [1_000_000, 1_000_001]
 
 
+def test_cli_keep_budget_overrides_the_bundles_and_is_recorded(
+    models: dict[str, Path], tmp_path: Path
+) -> None:
+    from evaluate.__main__ import main
+
+    base = ["--agent", "hrl", "--bundle", str(models["hrl"]), "--episodes", "1", "--quiet"]
+    base += ["--env-config", '{"duration": 2}']
+    default = main([*base, "--out", str(tmp_path / "default")])
+    assert default["agent_info"]["keep_budget"] is None  # the test bundle has none
+    budget = main([*base, "--out", str(tmp_path / "budget"), "--keep-budget", "1.5"])
+    assert budget["agent_info"]["keep_budget"] == 1.5
+    saved = json.loads((tmp_path / "budget" / "metrics.json").read_text())
+    assert saved["agent_info"]["keep_budget"] == 1.5 and "--keep-budget 1.5" in saved["command"]
+
+
 @pytest.mark.slow
 def test_cli_as_a_module_with_videos(models: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "run"
@@ -298,6 +313,12 @@ def test_cli_as_a_module_with_videos(models: dict[str, Path], tmp_path: Path) ->
         (["--agent", "idm-mobil", "--bundle", "x"], "rule-based and takes no --bundle"),
         (["--agent", "idm-mobil", "--env-config", '{"fog": 1}'], "unknown config key 'fog'"),
         (["--agent", "idm-mobil", "--record", "3", "--episodes", "2"], "--record 3 exceeds --episodes 2"),
+        (["--agent", "hrl", "--keep-budget", "-1"], "expected seconds >= 0 or 'none', got '-1'"),
+        (["--agent", "hrl", "--keep-budget", "soon"], "expected seconds >= 0 or 'none', got 'soon'"),
+        (
+            ["--agent", "idm-mobil", "--keep-budget", "5"],
+            "--keep-budget applies to the agents with a learned",
+        ),
     ],
 )
 def test_cli_bad_arguments(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

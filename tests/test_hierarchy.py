@@ -23,6 +23,7 @@ from highway_lc_hrl.hierarchy import (
     MacroStepError,
     MacroStepWrapper,
 )
+from highway_lc_hrl.hierarchy.agent import AgentState
 from highway_lc_hrl.hierarchy.bundle import BundleError
 from highway_lc_hrl.hierarchy.smdp_buffer import SMDPReplayBuffer
 
@@ -545,3 +546,118 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     env = agent.make_env()
     assert env.unwrapped.config["deceleration_limit"] == 2.5
     env.close()
+    # its keep budget is the fast preset's (set on the bundle by amend_keep_budget, with the reason)
+    from train.presets import stage_settings
+
+    assert agent.keep_budget == stage_settings("fast", "decision").keep_budget == 5.0
+    assert agent.metadata["decision_amendments"][-1]["keep_budget"]["to"] == 5.0
+
+
+def _keeping_dqn(dqn: DQN, observations: list[np.ndarray], shift: str) -> DQN:
+    """A copy of ``dqn`` whose "keep" (0) Q-value is raised: the best one for about half the
+    observations (``shift="median"``) or for all of them (``"all"``)."""
+    keeping = copy.deepcopy(dqn)
+    with th.no_grad():
+        q = keeping.q_net(th.as_tensor(np.stack(observations))).numpy()
+        margin = q[:, 1:].max(axis=1) - q[:, 0]
+        keeping.q_net.q_net[-1].bias[0] += float(
+            np.median(margin) if shift == "median" else margin.max() + 1.0
+        )
+    return keeping
+
+
+def _observations(agent: HierarchicalAgent, random: int) -> list[np.ndarray]:
+    env = agent.make_env()
+    rng = np.random.default_rng(0)
+    space = env.observation_space
+    observations = [env.reset(seed=s)[0] for s in range(5)]
+    return observations + [rng.uniform(space.low, space.high).astype(np.float32) for _ in range(random)]
+
+
+def test_a_spent_keep_budget_takes_the_best_q_value_among_the_other_decisions(models: tuple) -> None:
+    trained, cf, ga = models
+    observations = _observations(HierarchicalAgent(*models, env_config=CONFIG), 200)
+    dqn = _keeping_dqn(trained, observations, "median")
+    free = HierarchicalAgent(dqn, cf, ga, env_config=CONFIG)
+    never = HierarchicalAgent(dqn, cf, ga, env_config=CONFIG, keep_budget=0)
+    assert free.keep_budget is None and never.keep_budget == 0.0
+    kept = 0
+    for obs in observations:
+        with th.no_grad():
+            q = dqn.q_net(th.as_tensor(obs.reshape(1, -1))).numpy().reshape(-1)
+        free_decision = free.predict(obs, episode_start=True)[0]["decision"]
+        assert free_decision == int(np.argmax(q)) == int(dqn.predict(obs, deterministic=True)[0])
+        assert never.predict(obs, episode_start=True)[0]["decision"] == 1 + int(np.argmax(q[1:]))
+        kept += free_decision == 0
+    assert 0 < kept < len(observations)  # the budget changed some decisions, not all
+    # exploring draws of a spent budget stay among the other decisions, and cover them
+    dqn.exploration_rate = 1.0
+    drawn = {
+        never.predict(observations[0], episode_start=True, deterministic=False)[0]["decision"]
+        for _ in range(60)
+    }
+    assert drawn == {1, 2, 3}
+
+
+def test_the_keep_budget_counts_the_time_kept_in_an_episode(models: tuple) -> None:
+    trained, cf, ga = models
+    observations = _observations(HierarchicalAgent(*models, env_config=CONFIG), 0)
+    dqn = _keeping_dqn(trained, observations, "all")  # keeps whenever it may
+    # CONFIG: a decision every 4 control steps of 0.1 s. A budget of 2.5 s allows the keeps that
+    # start below it: at 0, 0.4, ..., 2.4 s (7 of them, 2.8 s kept), then the best other decision.
+    agent = HierarchicalAgent(dqn, cf, ga, env_config=CONFIG, keep_budget=2.5)
+    obs = observations[0]
+    with th.no_grad():
+        best_other = 1 + int(np.argmax(dqn.q_net(th.as_tensor(obs.reshape(1, -1))).numpy()[0, 1:]))
+    for _ in range(2):  # a new episode gets the whole budget again
+        state = None
+        decisions = []
+        for step in range(48):
+            action, state = agent.predict(obs, state=state, episode_start=step == 0)
+            decisions.append(action["decision"])
+        assert decisions == [0] * 28 + [best_other] * 20
+        assert state.keep_steps == 28
+    assert agent.may_keep(AgentState(keep_steps=24)) and not agent.may_keep(AgentState(keep_steps=25))
+
+
+@pytest.mark.parametrize(
+    ("budget", "error", "match"),
+    [
+        (-1.0, ValueError, ">= 0"),
+        (float("nan"), ValueError, ">= 0"),
+        (float("inf"), ValueError, "finite"),
+        ("5", TypeError, "number"),
+        (True, TypeError, "number"),
+    ],
+)
+def test_bad_keep_budgets_are_refused(models: tuple, budget, error, match: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(error, match=match):
+        HierarchicalAgent(*models, env_config=CONFIG, keep_budget=budget)
+    agent = HierarchicalAgent(*models, env_config=CONFIG, keep_budget=3.0)
+    with pytest.raises(error, match=match):
+        agent.keep_budget = budget
+    assert agent.keep_budget == 3.0  # unchanged
+
+
+def test_keep_budget_round_trip_and_amendment(models: tuple, tmp_path: Path) -> None:
+    from highway_lc_hrl.hierarchy.bundle import amend_keep_budget
+
+    bundle = tmp_path / "b"
+    HierarchicalAgent(*models, env_config=CONFIG, keep_budget=5).save(bundle)
+    assert json.loads((bundle / "manifest.json").read_text())["keep_budget"] == 5.0
+    assert HierarchicalAgent.load(bundle).keep_budget == 5.0
+    before = (bundle / "manifest.json").read_text()
+    for budget, reason, error, match in ((1.0, " ", ValueError, "reason"), (-2.0, "x", ValueError, ">= 0")):
+        with pytest.raises(error, match=match):
+            amend_keep_budget(bundle, budget, reason)
+    assert (bundle / "manifest.json").read_text() == before  # nothing half-written
+    amend_keep_budget(bundle, None, "measured")
+    manifest = json.loads((bundle / "manifest.json").read_text())
+    assert "keep_budget" not in manifest
+    assert manifest["metadata"]["decision_amendments"] == [
+        {"keep_budget": {"from": 5.0, "to": None}, "reason": "measured"}
+    ]
+    assert HierarchicalAgent.load(bundle).keep_budget is None
+    _edit_manifest(bundle, lambda m: m.update(keep_budget="5"))
+    with pytest.raises(BundleError, match="keep_budget"):
+        HierarchicalAgent.load(bundle)

@@ -196,6 +196,15 @@ def test_every_preset_has_every_stage_in_one_schema() -> None:
             ),
             r"stage 'decision': env_profiles\[1\].weight must be a finite number > 0",
         ),
+        (lambda d: d["car_following"].update(keep_budget=5.0), "'keep_budget' belongs to a decision stage"),
+        (
+            lambda d: d["decision"].update(keep_budget=-1.0),
+            "stage 'decision': keep_budget must be None or a finite",
+        ),
+        (
+            lambda d: d["decision"].update(keep_budget="5 s"),
+            "stage 'decision': keep_budget must be None or a number",
+        ),
     ],
 )
 def test_presets_reject_bad_sections(
@@ -232,6 +241,8 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     agent = HierarchicalAgent.load(out / "bundle")
     assert agent.metadata["training_steps"] == {"car_following": 150, "gap_adjustment": 150, "decision": 150}
     assert "python -m train.pipeline" in agent.metadata["command"]
+    budget = stage_settings("fast", "decision").keep_budget
+    assert budget is not None and agent.keep_budget == budget  # the preset's keep budget is the bundle's
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
     for stage in ("car_following", "gap_adjustment", "decision"):  # each stage's record travels too
         record = json.loads((out / "bundle" / "logs" / stage / "run.json").read_text())

@@ -25,7 +25,7 @@ from pathlib import Path
 from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, load_parts, part_file, read_manifest
-from train.common import TrainArgs, args_from, argument_parser
+from train.common import TrainArgs, args_from, argument_parser, settings_for
 from train.decision import train_decision
 
 HIGHWAY_ENV_ID = "highway_lc_hrl:highway-lane-change-v0"
@@ -60,6 +60,7 @@ def train_highway(args: TrainArgs, bundle: Path, command: str = "") -> Path:
         car_following,
         gap_adjustment,
         env_config=record["env_config"],
+        keep_budget=settings_for(args, "highway_decision").keep_budget,
         metadata={
             "command": command,
             "seed": args.seed,

@@ -228,6 +228,7 @@ def run_pipeline(
         module_class.load(paths["car_following"], device="cpu"),
         module_class.load(paths["gap_adjustment"], device="cpu"),
         env_config=decision.env_config,
+        keep_budget=decision.keep_budget,
         metadata={
             "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
             + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")

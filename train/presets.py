@@ -18,6 +18,8 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from highway_lc_hrl.hierarchy.bundle import check_keep_budget
+
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 PRESETS = ("fast", "paper")
 
@@ -56,7 +58,10 @@ STAGES: dict[str, Stage] = {
     "highway_decision": Stage("highway-lane-change-decision-v0", shared_env=False),
 }
 #: The keys a stage section may hold; ``total_timesteps`` and ``algo`` are required.
-STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "env_profiles", "reward_scale")
+STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "env_profiles", "reward_scale", "keep_budget")
+#: The stages whose model is a hierarchical agent's decision layer: only they may hold
+#: ``keep_budget`` (the bundle's agent's, :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`).
+DECISION_STAGES = ("decision", "highway_decision")
 
 
 class StageSettings(NamedTuple):
@@ -68,6 +73,9 @@ class StageSettings(NamedTuple):
     :param reward_scale: factor on the rewards the learner sees (the logs keep the true ones).
     :param env_profiles: the training envs' per-episode config profiles (``[{weight, env}]``,
         :mod:`train.env_profiles`); empty: every episode under ``env_config``.
+    :param keep_budget: how long [s] per episode the bundle's agent may keep the lane (a decision
+        stage's; :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`); ``None``: no budget. The
+        DQN's training is unchanged.
     """
 
     env_config: dict[str, Any]
@@ -75,6 +83,7 @@ class StageSettings(NamedTuple):
     total_timesteps: int
     reward_scale: float
     env_profiles: list[dict[str, Any]]
+    keep_budget: float | None = None
 
 
 def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -82,7 +91,8 @@ def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict
 
     Every stage section holds ``total_timesteps`` (an int >= 1) and ``algo`` (a mapping), and may
     hold ``td3`` (a mapping), ``env`` (a mapping), ``env_profiles`` (a list of ``{weight, env}``,
-    :mod:`train.env_profiles`) and ``reward_scale`` (a number > 0).
+    :mod:`train.env_profiles`) and ``reward_scale`` (a number > 0); a stage of :data:`DECISION_STAGES`
+    also ``keep_budget`` (``null`` or seconds >= 0).
 
     :param preset: one of :data:`PRESETS`, a file ``train/hyperparams/<preset>.yml``.
     :param overrides: dotted keys set over the file before the checks (:func:`apply_overrides`).
@@ -106,7 +116,17 @@ def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict
         if not isinstance(data.get(name), dict):
             raise ValueError(f"preset {path}: section {name!r} missing or not a mapping")
     for stage in STAGES:
-        _check_stage_section(f"preset {path}, stage {stage!r}", data[stage])
+        where = f"preset {path}, stage {stage!r}"
+        _check_stage_section(where, data[stage])
+        if "keep_budget" in data[stage]:
+            if stage not in DECISION_STAGES:
+                raise ValueError(
+                    f"{where}: 'keep_budget' belongs to a decision stage ({', '.join(DECISION_STAGES)})"
+                )
+            try:
+                check_keep_budget(data[stage]["keep_budget"])
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{where}: {exc}") from exc
     return data
 
 
@@ -232,7 +252,12 @@ def stage_settings(
     where = f"preset {preset!r}, stage {stage!r}"
     profiles = check_env_profiles(where, section["env_profiles"]) if "env_profiles" in section else []
     return StageSettings(
-        env_config, algo, section["total_timesteps"], float(section.get("reward_scale", 1.0)), profiles
+        env_config,
+        algo,
+        section["total_timesteps"],
+        float(section.get("reward_scale", 1.0)),
+        profiles,
+        check_keep_budget(section.get("keep_budget")),
     )
 
 

@@ -6,7 +6,9 @@ the module the decision selects (0: car following, any other: gap adjustment). I
 decision space the DQN observes the candidate gaps too (``lane-change-v0``'s observation), the
 modules only eq. (1): the leading features of the same observation. The lane change itself is
 executed by the env's ego (quintic reference + Pure Pursuit). This is the same closed loop the
-decision layer was trained in (:class:`~highway_lc_hrl.hierarchy.MacroStepWrapper`).
+decision layer was trained in (:class:`~highway_lc_hrl.hierarchy.MacroStepWrapper`). An optional
+``keep_budget`` [s] (beyond the paper) bounds how long per episode the agent may keep its lane
+before it must choose a gap (:class:`HierarchicalAgent`).
 
 Bundles: :meth:`HierarchicalAgent.save` writes a directory with the three SB3 model zips and a
 ``manifest.json`` (format version, package versions, env config, seeds, training steps, SHA-256 of
@@ -35,6 +37,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.dqn.policies import DQNPolicy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
@@ -48,6 +51,7 @@ from highway_lc_hrl.hierarchy.bundle import (
     PRETRAINED_NAME,
     BundleError,
     BundleVersionWarning,
+    check_keep_budget,
     load_parts,
     package_versions,
     read_manifest,
@@ -76,10 +80,12 @@ class AgentState:
 
     :param decision: the held decision a_I.
     :param steps_since_decision: control steps since the DQN was last asked.
+    :param keep_steps: control steps of the episode so far whose held decision was 0 (keep the lane).
     """
 
     decision: int = 0
     steps_since_decision: int = 0
+    keep_steps: int = 0
 
 
 class LongitudinalModule:
@@ -163,6 +169,14 @@ class HierarchicalAgent:
         the manifest.
     :param env_id: the env it acts in: ``lane-change-v0`` (the paper's task, the default) or
         ``highway-lane-change-v0`` (:data:`~highway_lc_hrl.hierarchy.bundle.AGENT_ENV_IDS`).
+    :param keep_budget: how long [s] per episode the agent may hold decision 0 ("keep the lane":
+        in ``gaps`` and in ``paper``, the car-following module drives). The DQN is asked as usual
+        while the time kept so far is below the budget (so the last keep may overrun it by up to
+        one decision period); once it is spent, the decision is the DQN's best Q-value among the
+        other decisions (an exploring one a uniform draw among them): the lane change becomes
+        mandatory and the gap-adjustment module drives to the gap chosen. ``0``: never keep;
+        ``None`` (the paper): no budget. An inference setting, kept in the bundle's manifest; the
+        DQN's training is unchanged (``docs/paper-mapping.md``, "A budget for waiting").
     """
 
     def __init__(
@@ -173,6 +187,7 @@ class HierarchicalAgent:
         env_config: Mapping[str, Any] | None = None,
         metadata: Mapping[str, Any] | None = None,
         env_id: str = DEFAULT_ENV_ID,
+        keep_budget: float | None = None,
     ) -> None:
         from highway_lc_hrl.envs.config import merge_config
         from highway_lc_hrl.envs.validation import validate_config
@@ -193,6 +208,11 @@ class HierarchicalAgent:
         self.metadata: dict[str, Any] = copy.deepcopy(dict(metadata or {}))
         self.state = AgentState()
         self._check_spaces()
+        self._keep_budget: float | None = None
+        self.keep_budget = keep_budget  # checked by the setter
+        #: The decisions other than 0 (keep), among which a spent budget chooses.
+        self._others = np.arange(1, int(getattr(decision.action_space, "n", 0)), dtype=np.int64)
+        self._policy_frequency = float(config["policy_frequency"])
 
     def _check_spaces(self) -> None:
         from gymnasium import spaces
@@ -293,6 +313,23 @@ class HierarchicalAgent:
             env.close()
 
     @property
+    def keep_budget(self) -> float | None:
+        """Seconds per episode the agent may hold decision 0 (see the class docstring); settable,
+        checked (:func:`~highway_lc_hrl.hierarchy.bundle.check_keep_budget`): a bad value raises and
+        leaves the agent unchanged."""
+        return self._keep_budget
+
+    @keep_budget.setter
+    def keep_budget(self, budget: float | None) -> None:
+        value = check_keep_budget(budget)
+        if value is not None and not isinstance(self.decision_model.policy, DQNPolicy):
+            raise ValueError(
+                f"keep_budget needs a decision model with a DQN policy (its Q-values), got "
+                f"{type(self.decision_model.policy).__name__}"
+            )
+        self._keep_budget = value
+
+    @property
     def observes_candidate_gaps(self) -> bool:
         """Whether the decision layer observes the candidate gaps (``decision_space`` ``gaps``)."""
         return self.env_config["decision_space"] == "gaps"
@@ -337,18 +374,45 @@ class HierarchicalAgent:
         if episode_start is not None and bool(np.any(episode_start)):
             current = AgentState()
         if current.steps_since_decision == 0:
-            action, _ = self.decision_model.predict(obs, deterministic=deterministic)
-            decision = int(np.asarray(action).reshape(-1)[0])
+            decision = self._decide(obs, deterministic, self.may_keep(current))
         else:
             decision = current.decision
         module = self.car_following if decision == 0 else self.gap_adjustment
         acceleration = np.array([module(obs)], dtype=np.float32)
         new_state = AgentState(
-            decision=decision, steps_since_decision=(current.steps_since_decision + 1) % self.decision_period
+            decision=decision,
+            steps_since_decision=(current.steps_since_decision + 1) % self.decision_period,
+            keep_steps=current.keep_steps + (decision == 0),
         )
         if own_state:
             self.state = new_state
         return {"decision": decision, "acceleration": acceleration}, new_state
+
+    def may_keep(self, state: AgentState | None = None) -> bool:
+        """Whether the next decision may be 0 (keep the lane): no :attr:`keep_budget`, or the time
+        kept so far in ``state`` (default the agent's own) below it."""
+        current = self.state if state is None else state
+        budget = self._keep_budget
+        return budget is None or current.keep_steps < budget * self._policy_frequency - 1e-9
+
+    def _decide(self, obs: np.ndarray, deterministic: bool, may_keep: bool) -> int:
+        """The DQN's decision for one observation; without ``may_keep``, among the decisions but 0."""
+        model = self.decision_model
+        if may_keep:
+            action, _ = model.predict(obs, deterministic=deterministic)
+            return int(np.asarray(action).reshape(-1)[0])
+        explore = getattr(model, "exploration_rate", 0.0)
+        if not deterministic and model.action_space.np_random.random() < explore:
+            return int(model.action_space.np_random.choice(self._others))
+        if not np.isfinite(obs).all():
+            raise ValueError(f"the decision layer needs a finite observation, got {obs!r}")
+        policy = model.policy
+        assert isinstance(policy, DQNPolicy)
+        policy.set_training_mode(False)
+        with th.no_grad():
+            q_values = policy.q_net(th.as_tensor(obs.reshape(1, -1), device=policy.device))
+        q = q_values.cpu().numpy().reshape(-1)[self._others]
+        return int(self._others[int(np.argmax(q))])
 
     def __call__(self, observation: np.ndarray) -> dict[str, Any]:
         """``predict(observation)[0]`` with the agent's own state."""
@@ -376,7 +440,13 @@ class HierarchicalAgent:
         """
         env_id = None if self.env_id == DEFAULT_ENV_ID else self.env_id
         return write_bundle(
-            directory, self._models(), self.env_config, self.metadata, optimizer_state, env_id=env_id
+            directory,
+            self._models(),
+            self.env_config,
+            self.metadata,
+            optimizer_state,
+            env_id=env_id,
+            keep_budget=self.keep_budget,
         )
 
     def _models(self) -> tuple[BaseAlgorithm, BaseAlgorithm, BaseAlgorithm]:
@@ -412,6 +482,7 @@ class HierarchicalAgent:
                 env_config={**LEGACY_DEFAULTS, **manifest["env_config"]},
                 metadata=manifest.get("metadata"),
                 env_id=manifest.get("env_id", DEFAULT_ENV_ID),
+                keep_budget=manifest.get("keep_budget"),
             )
         except Exception as exc:  # config validation and env construction: ValueError, TypeError, ...
             raise BundleError(

@@ -5,11 +5,13 @@ parts of :data:`PARTS`) and the flat baseline (format :data:`FLAT_FORMAT`, the o
 :data:`FLAT_PARTS`); :data:`FORMATS` maps each format to its parts.
 
 :func:`write_bundle` writes one (format version, package versions, env config, metadata, SHA-256 of
-each part); :func:`amend_env_config` changes an executor setting of an existing bundle and records
-the change in its metadata; :func:`read_manifest` parses and checks its manifest, :func:`part_file`
-one part's file and :func:`load_parts` its model zips, each failure a :class:`BundleError` naming
-the part or manifest entry: the manifest's format and version; ``env_config`` present and a JSON
-object; for each part an entry with a ``file`` that is a bare file name inside the bundle (no
+each part, the agent's ``keep_budget`` when it has one); :func:`amend_env_config` changes an
+executor setting of an existing bundle and records the change in its metadata,
+:func:`amend_keep_budget` likewise its agent's keep budget; :func:`read_manifest` parses and checks
+its manifest, :func:`part_file` one part's file and :func:`load_parts` its model zips, each failure
+a :class:`BundleError` naming the part or manifest entry: the manifest's format and version;
+``env_config`` present and a JSON object; ``keep_budget``, if present, ``null`` or seconds >= 0; for
+each part an entry with a ``file`` that is a bare file name inside the bundle (no
 directories, no ``..``, no absolute path), an existing file, a matching SHA-256, a declared
 algorithm among :data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3, zipfile, pickle or
 torch raise is caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import math
 import platform
 import warnings
 from collections.abc import Mapping, Sequence
@@ -117,6 +120,7 @@ def write_bundle(
     optimizer_state: bool = False,
     bundle_format: str = BUNDLE_FORMAT,
     env_id: str | None = None,
+    keep_budget: float | None = None,
 ) -> Path:
     """Write a bundle: one zip per part of the format and ``manifest.json``.
 
@@ -130,6 +134,8 @@ def write_bundle(
     :param bundle_format: one of :data:`FORMATS`.
     :param env_id: the env the agent acts in (one of :data:`AGENT_ENV_IDS`; ``None``: not recorded,
         :data:`DEFAULT_ENV_ID`).
+    :param keep_budget: the hierarchical agent's keep budget [s]
+        (:class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`); recorded when not ``None``.
     :return: the directory.
     """
     parts = _format_parts(bundle_format)
@@ -149,7 +155,7 @@ def write_bundle(
             for optimizer, state in zip(found, saved, strict=True):
                 optimizer.load_state_dict(state)
         files[part] = (file, algorithm_name(model))
-    return write_manifest(path, files, env_config, metadata, bundle_format, env_id)
+    return write_manifest(path, files, env_config, metadata, bundle_format, env_id, keep_budget)
 
 
 def write_manifest(
@@ -159,6 +165,7 @@ def write_manifest(
     metadata: Mapping[str, Any],
     bundle_format: str = BUNDLE_FORMAT,
     env_id: str | None = None,
+    keep_budget: float | None = None,
 ) -> Path:
     """Write the ``manifest.json`` of a bundle whose part zips are already in ``directory``.
 
@@ -169,9 +176,11 @@ def write_manifest(
     :param metadata: free-form training record kept in the manifest.
     :param bundle_format: one of :data:`FORMATS`.
     :param env_id: the env the agent acts in (:data:`AGENT_ENV_IDS`), or ``None`` (not recorded).
+    :param keep_budget: the agent's keep budget [s] (manifest ``keep_budget``, recorded when not
+        ``None``).
     :return: the directory.
     :raises BundleError: for a missing or extra part, a zip outside the directory, an unknown
-        algorithm or env id.
+        algorithm or env id, a keep budget that is not a number >= 0.
     """
     path = Path(directory)
     parts = _format_parts(bundle_format)
@@ -199,8 +208,29 @@ def write_manifest(
         if env_id not in AGENT_ENV_IDS:
             raise BundleError(f"env_id {env_id!r}: an agent acts in one of {list(AGENT_ENV_IDS)}")
         manifest["env_id"] = env_id
+    if keep_budget is not None:
+        try:
+            manifest["keep_budget"] = check_keep_budget(keep_budget)
+        except (TypeError, ValueError) as exc:
+            raise BundleError(str(exc)) from exc
     (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return path
+
+
+def check_keep_budget(budget: Any) -> float | None:
+    """A keep budget [s] checked: ``None`` or a finite number >= 0 (a bool is not a number here).
+
+    :raises TypeError: for something that is neither ``None`` nor a number.
+    :raises ValueError: for a negative, infinite or NaN number.
+    """
+    if budget is None:
+        return None
+    if isinstance(budget, bool) or not isinstance(budget, int | float | np.integer | np.floating):
+        raise TypeError(f"keep_budget must be None or a number of seconds >= 0, got {budget!r}")
+    value = float(budget)
+    if not math.isfinite(value) or value < 0.0:
+        raise ValueError(f"keep_budget must be None or a finite number of seconds >= 0, got {budget!r}")
+    return value
 
 
 def _format_parts(bundle_format: str) -> tuple[str, ...]:
@@ -261,6 +291,33 @@ def amend_env_config(directory: str | Path, changes: Mapping[str, Any], reason: 
     return manifest
 
 
+def amend_keep_budget(directory: str | Path, budget: float | None, reason: str) -> dict[str, Any]:
+    """Set the keep budget [s] of an existing hierarchical bundle (its models untouched), and append
+    ``{"keep_budget": {"from", "to"}, "reason"}`` to its metadata's ``decision_amendments``, so the
+    bundle says it acts otherwise than its DQN was trained to.
+
+    :param directory: the bundle.
+    :param budget: the new budget (``None``: no budget).
+    :param reason: why, with the measurement behind it (kept in the manifest).
+    :return: the new manifest.
+    :raises ValueError, TypeError: for an empty reason or a bad budget (nothing is written then).
+    :raises BundleError: for a bundle that does not read.
+    """
+    path = Path(directory)
+    manifest = read_manifest(path)
+    value = check_keep_budget(budget)
+    if not reason.strip():
+        raise ValueError("amend_keep_budget: a reason is required")
+    record = {"keep_budget": {"from": manifest.get("keep_budget"), "to": value}, "reason": reason}
+    if value is None:
+        manifest.pop("keep_budget", None)
+    else:
+        manifest["keep_budget"] = value
+    manifest.setdefault("metadata", {}).setdefault("decision_amendments", []).append(record)
+    (path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    return manifest
+
+
 def read_manifest(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> dict[str, Any]:
     """The parsed and checked ``manifest.json`` of a bundle.
 
@@ -300,6 +357,11 @@ def read_manifest(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> 
             f"bundle {str(path)!r}: the manifest's env_id {env_id!r} is not an env an agent acts in "
             f"({list(AGENT_ENV_IDS)})"
         )
+    if "keep_budget" in manifest:
+        try:
+            check_keep_budget(manifest["keep_budget"])
+        except (TypeError, ValueError) as exc:
+            raise BundleError(f"bundle {str(path)!r}: the manifest's {exc}") from exc
     packages = manifest.get("packages")
     if packages is not None and not (
         isinstance(packages, dict) and all(isinstance(v, str) for v in packages.values())

@@ -86,6 +86,10 @@ decision:
         traffic_headway_range: [0.7, 1.6]
         gap_length_range: [15.0, 50.0]
         traffic_time_headway_range: [0.8, 1.5]
+  # The bundle's agent keeps its lane for at most 5 s per episode, then chooses among the gaps
+  # (HierarchicalAgent keep_budget; the DQN's training is unchanged; docs/paper-mapping.md, "A budget
+  # for waiting": SUMO Krauss dense 57 -> 65 % over three seeds, highway-env's scenarios level).
+  keep_budget: 5.0
   total_timesteps: 120000
   algo:
     learning_rate: 5.0e-4
