@@ -176,7 +176,9 @@ class HierarchicalAgent:
         other decisions (an exploring one a uniform draw among them): the lane change becomes
         mandatory and the gap-adjustment module drives to the gap chosen. ``0``: never keep;
         ``None`` (the paper): no budget. An inference setting, kept in the bundle's manifest; the
-        DQN's training is unchanged (``docs/paper-mapping.md``, "A budget for waiting").
+        DQN's training is unchanged (``docs/paper-mapping.md``, "A budget for waiting"). Meant for
+        ``lane-change-v0``, whose episode ends with the lane change; on ``highway-lane-change-v0``,
+        whose episode goes on, a spent budget means a lane change at every chance.
     """
 
     def __init__(
