@@ -31,7 +31,7 @@ from evaluate.core import EVAL_SEED, command_line, evaluate, stderr_progress
 from evaluate.report_tables import LEGEND, scenario_table
 from highway_lc_hrl.envs.scenarios import SCENARIOS
 from highway_lc_hrl.files import prepare_output_dir
-from highway_lc_hrl.hierarchy.bundle import BundleError
+from highway_lc_hrl.hierarchy.bundle import BundleError, check_keep_budget
 from highway_lc_hrl.metrics import format_markdown_table
 
 
@@ -56,12 +56,9 @@ def _keep_budget(text: str) -> float | None:
     if text.strip().lower() == "none":
         return None
     try:
-        value = float(text)
+        return check_keep_budget(float(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected seconds >= 0 or 'none', got {text!r}") from None
-    if not (value >= 0.0 and value != float("inf")):
-        raise argparse.ArgumentTypeError(f"expected seconds >= 0 or 'none', got {text!r}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:

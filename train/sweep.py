@@ -211,12 +211,13 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
 
         model = trial_dir / "bundle"
         module_class = ALGORITHMS[spec.module_algorithm]
+        decision = settings_for(args, "decision")
         HierarchicalAgent(
             DQN.load(path, device="cpu"),
             module_class.load(files["car_following"], device="cpu"),
             module_class.load(files["gap_adjustment"], device="cpu"),
-            env_config=settings_for(args, "decision").env_config,
-            keep_budget=settings_for(args, "decision").keep_budget,
+            env_config=decision.env_config,
+            keep_budget=decision.keep_budget,
             metadata={"seed": args.seed, "preset": args.preset, "sweep": spec.name},
         ).save(model)
         metrics = evaluate_bundle(model, spec.eval_episodes)
