@@ -87,6 +87,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "decision_space",
     "withdraw_on_decision",
     "jerk_limit",
+    "guard_jerk_limit",
     "deceleration_limit",
     "gap_selection",
     "lateral_acceleration_limit",
@@ -308,6 +309,7 @@ class _AlwaysNow:
 class _AlwaysNowEvalAgent(_HierarchicalEvalAgent):
     def __init__(self, bundle: Path) -> None:
         super().__init__("hrl-now", bundle)
+        self.info.pop("keep_budget", None)  # the fixed decision never keeps the lane: no budget to spend
 
     def make_policy(self, env: gym.Env) -> Any:
         return _AlwaysNow(self.agent)

@@ -137,3 +137,43 @@ def test_retiming_keeps_a_slow_lane_change_gentle_without_the_envelope() -> None
     assert free_peak > 3.5 and peak < 1.5
     assert all(b == 5.0 for b in bounds)
     assert retimed.vehicle.retimes > 0 and free.vehicle.retimes == 0
+
+
+# ---------------------------------------------------------------------- the guard's onset rate
+def _closing_commands(
+    guard_jerk_limit: float | None, config: dict | None = None
+) -> tuple[list[float], list[bool], dict]:
+    """Applied commands [m/s^2] and proper-response flags of a full-throttle ego closing in."""
+    env = CarFollowingEnv(config={**CLOSING, "guard_jerk_limit": guard_jerk_limit, **(config or {})})
+    env.reset(seed=0)
+    applied, responses, info = [], [], {}
+    for _ in range(100):
+        _, _, terminated, truncated, info = env.step(FULL)
+        assert env.executor is not None
+        applied.append(float(env.vehicle.acceleration_command))
+        responses.append(env.executor.proper_responses > 0 or env.executor.emergency_brakes > 0)
+        if terminated or truncated:
+            break
+    return applied, responses, info
+
+
+def test_guard_jerk_limit_lowers_the_command_at_its_rate_until_the_bound() -> None:
+    """The IDM bound alone (no RSS): at once it brakes at the box's floor from the first step; rate
+    limited it gets there at J / f per step and still stops the closing ego in time."""
+    limit, step = 2.5, 2.5 / 10.0  # policy_frequency 10 Hz
+    free = {"jerk_limit": None, "rss": None}
+    at_once, _, _ = _closing_commands(None, free)
+    ramped, responses, info = _closing_commands(limit, free)
+    assert not info["crashed"] and not any(responses)
+    assert at_once[:5] == [-5.0] * 5
+    first = ramped.index(-5.0)
+    assert ramped[:first] == pytest.approx([-step * (i + 1) for i in range(first)])
+    assert first == 19  # 0 -> -5 m/s^2 at 0.25 m/s^2 per step
+    assert np.diff(ramped).min() >= -step - 1e-9
+
+
+def test_guard_jerk_limit_is_validated() -> None:
+    assert CarFollowingEnv(config={"guard_jerk_limit": 2.5}).config["guard_jerk_limit"] == 2.5
+    for bad in (-1.0, 0.0, "fast"):
+        with pytest.raises(ValueError, match="guard_jerk_limit"):
+            CarFollowingEnv(config={"guard_jerk_limit": bad})

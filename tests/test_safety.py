@@ -354,6 +354,31 @@ def test_emergency_brake_beyond_the_action_box_for_a_hard_braking_car_ahead() ->
     assert executor.guard_bound() == pytest.approx(-8.0) and executor.emergency_brakes == 1
 
 
+def test_guard_jerk_limit_eases_the_comfort_bound_never_the_emergency_brake() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=22.0)
+    _car(road, 2, 30.0, speed=20.0)  # closer than the IDM bound's s*, farther than RSS's distance
+    executor = _executor(road, ego, guard_jerk_limit=2.5)
+    executor.phase = Phase.FOLLOWING
+    comfort, safety = executor.guard_bounds()
+    assert -5.0 < comfort < 0.0 and safety == 5.0 and executor.guard_bound() == comfort
+    # the comfort bound lowers the command by at most J / f = 0.25 m/s^2 below the previous one
+    assert executor.command(1.0, previous=1.0) == pytest.approx(0.75) and executor.guard_active
+    assert executor.command(1.0, previous=comfort) == pytest.approx(comfort)
+    assert executor.command(1.0) == pytest.approx(comfort)  # no previous command: at once
+    assert executor.command(-5.0, previous=1.0) == -5.0  # a lower command passes unchanged
+    # a dangerous car ahead that brakes hard: the emergency brake acts at once, whatever the rate
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    ahead = _car(road, 2, 30.0, speed=20.0)
+    executor = _executor(road, ego, guard_jerk_limit=2.5)
+    executor.phase = Phase.FOLLOWING
+    ahead.action = {"steering": 0.0, "acceleration": -9.0}
+    comfort, safety = executor.guard_bounds()
+    assert safety == pytest.approx(-8.0) and comfort > -8.0
+    assert executor.command(1.0, previous=1.0) == pytest.approx(-8.0)
+
+
 def test_classify_ego_collision_finds_the_deepest_crashed_partner() -> None:
     from highway_lc_hrl.safety.fault import classify_ego_collision
 

@@ -69,6 +69,34 @@ def test_module_scripts_write_model_logs_and_record(modules: dict[str, Path]) ->
 
 
 @pytest.mark.slow
+def test_module_stage_trains_over_its_env_profiles(tmp_path: Path) -> None:
+    """A module stage's ``env_profiles`` (the preset schema allows them in every stage) are trained
+    over and recorded, as the decision stage's; before 2026-12-24 the module stages ignored them."""
+    profiles = [{"weight": 1.0, "env": {"vehicles_count": 12}}]
+    path = train_module(
+        "gap_adjustment",
+        TrainArgs(
+            seed=0,
+            total_timesteps=60,
+            out=str(tmp_path / "ga"),
+            verbose=0,
+            overrides={"gap_adjustment.env_profiles": profiles},
+        ),
+    )
+    record = json.loads((path.parent / "run.json").read_text())
+    assert record["env_profiles"] == profiles and "vehicles_count" not in record["env_config"]
+    from train.common import EnvFactory
+
+    env = EnvFactory(STAGES["gap_adjustment"].gym_id, record["env_config"], profiles=record["env_profiles"])()
+    env.reset(seed=0)
+    assert len(env.unwrapped.road.vehicles) == 12 + 1 and env.unwrapped.config["vehicles_count"] == 12
+    plain = train_module(
+        "gap_adjustment", TrainArgs(seed=0, total_timesteps=60, out=str(tmp_path / "plain"), verbose=0)
+    )
+    assert "env_profiles" not in json.loads((plain.parent / "run.json").read_text())
+
+
+@pytest.mark.slow
 def test_decision_script_and_bundle(modules: dict[str, Path], tmp_path: Path) -> None:
     path = train_decision(
         TrainArgs(seed=0, total_timesteps=40, out=str(tmp_path / "decision"), verbose=0),

@@ -55,8 +55,9 @@ def train_module(
     settings = settings_for(args, stage, algorithm)
     total_timesteps = args.total_timesteps or settings.total_timesteps
 
-    # 2. Envs: n_envs seeded training envs (and an evaluation env on other seeds, if asked for).
-    factory = EnvFactory(STAGES[stage].gym_id, settings.env_config)
+    # 2. Envs: n_envs seeded training envs (and an evaluation env on other seeds, if asked for), each
+    # episode under one of the preset's env profiles when the stage has them.
+    factory = EnvFactory(STAGES[stage].gym_id, settings.env_config, profiles=settings.env_profiles)
     env = make_vec_env(factory, args.n_envs, args.seed, Path(args.out) / "monitor")
 
     # 3. The learner: QuadraticQ with the networks of Fig. 3 (or TD3 with Gaussian action noise).
@@ -84,6 +85,7 @@ def train_module(
         {
             "env_id": STAGES[stage].env_id,
             "env_config": settings.env_config,
+            **({"env_profiles": settings.env_profiles} if settings.env_profiles else {}),
             "algorithm": algorithm,
             "hyperparameters": settings.algo,
         },

@@ -373,7 +373,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             executor.apply_decision(parsed.decision, new=new)
         if parsed.acceleration is not None:
             requested = self.rate_limited(parsed.acceleration)
-            self.vehicle.act({"acceleration": executor.command(requested)})
+            self.vehicle.act({"acceleration": executor.command(requested, self._previous_acceleration)})
         frames = self.config["simulation_frequency"] // self.config["policy_frequency"]
         dt = 1.0 / self.config["simulation_frequency"]
         for frame in range(frames):

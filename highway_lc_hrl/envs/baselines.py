@@ -63,7 +63,7 @@ class ObservedManoeuvre(LaneChangeExecutor):
         """Unused: the ego (or the meta-actions) decide."""
         self.decision = int(decision)
 
-    def command(self, acceleration: float) -> float:
+    def command(self, acceleration: float, previous: float | None = None) -> float:
         """Unused by these egos (their action carries no acceleration): ``acceleration`` unchanged."""
         self.guard_active = False
         return acceleration

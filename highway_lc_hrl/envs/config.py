@@ -85,7 +85,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "gap_selection": "every_decision",  # gaps: a named gap is resolved again at every decision time
     # ("every_decision", what the shipped bundles were trained with) or only when it changes ("held")
     "initial_gap": "random",  # gaps, adjusting start: "random" candidate, or "behind"/"beside"/"ahead"
-    "jerk_limit": 2.5,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622
+    "jerk_limit": 2.0,  # [m/s^3] rate limit of the commanded a_E before the guard (None: off); ISO 15622's
+    # 2.5 with a margin for the guard's onsets (docs/paper-mapping.md, "An onset rate for the guard")
     "deceleration_limit": None,  # [m/s^2] floor -D of the commanded a_E before the guard (None: off)
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
@@ -96,6 +97,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "stationary_queue_gap": 40.0,  # [m] before its lane change, the guard brings the ego to rest at
     # least this far behind a stopped vehicle in its lane, braking evenly from afar (None: off)
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
+    "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's comfort bounds (IDM, lateral
+    # envelope, queue) may lower the applied a_E; RSS proper response, emergency brake at once (None: at once)
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
         "minimum_gap": 2.0,
@@ -332,6 +335,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "acceleration_range": (-20.0, 20.0, "m/s^2"),
     "decision_period": (1, 1000, "control steps"),
     "jerk_limit": (0.1, 1000.0, "m/s^3"),
+    "guard_jerk_limit": (0.1, 1000.0, "m/s^3"),
     "deceleration_limit": (0.1, 20.0, "m/s^2"),
     "lateral_acceleration_limit": (0.1, 100.0, "m/s^2"),
     "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),

@@ -126,6 +126,7 @@ class LaneChangeConfig(TypedDict):
     gap_selection: Literal["every_decision", "held"]
     initial_gap: Literal["random", "behind", "beside", "ahead"]
     jerk_limit: float | None  # [m/s^3]
+    guard_jerk_limit: float | None  # [m/s^3]
     deceleration_limit: float | None  # [m/s^2]
     lane_change_duration: float | None  # [s]
     abort_unsafe_lane_change: bool

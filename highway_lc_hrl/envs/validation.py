@@ -249,6 +249,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
     _choice(config, "initial_gap", ("random", "behind", "beside", "ahead"))
     if config["jerk_limit"] is not None:
         _positive(config, "jerk_limit")
+    if config["guard_jerk_limit"] is not None:
+        _positive(config, "guard_jerk_limit")
     if config["deceleration_limit"] is not None:
         _positive(config, "deceleration_limit")
     _choice(config, "gap_selection", ("held", "every_decision"))

@@ -63,6 +63,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "decision_space": "paper",
     "withdraw_on_decision": True,
     "jerk_limit": None,
+    "guard_jerk_limit": None,
     "gap_selection": "every_decision",
     "lateral_acceleration_limit": None,
     "deceleration_limit": None,
@@ -246,6 +247,8 @@ AMENDABLE_KEYS = (
     "deceleration_limit",
     "lane_change_retime_tolerance",
     "stationary_queue_gap",
+    "jerk_limit",
+    "guard_jerk_limit",
 )
 
 

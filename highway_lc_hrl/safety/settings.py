@@ -90,6 +90,9 @@ class ExecutorSettings:
     :param stationary_queue_gap: while no manoeuvre runs, the bumper gap [m] at which the guard
         brings the ego to rest behind a stopped vehicle ahead in its lane (room to pull out and
         speed up into the target lane), braking evenly from afar; ``None`` for no such bound.
+    :param guard_jerk_limit: the rate [m/s^3] at which the guard's comfort bounds (the IDM bound,
+        the lateral envelope, the queue bound) may lower the applied command below the previous
+        one; the RSS proper response and the emergency brake still act at once. ``None``: at once.
     """
 
     minimum_distance: float = 5.0
@@ -107,6 +110,7 @@ class ExecutorSettings:
     gap_selection: str = "every_decision"
     lateral_acceleration_limit: float | None = None
     stationary_queue_gap: float | None = None
+    guard_jerk_limit: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -115,7 +119,11 @@ class ExecutorSettings:
             )
         if self.gap_selection not in GAP_SELECTIONS:
             raise ValueError(f"gap_selection must be one of {GAP_SELECTIONS}, got {self.gap_selection!r}")
-        for name, unit in (("lateral_acceleration_limit", "m/s^2"), ("stationary_queue_gap", "m")):
+        for name, unit in (
+            ("lateral_acceleration_limit", "m/s^2"),
+            ("stationary_queue_gap", "m"),
+            ("guard_jerk_limit", "m/s^3"),
+        ):
             value = getattr(self, name)
             valid = isinstance(value, int | float) and math.isfinite(value) and value > 0
             if value is not None and not valid:
@@ -148,5 +156,8 @@ class ExecutorSettings:
             ),
             stationary_queue_gap=(
                 None if config["stationary_queue_gap"] is None else float(config["stationary_queue_gap"])
+            ),
+            guard_jerk_limit=(
+                None if config["guard_jerk_limit"] is None else float(config["guard_jerk_limit"])
             ),
         )
