@@ -354,19 +354,29 @@ def test_emergency_brake_beyond_the_action_box_for_a_hard_braking_car_ahead() ->
     assert executor.guard_bound() == pytest.approx(-8.0) and executor.emergency_brakes == 1
 
 
-def test_guard_jerk_limit_eases_the_comfort_bound_never_the_emergency_brake() -> None:
+def test_guard_jerk_limit_eases_the_idm_bound_only() -> None:
     road = _road()
     ego = _ego(road, 2, speed=22.0)
     _car(road, 2, 30.0, speed=20.0)  # closer than the IDM bound's s*, farther than RSS's distance
     executor = _executor(road, ego, guard_jerk_limit=2.5)
     executor.phase = Phase.FOLLOWING
-    comfort, safety = executor.guard_bounds()
-    assert -5.0 < comfort < 0.0 and safety == 5.0 and executor.guard_bound() == comfort
-    # the comfort bound lowers the command by at most J / f = 0.25 m/s^2 below the previous one
+    idm, rest = executor.guard_bounds()
+    assert -5.0 < idm < 0.0 and rest == 5.0 and executor.guard_bound() == idm
+    # the IDM bound lowers the command by at most J / f = 0.25 m/s^2 below the previous one
     assert executor.command(1.0, previous=1.0) == pytest.approx(0.75) and executor.guard_active
-    assert executor.command(1.0, previous=comfort) == pytest.approx(comfort)
-    assert executor.command(1.0) == pytest.approx(comfort)  # no previous command: at once
+    assert executor.command(1.0, previous=idm) == pytest.approx(idm)
+    assert executor.command(1.0) == pytest.approx(idm)  # no previous command: at once
     assert executor.command(-5.0, previous=1.0) == -5.0  # a lower command passes unchanged
+    # the queue bound behind a stopped car is not eased: it brakes evenly from where it sees it
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    _stopped(road, 2, 120.0)
+    executor = _executor(road, ego, guard_jerk_limit=2.5, stationary_queue_gap=40.0)
+    executor.phase = Phase.FOLLOWING
+    idm, rest = executor.guard_bounds()
+    room = 120.0 - ego.LENGTH - 40.0
+    assert rest == pytest.approx(-(25.0**2) / (2 * room)) and idm > rest
+    assert executor.command(1.0, previous=1.0) == pytest.approx(rest)
     # a dangerous car ahead that brakes hard: the emergency brake acts at once, whatever the rate
     road = _road()
     ego = _ego(road, 2, speed=25.0)
@@ -374,8 +384,8 @@ def test_guard_jerk_limit_eases_the_comfort_bound_never_the_emergency_brake() ->
     executor = _executor(road, ego, guard_jerk_limit=2.5)
     executor.phase = Phase.FOLLOWING
     ahead.action = {"steering": 0.0, "acceleration": -9.0}
-    comfort, safety = executor.guard_bounds()
-    assert safety == pytest.approx(-8.0) and comfort > -8.0
+    idm, rest = executor.guard_bounds()
+    assert rest == pytest.approx(-8.0) and idm > -8.0
     assert executor.command(1.0, previous=1.0) == pytest.approx(-8.0)
 
 

@@ -97,8 +97,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "stationary_queue_gap": 40.0,  # [m] before its lane change, the guard brings the ego to rest at
     # least this far behind a stopped vehicle in its lane, braking evenly from afar (None: off)
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
-    "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's comfort bounds (IDM, lateral
-    # envelope, queue) may lower the applied a_E; RSS proper response, emergency brake at once (None: at once)
+    "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's IDM bound may lower the applied a_E;
+    # its other bounds (lateral envelope, queue, RSS proper response, emergency brake) at once (None: at once)
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
         "minimum_gap": 2.0,

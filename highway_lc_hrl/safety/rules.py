@@ -344,17 +344,20 @@ class SafetyRules:
 
     def guard_bound(self) -> float:
         """Upper bound [m/s^2] the guard puts on the ego's acceleration command: the smaller of
-        :meth:`guard_bounds`' comfort and safety bounds (see there).
+        :meth:`guard_bounds`' two (see there).
         """
-        comfort, safety = self.guard_bounds()
-        return min(comfort, safety)
+        idm, rest = self.guard_bounds()
+        return min(idm, rest)
 
     def guard_bounds(self) -> tuple[float, float]:
-        """The guard's two upper bounds [m/s^2] on the ego's acceleration command, (comfort, safety).
+        """The guard's two upper bounds [m/s^2] on the ego's acceleration command, (IDM, the rest).
 
-        Comfort: the IDM bound, the lateral envelope and the queue bound (below); safety: the RSS
-        proper response and the emergency brake (the box's upper bound when neither acts). Only
-        the comfort bound is rate limited by ``guard_jerk_limit`` (:meth:`command`).
+        The first is the IDM bound (below); the second the smallest of the lateral envelope, the
+        queue bound, the RSS proper response and the emergency brake (the box's upper bound when
+        none acts). Only the IDM bound is rate limited by ``guard_jerk_limit`` (:meth:`command`):
+        the envelope and the queue bound are smooth by their own design (an envelope at
+        :data:`ENVELOPE_JERK`, an even deceleration from where the stopped car is seen) and must
+        hold where they are computed, the RSS responses must act at once.
 
         The IDM acceleration with an unbounded desired speed, ``a_max (1 - (s*/s)^2)``,
         ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the bumper-to-bumper gap, ``dv``
@@ -397,18 +400,18 @@ class SafetyRules:
                 a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
                 if rss.required_deceleration(gap, v, front.v_lon, -a_front) > p.min_braking:
                     emergency = True
-        safety = high
+        rest = high
         if p is not None and self.proper_response:
-            safety = rss.proper_response_acceleration(p, low)
+            rest = rss.proper_response_acceleration(p, low)
         if guard is not None and self.settings.lateral_acceleration_limit is not None:
-            bound = min(bound, self.lateral_envelope_bound())
+            rest = min(rest, self.lateral_envelope_bound())
         if guard is not None and self.settings.stationary_queue_gap is not None:
-            bound = min(bound, self.queue_bound())
+            rest = min(rest, self.queue_bound())
         if emergency:
             assert guard is not None
-            safety = min(safety, -guard.emergency_deceleration)
+            rest = min(rest, -guard.emergency_deceleration)
             self.emergency_brakes += 1
-        return bound, safety
+        return bound, rest
 
     def queue_bound(self) -> float:
         """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a
@@ -467,10 +470,10 @@ class SafetyRules:
     def command(self, acceleration: float, previous: float | None = None) -> float:
         """The acceleration to apply for a commanded one [m/s^2]: at most :meth:`guard_bound`.
 
-        With ``guard_jerk_limit`` J and the previous applied command ``previous``, the comfort
-        bound lowers the command by at most ``J / policy_frequency`` below ``previous`` per control
-        step (an ACC's onset of braking, ISO 15622); the safety bound (RSS proper response,
-        emergency brake) is never eased.
+        With ``guard_jerk_limit`` J and the previous applied command ``previous``, the IDM bound
+        lowers the command by at most ``J / policy_frequency`` below ``previous`` per control step
+        (an ACC's onset of braking, ISO 15622); the guard's other bounds (:meth:`guard_bounds`:
+        lateral envelope, queue bound, RSS proper response, emergency brake) are never eased.
 
         :param acceleration: the command after the actuator's limits [m/s^2].
         :param previous: the command applied at the previous control step [m/s^2] (``None``: no
@@ -481,11 +484,11 @@ class SafetyRules:
         self.guard_active = False
         if self.settings.guard is None:
             return acceleration
-        comfort, safety = self.guard_bounds()
+        idm, rest = self.guard_bounds()
         limit = self.settings.guard_jerk_limit
         if limit is not None and previous is not None:
-            comfort = max(comfort, previous - limit / self.settings.policy_frequency)
-        bound = min(comfort, safety)
+            idm = max(idm, previous - limit / self.settings.policy_frequency)
+        bound = min(idm, rest)
         if acceleration > bound:
             self.guard_active = True
             self.guard_interventions += 1

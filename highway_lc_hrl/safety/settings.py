@@ -90,9 +90,9 @@ class ExecutorSettings:
     :param stationary_queue_gap: while no manoeuvre runs, the bumper gap [m] at which the guard
         brings the ego to rest behind a stopped vehicle ahead in its lane (room to pull out and
         speed up into the target lane), braking evenly from afar; ``None`` for no such bound.
-    :param guard_jerk_limit: the rate [m/s^3] at which the guard's comfort bounds (the IDM bound,
-        the lateral envelope, the queue bound) may lower the applied command below the previous
-        one; the RSS proper response and the emergency brake still act at once. ``None``: at once.
+    :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
+        command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
+        response, emergency brake) still act at once. ``None``: at once.
     """
 
     minimum_distance: float = 5.0
