@@ -67,7 +67,7 @@ DESCRIPTIONS: dict[str, str] = {
 
 #: Commands that make the shipped models (printed when one is missing).
 MAKE_COMMANDS: dict[str, str] = {
-    "hrl": "python -m train.pipeline --seed 0 --preset fast --install",
+    "hrl": "python -m train.pipeline --seed 2 --preset fast --install",
     "td3": "python -m train.pipeline --seed 0 --preset fast --module-algorithm TD3 --install",
     "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
 }

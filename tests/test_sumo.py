@@ -105,7 +105,13 @@ def test_a_short_episode_runs_headless_and_is_deterministic() -> None:
     from highway_lc_hrl.hierarchy import HierarchicalAgent
 
     agent = HierarchicalAgent.pretrained()
-    config = {**agent.env_config, "duration": 6.0, "sumo": {"car_following": "Krauss"}}
+    # the whole 6 s whatever the agent does (a lane change that completes would end it earlier)
+    config = {
+        **agent.env_config,
+        "duration": 6.0,
+        "terminate_on_lane_change": False,
+        "sumo": {"car_following": "Krauss"},
+    }
     env = _make(config)
     try:
         runs = []
