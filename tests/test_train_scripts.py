@@ -21,7 +21,7 @@ from stable_baselines3 import DQN
 import train.presets as presets
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from train.common import LossLogCallback, TrainArgs
+from train.common import EnvFactory, LossLogCallback, TrainArgs
 from train.decision import train_decision
 from train.flat_dqn import train_flat_dqn
 from train.longitudinal import train_module
@@ -85,11 +85,10 @@ def test_module_stage_trains_over_its_env_profiles(tmp_path: Path) -> None:
     )
     record = json.loads((path.parent / "run.json").read_text())
     assert record["env_profiles"] == profiles and "vehicles_count" not in record["env_config"]
-    from train.common import EnvFactory
-
     env = EnvFactory(STAGES["gap_adjustment"].gym_id, record["env_config"], profiles=record["env_profiles"])()
     env.reset(seed=0)
     assert len(env.unwrapped.road.vehicles) == 12 + 1 and env.unwrapped.config["vehicles_count"] == 12
+    env.close()
     plain = train_module(
         "gap_adjustment", TrainArgs(seed=0, total_timesteps=60, out=str(tmp_path / "plain"), verbose=0)
     )
