@@ -244,6 +244,46 @@ def test_subclass_overriding_idm_uses_its_override() -> None:
     assert all(v.action["acceleration"] == -1.0 for v in road.vehicles)
 
 
+def test_own_lane_idm_is_the_generic_twin_bit_for_bit() -> None:
+    """The traffic's own-lane IDM shortcut gives exactly ``idm_twins.acceleration``: free road, a
+    leader closing in or pulling away, a leader that is a road object, a speed limit below the
+    desired speed, and headings off the lane's."""
+    from highway_env.vehicle.objects import Obstacle
+
+    from highway_lc_hrl.vehicle import idm_twins
+
+    road = FastRoad(network=straight_road_network(), np_random=np.random.RandomState(0))
+    rng = np.random.default_rng(3)
+    road.vehicles = [
+        LaneKeepingIDMVehicle(
+            road,
+            [float(12 * k + rng.uniform(0, 5)), 4.0 * (k % 2) + rng.uniform(-0.5, 0.5)],
+            heading=float(rng.uniform(-0.05, 0.05)),
+            speed=float(rng.uniform(0, 40)),
+            target_speed=float(rng.uniform(5, 45)),
+        )
+        for k in range(16)
+    ]
+    road.objects = [Obstacle(road, [400.0, 0.0])]
+    checked = 0
+    for vehicle in road.vehicles:
+        front, _ = road.neighbour_vehicles(vehicle, vehicle.lane_index)
+        x, y = vehicle.position.tolist()
+        s, _ = idm_twins.straight_coordinates(vehicle.lane, x, y)
+        expected = idm_twins.acceleration(vehicle, vehicle, front)
+        assert vehicle._own_lane_acceleration(vehicle.lane, s, front) == expected
+        checked += front is not None
+    assert checked >= 10
+
+    class OwnVelocity(LaneKeepingIDMVehicle):
+        @property
+        def velocity(self) -> np.ndarray:
+            return 0.5 * self.speed * self.direction
+
+    assert OwnVelocity.OWN_LANE_IDM is False and OwnVelocity.FAST_PATH is True
+    assert LaneKeepingIDMVehicle.OWN_LANE_IDM is True
+
+
 def test_traffic_never_leaves_its_lane() -> None:
     env = CarFollowingEnv(config={"vehicles_count": 30, "duration": 20.0})
     env.reset(seed=4)

@@ -506,6 +506,34 @@ def test_module_fast_path_gives_exactly_the_models_predictions(models: tuple) ->
         assert not model.policy.training
         with pytest.raises(ValueError, match="finite observation"):
             module(np.full(low.shape[0], np.nan, dtype=np.float32))
+    # a B head the direct-call plan does not cover (another activation) keeps the network's forward
+    other = QuadraticQ(
+        "MlpPolicy",
+        gym.make("highway_lc_hrl:car-following-v0"),
+        policy_kwargs={"net_arch": {"a": [8], "b": [8, 8], "c": [8]}, "activation_fn": th.nn.LeakyReLU},
+        seed=1,
+    )
+    with th.no_grad():  # a B head that is not zero, so that the two paths have something to differ on
+        for p in other.policy.q_net.b_net.parameters():
+            p.uniform_(-0.5, 0.5)
+    module = LongitudinalModule(other)
+    assert module._plan is None and LongitudinalModule(cf)._plan is not None
+    for obs in rng.uniform(-1, 1, (20, cf.observation_space.shape[0])).astype(np.float32):
+        assert module(obs) == float(other.predict(obs, deterministic=True)[0][0])
+    # the plan reads the weights in place: a module trained on after it was wrapped is followed
+    module = LongitudinalModule(cf)
+    obs = np.full(cf.observation_space.shape[0], 0.3, dtype=np.float32)
+    before = module(obs)
+    saved = [p.detach().clone() for p in cf.policy.q_net.b_net.parameters()]
+    with th.no_grad():
+        for p in cf.policy.q_net.b_net.parameters():
+            p.add_(0.05)
+    try:
+        assert module(obs) == float(cf.predict(obs, deterministic=True)[0][0]) != before
+    finally:
+        with th.no_grad():
+            for p, value in zip(cf.policy.q_net.b_net.parameters(), saved, strict=True):
+                p.copy_(value)
     # the greedy action is the B head of eq. (7)'s coefficients
     obs_t = th.as_tensor(rng.uniform(-1, 1, (5, 7)).astype(np.float32))
     with th.no_grad():

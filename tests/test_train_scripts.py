@@ -21,7 +21,15 @@ from stable_baselines3 import DQN
 import train.presets as presets
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.hierarchy import HierarchicalAgent
-from train.common import EnvFactory, LossLogCallback, TrainArgs
+from train.common import (
+    EnvFactory,
+    LossLogCallback,
+    TrainArgs,
+    args_from,
+    argument_parser,
+    settings_for,
+    stage_args,
+)
 from train.decision import train_decision
 from train.flat_dqn import train_flat_dqn
 from train.longitudinal import train_module
@@ -93,6 +101,41 @@ def test_module_stage_trains_over_its_env_profiles(tmp_path: Path) -> None:
         "gap_adjustment", TrainArgs(seed=0, total_timesteps=60, out=str(tmp_path / "plain"), verbose=0)
     )
     assert "env_profiles" not in json.loads((plain.parent / "run.json").read_text())
+
+
+def test_stage_n_envs_comes_from_the_preset_unless_the_command_line_says() -> None:
+    """``n_envs`` per stage: the preset's (1 where it sets none), ``--n-envs`` over every stage."""
+    preset = {stage: stage_settings("fast", stage).n_envs for stage in ("car_following", "decision")}
+    assert preset["car_following"] == 1
+    args = TrainArgs(overrides={"decision.n_envs": 3})
+    assert settings_for(args, "decision").n_envs == 3 and settings_for(args, "car_following").n_envs == 1
+    assert stage_args(args, settings_for(args, "decision")).n_envs == 3
+    pinned = TrainArgs(n_envs=1, overrides={"decision.n_envs": 3})
+    assert settings_for(pinned, "decision").n_envs == 1
+    with pytest.raises(ValueError, match="'n_envs' holds a number"):
+        settings_for(TrainArgs(overrides={"decision.n_envs.x": 2}), "decision")
+    with pytest.raises(ValueError, match="--n-envs must be >= 1"):
+        args_from(argument_parser("x").parse_args(["--n-envs", "0"]), "runs/x")
+    assert args_from(argument_parser("x").parse_args([]), "runs/x").n_envs is None
+
+
+@pytest.mark.slow
+def test_module_stage_runs_its_preset_n_envs_and_records_it(tmp_path: Path) -> None:
+    """A stage section's ``n_envs`` builds that many training envs (subprocesses) and is recorded
+    resolved in ``run.json``, the number a resumed run is matched on."""
+    path = train_module(
+        "car_following",
+        TrainArgs(
+            seed=0,
+            total_timesteps=40,
+            out=str(tmp_path / "cf"),
+            verbose=0,
+            overrides={"car_following.n_envs": 2},
+        ),
+    )
+    record = json.loads((path.parent / "run.json").read_text())
+    assert record["args"]["n_envs"] == 2
+    assert {p.name for p in (path.parent / "monitor").iterdir()} == {"0.monitor.csv", "1.monitor.csv"}
 
 
 @pytest.mark.slow
@@ -223,6 +266,9 @@ def test_every_preset_has_every_stage_in_one_schema() -> None:
             ),
             r"stage 'decision': env_profiles\[1\].weight must be a finite number > 0",
         ),
+        (lambda d: d["decision"].update(n_envs=0), "stage 'decision': 'n_envs' must be an int >= 1, got 0"),
+        (lambda d: d["decision"].update(n_envs=True), "'n_envs' must be an int >= 1, got True"),
+        (lambda d: d["car_following"].update(n_envs=2.0), "stage 'car_following': 'n_envs' must be an int"),
         (lambda d: d["car_following"].update(keep_budget=5.0), "'keep_budget' belongs to a decision stage"),
         (
             lambda d: d["decision"].update(keep_budget=-1.0),

@@ -17,7 +17,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +50,9 @@ class TrainArgs:
     :param seed: master seed of the run.
     :param preset: hyperparameter preset, a file ``train/hyperparams/<preset>.yml``.
     :param total_timesteps: learner steps; ``None`` takes the preset's.
-    :param n_envs: parallel training envs (``SubprocVecEnv`` when > 1).
+    :param n_envs: parallel training envs of every stage (``SubprocVecEnv`` when > 1); ``None``
+        takes each stage's preset ``n_envs`` (1 where it sets none). A stage function replaces it by
+        the resolved number (:func:`stage_args`), which ``run.json`` and the checkpoints record.
     :param tensorboard_log: tensorboard directory, or ``None``.
     :param progress_bar: show SB3's progress bar.
     :param eval_freq: evaluate every this many learner steps (per env) and keep the best model; 0 off.
@@ -72,7 +74,7 @@ class TrainArgs:
     seed: int = 0
     preset: str = "fast"
     total_timesteps: int | None = None
-    n_envs: int = 1
+    n_envs: int | None = None
     tensorboard_log: str | None = None
     progress_bar: bool = False
     eval_freq: int = 0
@@ -93,7 +95,12 @@ def argument_parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--preset", choices=PRESETS, default="fast")
     p.add_argument("--total-timesteps", type=int, default=None)
-    p.add_argument("--n-envs", type=int, default=1)
+    p.add_argument(
+        "--n-envs",
+        type=int,
+        default=None,
+        help="training envs of every stage (default: each stage's preset n_envs, 1 where it sets none)",
+    )
     p.add_argument("--tensorboard-log", default=None)
     p.add_argument("--progress-bar", action="store_true")
     p.add_argument("--eval-freq", type=int, default=0)
@@ -158,7 +165,16 @@ def settings_for(args: TrainArgs, stage: str, algorithm: str = "QuadraticQ") -> 
     :raises ValueError: for an unknown stage.
     """
     settings = stage_settings(args.preset, stage, algorithm, args.overrides)
-    return settings._replace(env_config=merge_env_keys(settings.env_config, args.env_config))
+    return settings._replace(
+        env_config=merge_env_keys(settings.env_config, args.env_config),
+        n_envs=args.n_envs if args.n_envs is not None else settings.n_envs,
+    )
+
+
+def stage_args(args: TrainArgs, settings: StageSettings) -> TrainArgs:
+    """``args`` with ``n_envs`` resolved to the stage's (:func:`settings_for`): what the stage runs
+    with and records."""
+    return replace(args, n_envs=settings.n_envs)
 
 
 def merge_env_keys(config: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
@@ -187,7 +203,7 @@ def args_from(namespace: argparse.Namespace, default_out: str) -> TrainArgs:
     if values.get("out") is None:
         values["out"] = default_out
     args = TrainArgs(**values, extra=extra)
-    if args.n_envs < 1:
+    if args.n_envs is not None and args.n_envs < 1:
         raise ValueError(f"--n-envs must be >= 1, got {args.n_envs}")
     if args.total_timesteps is not None and args.total_timesteps < 1:
         raise ValueError(f"--total-timesteps must be >= 1, got {args.total_timesteps}")

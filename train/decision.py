@@ -30,6 +30,7 @@ from train.common import (
     run_stage,
     settings_for,
     setup_torch,
+    stage_args,
 )
 from train.presets import STAGES, dqn_kwargs
 
@@ -58,6 +59,7 @@ def train_decision(
         raise ValueError(f"stage must be 'decision' or 'highway_decision', got {stage!r}")
     setup_torch(args.seed)
     settings = settings_for(args, stage)
+    args = stage_args(args, settings)
     total_timesteps = args.total_timesteps or settings.total_timesteps
     modules = {"car_following": car_following, "gap_adjustment": gap_adjustment}
     for name, path in modules.items():

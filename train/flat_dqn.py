@@ -39,6 +39,7 @@ from train.common import (
     run_stage,
     settings_for,
     setup_torch,
+    stage_args,
 )
 from train.presets import STAGES, dqn_kwargs
 
@@ -54,6 +55,7 @@ def train_flat_dqn(args: TrainArgs, scenario: str = "nominal") -> Path:
     # 1. Settings: the preset's env keys, then the training scenario, over the env's defaults.
     setup_torch(args.seed)
     settings = settings_for(args, "flat_dqn")
+    args = stage_args(args, settings)
     total_timesteps = args.total_timesteps or settings.total_timesteps
     config = FlatLaneChangeEnv.default_config()
     merge_config(config, settings.env_config)
@@ -138,7 +140,7 @@ def main() -> None:
             command += f" --total-timesteps {args.total_timesteps}"
         if ns.scenario != "nominal":
             command += f" --scenario {ns.scenario}"
-        if args.n_envs > 1:
+        if args.n_envs is not None:
             command += f" --n-envs {args.n_envs}"
         print(f"installed as {install(path, Path(args.out), command)}")
 

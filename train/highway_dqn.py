@@ -27,6 +27,7 @@ from train.common import (
     run_stage,
     settings_for,
     setup_torch,
+    stage_args,
 )
 from train.presets import STAGES, dqn_kwargs
 
@@ -39,6 +40,7 @@ def train_highway_dqn(args: TrainArgs) -> Path:
     # 1. Settings: the preset's highway_dqn section (highway-fast-v0's own config, unchanged).
     setup_torch(args.seed)
     settings = settings_for(args, "highway_dqn", algorithm="DQN")
+    args = stage_args(args, settings)
     total_timesteps = args.total_timesteps or settings.total_timesteps
     config = dict(settings.env_config)
 

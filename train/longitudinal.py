@@ -25,6 +25,7 @@ from train.common import (
     run_stage,
     settings_for,
     setup_torch,
+    stage_args,
 )
 from train.presets import STAGES
 
@@ -53,6 +54,7 @@ def train_module(
     # 1. Settings: the preset's env config and QuadraticQ hyperparameters (section IV.B values).
     setup_torch(args.seed)
     settings = settings_for(args, stage, algorithm)
+    args = stage_args(args, settings)
     total_timesteps = args.total_timesteps or settings.total_timesteps
 
     # 2. Envs: n_envs seeded training envs (and an evaluation env on other seeds, if asked for), each

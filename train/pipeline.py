@@ -37,7 +37,7 @@ from highway_lc_hrl.files import pretrained_path
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.hierarchy.bundle import ALGORITHMS, BundleError, part_file
 from train.checkpoints import stage_identity
-from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for
+from train.common import Timer, TrainArgs, args_from, argument_parser, settings_for, stage_args
 from train.decision import train_decision
 from train.longitudinal import MODULE_STAGES, train_module
 
@@ -80,7 +80,7 @@ def finished_stage(
     except (TypeError, ValueError, OSError):  # another format, or a module file gone since
         return None
     steps = args.total_timesteps or settings.total_timesteps
-    same = recorded == stage_identity(args, stage, steps, expected)
+    same = recorded == stage_identity(stage_args(args, settings), stage, steps, expected)
     return (model, round(float(run.get("seconds", 0.0)), 1)) if same else None
 
 
@@ -232,7 +232,7 @@ def run_pipeline(
         metadata={
             "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
             + (f" --total-timesteps {args.total_timesteps}" if args.total_timesteps else "")
-            + (f" --n-envs {args.n_envs}" if args.n_envs > 1 else "")
+            + (f" --n-envs {args.n_envs}" if args.n_envs is not None else "")
             + (f" --module-algorithm {module_algorithm}" if module_algorithm != "QuadraticQ" else "")
             + (" --parallel" if parallel else "")
             + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else "")

@@ -58,7 +58,16 @@ STAGES: dict[str, Stage] = {
     "highway_decision": Stage("highway-lane-change-decision-v0", shared_env=False),
 }
 #: The keys a stage section may hold; ``total_timesteps`` and ``algo`` are required.
-STAGE_KEYS = ("total_timesteps", "algo", "td3", "env", "env_profiles", "reward_scale", "keep_budget")
+STAGE_KEYS = (
+    "total_timesteps",
+    "algo",
+    "td3",
+    "env",
+    "env_profiles",
+    "reward_scale",
+    "keep_budget",
+    "n_envs",
+)
 #: The stages whose model is a hierarchical agent's decision layer: only they may hold
 #: ``keep_budget`` (the bundle's agent's, :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`).
 DECISION_STAGES = ("decision", "highway_decision")
@@ -76,6 +85,9 @@ class StageSettings(NamedTuple):
     :param keep_budget: how long [s] per episode the bundle's agent may keep the lane (a decision
         stage's; :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`); ``None``: no budget. The
         DQN's training is unchanged.
+    :param n_envs: the stage's training envs (``SubprocVecEnv`` when > 1; ``--n-envs`` overrides
+        it). Part of what is learned: SB3 applies ``gradient_steps`` per vectorised step, so a
+        section that sets ``n_envs`` sets ``gradient_steps`` with it.
     """
 
     env_config: dict[str, Any]
@@ -84,6 +96,7 @@ class StageSettings(NamedTuple):
     reward_scale: float
     env_profiles: list[dict[str, Any]]
     keep_budget: float | None = None
+    n_envs: int = 1
 
 
 def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -91,8 +104,9 @@ def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict
 
     Every stage section holds ``total_timesteps`` (an int >= 1) and ``algo`` (a mapping), and may
     hold ``td3`` (a mapping), ``env`` (a mapping), ``env_profiles`` (a list of ``{weight, env}``,
-    :mod:`train.env_profiles`) and ``reward_scale`` (a number > 0); a stage of :data:`DECISION_STAGES`
-    also ``keep_budget`` (``null`` or seconds >= 0).
+    :mod:`train.env_profiles`), ``reward_scale`` (a number > 0) and ``n_envs`` (an int >= 1, the
+    stage's training envs); a stage of :data:`DECISION_STAGES` also ``keep_budget`` (``null`` or
+    seconds >= 0).
 
     :param preset: one of :data:`PRESETS`, a file ``train/hyperparams/<preset>.yml``.
     :param overrides: dotted keys set over the file before the checks (:func:`apply_overrides`).
@@ -132,7 +146,7 @@ def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict
 
 def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
     """A copy of a preset's data with dotted keys set: ``env.<key>`` (an env config key of every
-    stage), ``<stage>.total_timesteps``, ``<stage>.reward_scale``, ``<stage>.algo.<key>``,
+    stage), ``<stage>.total_timesteps``, ``<stage>.reward_scale``, ``<stage>.n_envs``, ``<stage>.algo.<key>``,
     ``<stage>.td3.<key>``, ``<stage>.env.<key>``; deeper keys set inside nested mappings
     (``gap_adjustment.algo.policy_kwargs.initial_c``). The result is checked like the file.
 
@@ -155,7 +169,7 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
             if parts[1] not in STAGE_KEYS:
                 allowed = ", ".join(STAGE_KEYS)
                 raise ValueError(f"override {key!r}: unknown stage key {parts[1]!r}; allowed: {allowed}")
-            if parts[1] in ("total_timesteps", "reward_scale") and len(parts) > 2:
+            if parts[1] in ("total_timesteps", "reward_scale", "n_envs") and len(parts) > 2:
                 raise ValueError(f"override {key!r}: {parts[1]!r} holds a number, not a mapping")
             if parts[1] in ("algo", "td3", "env") and len(parts) < 3:
                 raise ValueError(f"override {key!r}: name a key inside {parts[1]!r} ('{key}.<key>')")
@@ -185,6 +199,9 @@ def _check_stage_section(where: str, section: Mapping[str, Any]) -> None:
     scale = section.get("reward_scale", 1.0)
     if not _is_positive_number(scale):
         raise ValueError(f"{where}: 'reward_scale' must be a finite number > 0, got {scale!r}")
+    n_envs = section.get("n_envs", 1)
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+        raise ValueError(f"{where}: 'n_envs' must be an int >= 1, got {n_envs!r}")
 
 
 def _is_positive_number(value: Any) -> bool:
@@ -258,6 +275,7 @@ def stage_settings(
         float(section.get("reward_scale", 1.0)),
         profiles,
         check_keep_budget(section.get("keep_budget")),
+        section.get("n_envs", 1),
     )
 
 

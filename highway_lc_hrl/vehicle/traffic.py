@@ -9,6 +9,7 @@ control laws) it defers to the parent. The two agree to rounding (see ``tests/te
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -21,15 +22,19 @@ from highway_lc_hrl.vehicle.idm_twins import (
     acceleration,
     clip,
     integrate,
+    not_zero,
     straight_coordinates,
     straight_steering,
     update_lane,
+    world_velocity,
 )
-from highway_lc_hrl.vehicle.laws import stopping_acceleration
+from highway_lc_hrl.vehicle.laws import idm_acceleration, idm_desired_gap, stopping_acceleration
 
 #: Methods whose parent implementation the fast path reproduces. A subclass overriding any of them
 #: gets the parent's (numpy) code path, so that its override is honoured.
 _REPRODUCED = ("acceleration", "desired_gap", "steering_control", "follow_road", "change_lane_policy")
+#: Geometry members the own-lane IDM (``_own_lane_acceleration``) reads in their stock form.
+_GEOMETRY = ("velocity", "direction", "lane_distance_to")
 
 
 @runtime_checkable
@@ -80,12 +85,17 @@ class LaneKeepingIDMVehicle(IDMVehicle):
     #: Whether this class still uses the control laws the float fast path reproduces; computed once
     #: per class at class creation (see ``__init_subclass__``), never mutated afterwards.
     FAST_PATH: bool = True
+    #: Whether the fast path may also specialise the IDM call to the vehicle's own straight lane
+    #: (its own ``velocity``, ``direction`` and ``lane_distance_to`` are highway-env's); computed
+    #: once per class like :attr:`FAST_PATH`.
+    OWN_LANE_IDM: bool = True
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.FAST_PATH = all(
             getattr(cls, name) is getattr(LaneKeepingIDMVehicle, name) for name in _REPRODUCED
         )
+        cls.OWN_LANE_IDM = all(getattr(cls, name) is getattr(Vehicle, name) for name in _GEOMETRY)
 
     def __init__(
         self,
@@ -138,9 +148,45 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             return
         steering = clip(straight_steering(self, lane, lat), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
         front, _ = self.road.neighbour_vehicles(self, self.lane_index)
-        command = clip(acceleration(self, self, front), -self.ACC_MAX, self.ACC_MAX)
+        if self.OWN_LANE_IDM:
+            command = self._own_lane_acceleration(lane, s, front)
+        else:
+            command = acceleration(self, self, front)
+        command = clip(command, -self.ACC_MAX, self.ACC_MAX)
         Vehicle.act(self, {"steering": steering, "acceleration": command})
         self._apply_override()
+
+    def _own_lane_acceleration(self, lane: StraightLane, s: float, front: Any) -> float:
+        """``idm_twins.acceleration(self, self, front)`` on its own straight lane, whose longitudinal
+        coordinate ``s`` [m] the caller has: the same operations in the same order, without the
+        generic function's checks (valid while :attr:`OWN_LANE_IDM` holds) [m/s^2].
+        """
+        target_speed = float(self.target_speed)
+        limit = lane.speed_limit
+        if limit is not None:
+            target_speed = clip(target_speed, 0.0, float(limit))
+        target_speed = abs(not_zero(target_speed))
+        speed = float(self.speed)
+        if not front:
+            return idm_acceleration(speed, target_speed, None, 0.0, self.COMFORT_ACC_MAX, self.DELTA)
+        fx, fy = front.position.tolist()
+        front_s = (fx - float(lane.start[0])) * float(lane.direction[0]) + (
+            fy - float(lane.start[1])
+        ) * float(lane.direction[1])
+        heading = float(self.heading)
+        d0, d1 = math.cos(heading), math.sin(heading)
+        fvx, fvy = world_velocity(front)
+        closing = (speed * d0 - fvx) * d0 + (speed * d1 - fvy) * d1
+        desired = idm_desired_gap(
+            speed,
+            closing,
+            self.DISTANCE_WANTED + speed * self.TIME_WANTED,
+            self.COMFORT_ACC_MAX,
+            -self.COMFORT_ACC_MIN,
+        )
+        return idm_acceleration(
+            speed, target_speed, not_zero(front_s - s), desired, self.COMFORT_ACC_MAX, self.DELTA
+        )
 
     def _apply_override(self) -> None:
         override = self.acceleration_override

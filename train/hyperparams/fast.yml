@@ -91,11 +91,18 @@ decision:
   # for waiting": SUMO Krauss dense 57 -> 65 % over three seeds, highway-env's scenarios level).
   keep_budget: 5.0
   total_timesteps: 120000
+  # Two training envs (SubprocVecEnv, one per core): the env, not the DQN, is this stage's cost.
+  # SB3 applies gradient_steps per vectorised step, so 2 keeps one update per 4 decisions; epsilon
+  # and the target period count decisions (README, Speed: 1.6x the decisions/s, learning inside
+  # the same seed's intervals). Bundles trained before 2026-12-24, the shipped ones among them, used
+  # one env: `--n-envs 1 --set decision.algo.gradient_steps=1` reproduces them.
+  n_envs: 2
   algo:
     learning_rate: 5.0e-4
     buffer_size: 5000
     batch_size: 64
     gamma: 0.99
+    gradient_steps: 2
     learning_starts: 1000
     exploration_initial_eps: 1.0
     exploration_final_eps: 0.1
