@@ -5,8 +5,9 @@ acceleration at every control step. Two ways, measured side by side in one proce
 
 - ``predict``: SB3's ``model.predict(obs, deterministic=True)`` (the code path before
   :class:`~highway_lc_hrl.hierarchy.LongitudinalModule` had its fast path);
-- ``module``: ``LongitudinalModule(model)(obs)``, the fast path (the B head only, no per-call
-  set-up), which gives the same numbers bit for bit (``tests/test_hierarchy.py``).
+- ``module``: ``LongitudinalModule(model)(obs)``, the fast path (the B head only, its layers called
+  directly, no per-call set-up), which gives the same numbers bit for bit
+  (``tests/test_hierarchy.py``).
 
 Two measurements: microseconds per call on recorded observations, and decisions per second of
 ``lane-change-decision-v0`` over the shipped modules (random decisions, the same seeds for both).

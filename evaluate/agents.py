@@ -89,6 +89,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "jerk_limit",
     "guard_jerk_limit",
     "deceleration_limit",
+    "emergency_release",
     "gap_selection",
     "lateral_acceleration_limit",
     "lane_change_retime_tolerance",

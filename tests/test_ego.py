@@ -480,3 +480,35 @@ def test_retime_tolerance_validation(value):
     road = Road(network=straight_road_network(), np_random=np.random.RandomState(0))
     with pytest.raises(ValueError, match="retime_tolerance"):
         PurePursuitEgo(road, [0.0, 0.0], 0.0, 20.0, retime_tolerance=value)
+
+
+@pytest.mark.parametrize("road_class", ["stock", "fast"])
+def test_lane_updates_match_highway_envs_search_on_any_road(road_class: str) -> None:
+    """The ego's ``on_state_update`` (the road's float closest-lane search on a ``FastRoad``,
+    highway-env's own elsewhere) gives highway-env's lane at every frame of a lane change and back,
+    and its trajectory does not depend on the road class."""
+    from highway_lc_hrl.road import FastRoad
+
+    trajectories = {}
+    for cls_name in ("stock", road_class):
+        cls = FastRoad if cls_name == "fast" else Road
+        road = cls(
+            network=straight_road_network(lanes_count=3, lane_width=W), np_random=np.random.RandomState(0)
+        )
+        ego = PurePursuitEgo(road, [50.0, 0.3], 0.01, 25.0, target_lane_index=lane(0))
+        road.vehicles.append(ego)
+        rows, lanes_seen = [], set()
+        for frame in range(150):
+            if frame == 5:
+                ego.start_lane_change(lane(1))
+            if frame == 90:
+                ego.start_lane_change(lane(2))
+            ego.act({"acceleration": 0.5})
+            road.act()
+            road.step(0.1)
+            assert ego.lane_index == road.network.get_closest_lane_index(ego.position, ego.heading)
+            lanes_seen.add(ego.lane_index[2])
+            rows.append([*ego.position, ego.heading, ego.speed])
+        assert lanes_seen == {0, 1, 2}
+        trajectories[cls_name] = np.array(rows)
+    np.testing.assert_array_equal(trajectories["stock"], trajectories[road_class])

@@ -379,6 +379,32 @@ def test_deceleration_limit_floors_the_command_but_not_the_guard() -> None:
             CarFollowingEnv(config={"deceleration_limit": bad})
 
 
+@pytest.mark.parametrize("release", [True, False])
+def test_after_the_emergency_brake_the_command_eases_off_from_the_box(release: bool) -> None:
+    """``emergency_release``: the guard's emergency brake (-8 m/s^2, below the action box: a slow
+    leader far too close) does not drag the command once it lets go; off, the rate limit eases it
+    off at J from -8."""
+    config = {
+        "vehicles_count": 3,
+        "deceleration_limit": 2.5,
+        "jerk_limit": 2.0,
+        "emergency_release": release,
+        "initial_condition": {"leader_distance": 30.0, "leader_speed": 5.0, "ego_speed": 25.0},
+    }
+    env = CarFollowingEnv(config=config)
+    env.reset(seed=0)
+    env.step(np.array([0.0], dtype=np.float32))
+    assert env.vehicle.acceleration_command == pytest.approx(-8.0)  # the emergency brake
+    low = env.config["acceleration_range"][0]
+    env._previous_acceleration = env.vehicle.acceleration_command
+    assert env.rate_limited(5.0) == pytest.approx(low + 0.2 if release else -7.8)
+    # within the box the rate limit is the same either way: the key changes nothing there
+    env._previous_acceleration = -4.0
+    assert env.rate_limited(5.0) == pytest.approx(-3.8)
+    with pytest.raises(ValueError, match="emergency_release"):
+        CarFollowingEnv(config={"emergency_release": "yes"})
+
+
 def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:
     env = LaneChangeEnv(config={**FREE, "observation": {"observe_follower_speed": True}})
     env.reset(seed=0)

@@ -402,7 +402,11 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         ``a`` is first kept at ``>= -D`` (ISO 15622: an ACC brakes within its comfort authority, the
         safety layer beyond it), then within ``a_prev +- J / policy_frequency`` of the previous
         applied command (ISO 15622's ACC jerk bound). The guard, which may brake harder at once,
-        acts after both. A limit set to None is off.
+        acts after both. A limit set to None is off. With config ``emergency_release``, a previous
+        command below the action box's lower bound (only the guard's emergency brake goes there)
+        counts as that bound: when the emergency brake lets go, the command eases off from the
+        box's floor instead of from the emergency deceleration, which at J went on braking harder
+        than the box for seconds with nothing demanding it.
 
         :param acceleration: the policy's command [m/s^2], already validated.
         :return: the limited command [m/s^2].
@@ -415,6 +419,8 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             return acceleration
         step = limit / self.config["policy_frequency"]
         previous = self._previous_acceleration
+        if self.config["emergency_release"]:
+            previous = max(previous, float(self.config["acceleration_range"][0]))
         return min(max(acceleration, previous - step), previous + step)
 
     # ------------------------------------------------------------------ rewards

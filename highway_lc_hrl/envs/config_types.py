@@ -128,6 +128,7 @@ class LaneChangeConfig(TypedDict):
     jerk_limit: float | None  # [m/s^3]
     guard_jerk_limit: float | None  # [m/s^3]
     deceleration_limit: float | None  # [m/s^2]
+    emergency_release: bool
     lane_change_duration: float | None  # [s]
     abort_unsafe_lane_change: bool
     lateral_acceleration_limit: float | None  # [m/s^2]

@@ -208,6 +208,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
     for event in EVENT_KEYS:
         _validate_event(config, event)  # the stress events, the safety guard and the RSS parameters
     _boolean(config, "far_lane_caution")
+    _boolean(config, "emergency_release")
     horizon = _positive(config, "prediction_horizon", allow_zero=True)
     if horizon > 10.0:
         raise ValueError(f"config 'prediction_horizon' must be in [0, 10] s, got {horizon!r}")

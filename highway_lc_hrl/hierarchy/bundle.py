@@ -67,6 +67,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "gap_selection": "every_decision",
     "lateral_acceleration_limit": None,
     "deceleration_limit": None,
+    "emergency_release": False,
     "lane_change_retime_tolerance": None,
     "stationary_queue_gap": None,
 }
@@ -249,6 +250,7 @@ AMENDABLE_KEYS = (
     "stationary_queue_gap",
     "jerk_limit",
     "guard_jerk_limit",
+    "emergency_release",
 )
 
 

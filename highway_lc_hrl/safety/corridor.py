@@ -24,8 +24,8 @@ highway; for curved roads the frame is the local one at the reference point.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, NamedTuple
 
 from highway_env.road.lane import AbstractLane, SineLane, StraightLane
 from highway_env.road.road import LaneIndex, Road
@@ -35,9 +35,9 @@ from highway_env.vehicle.objects import Landmark
 LATERAL_SPEED_THRESHOLD = 0.3
 
 
-@dataclass(frozen=True, slots=True)
-class TrackedVehicle:
-    """One vehicle in the reference lane frame.
+class TrackedVehicle(NamedTuple):
+    """One vehicle in the reference lane frame (immutable; a ``NamedTuple``, which is built five
+    times faster than a frozen dataclass: the executor tracks every vehicle at every control step).
 
     :param vehicle: the highway-env vehicle.
     :param s: longitudinal centre [m].
@@ -106,6 +106,12 @@ class Corridor:
         self.widths: tuple[float, ...] = tuple(
             float(road.network.get_lane(i).width_at(0.0)) for i in self.lanes
         )
+        # Lookups of the per-vehicle hot path: a side lane's number by index, each lane's extent.
+        self._numbers: dict[LaneIndex, int] = {lane: k for k, lane in enumerate(self.lanes)}
+        self._extents: tuple[tuple[int, float, float], ...] = tuple(
+            (k, c + 0.5 * w, c - 0.5 * w)
+            for k, (c, w) in enumerate(zip(self.centres, self.widths, strict=True))
+        )
 
     # ------------------------------------------------------------------ geometry
     def frame(self, x: float, y: float) -> tuple[float, float]:
@@ -129,9 +135,9 @@ class Corridor:
         if index is None:
             return None
         index = tuple(index)
-        for k, lane in enumerate(self.lanes):
-            if lane == index:
-                return k
+        number = self._numbers.get(index)
+        if number is not None:
+            return number
         # a lane of another edge: the side lane whose centre is nearest to it, if any is near
         try:
             lane_obj = self.road.network.get_lane(index)
@@ -148,16 +154,13 @@ class Corridor:
 
     def lanes_overlapped(self, y_low: float, y_high: float) -> frozenset[int]:
         """Lane numbers whose extent ``centre +- width / 2`` overlaps ``[y_low, y_high]`` [m]."""
-        return frozenset(
-            k
-            for k, (c, w) in enumerate(zip(self.centres, self.widths, strict=True))
-            if y_low < c + 0.5 * w and y_high > c - 0.5 * w
-        )
+        return frozenset([k for k, high, low in self._extents if y_low < high and y_high > low])
 
     # ------------------------------------------------------------------ vehicles
     def track(self, vehicle: Any) -> TrackedVehicle:
         """The vehicle in the reference frame, with its lane claims (see the module docstring)."""
-        x, y_world = float(vehicle.position[0]), float(vehicle.position[1])
+        position = vehicle.position
+        x, y_world = float(position[0]), float(position[1])
         s, y = self.frame(x, y_world)
         speed, heading = float(vehicle.speed), float(vehicle.heading)
         if self._straight:
@@ -214,3 +217,23 @@ def nearest_in_lane(
         elif rear is None or t.s > rear.s:
             rear = t
     return front, rear
+
+
+def update_claims(
+    claims: dict[int, dict[int, float]], tracked: Iterable[TrackedVehicle], time: float
+) -> None:
+    """Bring the lane claims up to date, in place: for each tracked vehicle (by ``id``), the time
+    [s] since which it claims each of its lanes; a lane it claims anew counts from ``time``, one it
+    no longer claims is forgotten.
+
+    :param claims: vehicle id -> lane number -> time [s] since which it claims that lane.
+    :param tracked: this frame's tracked vehicles.
+    :param time: this frame's time [s].
+    """
+    for t in tracked:
+        key = id(t.vehicle)
+        previous = claims.get(key)
+        if previous is None:
+            claims[key] = dict.fromkeys(t.lanes, time)
+        elif previous.keys() != t.lanes:
+            claims[key] = {k: previous.get(k, time) for k in t.lanes}

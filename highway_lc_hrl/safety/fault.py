@@ -36,7 +36,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle
+from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, update_claims
 from highway_lc_hrl.safety.rss import lateral_gap, longitudinal_gap
 
 if TYPE_CHECKING:
@@ -221,9 +221,7 @@ class CollisionWitness:
         :param time: the episode time [s].
         """
         tracked = self.corridor.snapshot()
-        for t in tracked:
-            previous = self.claims.get(id(t.vehicle), {})
-            self.claims[id(t.vehicle)] = {k: previous.get(k, time) for k in t.lanes}
+        update_claims(self.claims, tracked, time)
         for t in tracked:
             if getattr(t.vehicle, "crashed", False):
                 self.crash_times.setdefault(id(t.vehicle), time)

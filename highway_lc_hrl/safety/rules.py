@@ -43,7 +43,7 @@ from highway_env.road.road import LaneIndex, Road
 
 from highway_lc_hrl.control.quintic import path_speed_limit
 from highway_lc_hrl.safety import rss
-from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane
+from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane, update_claims
 from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
     QUEUE_RELEASE_SPEED,
@@ -148,9 +148,8 @@ class SafetyRules:
             frozenset(lanes),
             ego.changing,
         )
+        update_claims(self.claims, (*self.tracked, self.ego_state), self.time)
         for t in (*self.tracked, self.ego_state):
-            previous = self.claims.get(id(t.vehicle), {})
-            self.claims[id(t.vehicle)] = {k: previous.get(k, self.time) for k in t.lanes}
             if getattr(t.vehicle, "crashed", False):
                 self.crash_times.setdefault(id(t.vehicle), self.time)
 

@@ -39,6 +39,7 @@ from highway_lc_hrl.control.pure_pursuit import (
 )
 from highway_lc_hrl.control.quintic import QuinticTrajectory
 from highway_lc_hrl.road.lane_frame import LaneFrames
+from highway_lc_hrl.vehicle.idm_twins import update_lane
 from highway_lc_hrl.vehicle.laws import bicycle_rates, bicycle_step, stopping_acceleration
 from highway_lc_hrl.vehicle.manoeuvre import LANE_CHANGE_STATES, LaneChangeState, ManoeuvreState
 from highway_lc_hrl.vehicle.telemetry import EgoTelemetry
@@ -452,6 +453,12 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         return self.lanes.point(self.target_lane_index, s)
 
     # ------------------------------------------------------------------------------------- dynamics
+    def on_state_update(self) -> None:
+        """``Vehicle.on_state_update`` (the closest lane, with the heading term), through the road's
+        float ``closest_lane_index`` when it has one (:class:`~highway_lc_hrl.road.FastRoad`; the
+        same lane as highway-env's numpy search), highway-env's own code on any other road."""
+        update_lane(self)
+
     def step(self, dt: float) -> None:
         """highway-env's ``Vehicle.step`` (same kinematic bicycle, same update order, floats instead
         of numpy scalars), then the lane-change state update and the telemetry record.
