@@ -89,7 +89,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # 2.5 with a margin for the guard's onsets (docs/paper-mapping.md, "An onset rate for the guard")
     "deceleration_limit": None,  # [m/s^2] floor -D of the commanded a_E before the guard (None: off)
     "emergency_release": True,  # once the guard's emergency brake (below the action box) lets go,
-    # the rate limit resumes from the box's lower bound (docs/paper-mapping.md, "Letting go of the emergency brake")
+    # the rate limit resumes from the box's lower bound (docs/paper-mapping.md, "Letting go of the
+    # emergency brake")
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
