@@ -573,12 +573,17 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     env = agent.make_env()
     assert env.unwrapped.config["deceleration_limit"] == 2.5
     # the command's rate limit and the guard's onset rate were amended after training (2026-12-24),
-    # with the reason; nothing else was
+    # then the release of the emergency brake, each with the reason; nothing else was
     amendments = agent.metadata["env_config_amendments"]
-    assert [sorted(a["changes"]) for a in amendments] == [["guard_jerk_limit", "jerk_limit"]]
+    assert [sorted(a["changes"]) for a in amendments] == [
+        ["guard_jerk_limit", "jerk_limit"],
+        ["emergency_release"],
+    ]
     assert amendments[0]["changes"]["jerk_limit"] == {"from": 2.5, "to": 2.0}
     assert amendments[0]["changes"]["guard_jerk_limit"] == {"from": None, "to": 2.0}
+    assert amendments[1]["changes"]["emergency_release"] == {"from": False, "to": True}
     assert env.unwrapped.config["jerk_limit"] == env.unwrapped.config["guard_jerk_limit"] == 2.0
+    assert env.unwrapped.config["emergency_release"] is True
     env.close()
     # its keep budget is the fast preset's (set on the bundle by amend_keep_budget, with the reason)
     from train.presets import stage_settings
