@@ -110,7 +110,10 @@ def test_another_runs_checkpoint_is_not_resumed(interrupted: Path, tmp_path: Pat
     assert probe.start == (0, 0)
 
 
-def test_the_decision_stage_resumes_with_its_smdp_buffer(tmp_path: Path) -> None:
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_the_decision_stage_resumes_with_its_smdp_buffer(tmp_path: Path, n_envs: int) -> None:
+    """An interrupted decision stage resumes from its last checkpoint with its SMDP buffer, with
+    one env and with the fast preset's two (``--checkpoint-freq`` counts vector steps)."""
     import gymnasium as gym
 
     from highway_lc_hrl.hierarchy import SMDPReplayBuffer
@@ -120,13 +123,20 @@ def test_the_decision_stage_resumes_with_its_smdp_buffer(tmp_path: Path) -> None
     for name in ("cf", "ga"):
         QuadraticQ("MlpPolicy", env, seed=0).save(tmp_path / f"{name}.zip")  # untrained modules
     modules = (str(tmp_path / "cf.zip"), str(tmp_path / "ga.zip"))
-    args = TrainArgs(seed=0, total_timesteps=30, checkpoint_freq=10, out=str(tmp_path / "d"), verbose=0)
+    args = TrainArgs(
+        seed=0,
+        total_timesteps=30 * n_envs,
+        checkpoint_freq=10,
+        out=str(tmp_path / "d"),
+        verbose=0,
+        n_envs=n_envs,
+    )
     with pytest.raises(KeyboardInterrupt):
-        train_decision(args, *modules, callback=_StopAt(15))
+        train_decision(args, *modules, callback=_StopAt(15 * n_envs))
     probe = _BufferAtStart()
     train_decision(replace(args, resume=True), *modules, callback=probe)
-    assert probe.start == (10, 9)
+    assert probe.start == (10 * n_envs, 9)
     assert isinstance(probe.model.replay_buffer, SMDPReplayBuffer)  # type: ignore[attr-defined]
-    discounts = probe.model.replay_buffer.discounts[:9, 0]  # type: ignore[attr-defined]
+    discounts = probe.model.replay_buffer.discounts[:9]  # type: ignore[attr-defined]
     assert ((discounts > 0) & (discounts < 1)).all()  # each macro step's gamma^k came back
-    assert json.loads((tmp_path / "d" / "run.json").read_text())["resumed_from"] == 10
+    assert json.loads((tmp_path / "d" / "run.json").read_text())["resumed_from"] == 10 * n_envs
