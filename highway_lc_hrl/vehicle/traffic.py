@@ -170,9 +170,7 @@ class LaneKeepingIDMVehicle(IDMVehicle):
         if not front:
             return idm_acceleration(speed, target_speed, None, 0.0, self.COMFORT_ACC_MAX, self.DELTA)
         fx, fy = front.position.tolist()
-        front_s = (fx - float(lane.start[0])) * float(lane.direction[0]) + (
-            fy - float(lane.start[1])
-        ) * float(lane.direction[1])
+        front_s, _ = straight_coordinates(lane, fx, fy)
         heading = float(self.heading)
         d0, d1 = math.cos(heading), math.sin(heading)
         fvx, fvy = world_velocity(front)
