@@ -25,6 +25,16 @@ def _states(road: Road) -> list[list[float]]:
     return [[*v.position, v.heading, v.speed, float(v.crashed)] for v in road.vehicles]
 
 
+def _drive(road: Road, steps: int, dt: float = 0.1) -> np.ndarray:
+    """``steps`` times ``road.act(); road.step(dt)``: the states after each, (steps, vehicles, 5)."""
+    trajectory = []
+    for _ in range(steps):
+        road.act()
+        road.step(dt)
+        trajectory.append(_states(road))
+    return np.array(trajectory)
+
+
 def _run_env(env_class: type, config: dict, seed: int, steps: int, accelerations: np.ndarray) -> np.ndarray:
     env = env_class(config=config)
     env.reset(seed=seed)
@@ -134,12 +144,7 @@ def test_fast_road_falls_back_to_parent_on_curved_lanes() -> None:
                         target_lane_index=lane_index,
                     )
                 )
-        trajectory = []
-        for _ in range(60):
-            road.act()
-            road.step(0.1)
-            trajectory.append(_states(road))
-        results.append(np.array(trajectory))
+        results.append(_drive(road, 60))
     np.testing.assert_allclose(results[1], results[0], rtol=0, atol=1e-9)
 
 
@@ -395,3 +400,41 @@ def test_other_vehicle_classes_on_a_fast_road_step_as_on_a_stock_road(count: int
             states.append(_states(road))
         trajectories.append(np.array(states))
     np.testing.assert_allclose(trajectories[0], trajectories[1], rtol=0, atol=1e-9)
+
+
+class _ReversingLaneKeeper(LaneKeepingIDMVehicle):
+    """highway-env's reversing IDM back, through the documented class constant."""
+
+    MIN_SPEED = -40.0
+
+
+def _stopped_queue(road_class: type, cls: type, count: int) -> Road:
+    """``count`` cars per lane, each stopped 6 m (centre to centre) behind the next: IDM brakes."""
+    road = road_class(network=straight_road_network(3, 3.75, 2000.0), np_random=np.random.RandomState(0))
+    for lane in range(3):
+        for k in range(count):
+            kwargs = {"enable_lane_change": False} if cls is IDMVehicle else {}
+            road.vehicles.append(cls(road, [100.0 + 6.0 * k, 3.75 * lane], 0.0, 0.5 * (k % 2), **kwargs))
+    return road
+
+
+@pytest.mark.parametrize("road_class", [FastRoad, Road])
+def test_lane_keeping_traffic_stops_at_zero_instead_of_reversing(road_class: type) -> None:
+    """Stopped too close behind a stopped car, highway-env's IDM brakes on and drives backwards;
+    ours stops at 0 m/s (MIN_SPEED), on the batched step of a fast road (3 x 10 cars, above
+    BATCH_MIN_VEHICLES) and the scalar step of a stock road alike; a subclass setting MIN_SPEED
+    negative reverses again, exactly as the stock class."""
+    assert 3 * 10 >= BATCH_MIN_VEHICLES
+    speeds: dict[type, np.ndarray] = {}
+    for cls in (LaneKeepingIDMVehicle, IDMVehicle, _ReversingLaneKeeper):
+        speeds[cls] = _drive(_stopped_queue(road_class, cls, 10), 30)[:, :, 3]
+    assert speeds[IDMVehicle].min() < -0.5  # the stock IDM reverses
+    assert speeds[LaneKeepingIDMVehicle].min() == 0.0  # ours stops exactly
+    assert (speeds[LaneKeepingIDMVehicle][-1] == 0.0).sum() >= 20  # and stays stopped
+    np.testing.assert_allclose(speeds[_ReversingLaneKeeper], speeds[IDMVehicle], rtol=0, atol=1e-9)
+
+
+def test_stopping_traffic_batched_and_scalar_steps_agree() -> None:
+    """The fast road's vectorised step applies the same stop-at-0 limit as the scalar one."""
+    fast, stock = (_drive(_stopped_queue(c, LaneKeepingIDMVehicle, 10), 30) for c in (FastRoad, Road))
+    np.testing.assert_allclose(fast, stock, rtol=0, atol=1e-9)

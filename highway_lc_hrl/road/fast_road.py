@@ -463,6 +463,12 @@ class FastRoad(Road):
             np.minimum(acceleration, 1.0 * (max_speed - speed)),
             np.where(speed < min_speed, np.maximum(acceleration, 1.0 * (min_speed - speed)), acceleration),
         )
+        # LaneKeepingIDMVehicle.step: MIN_SPEED >= 0, a braking step stops at 0 (laws.stopping_acceleration)
+        acceleration = np.where(
+            (min_speed >= 0.0) & (acceleration < 0.0),
+            np.maximum(acceleration, -np.maximum(speed, 0.0) / dt),
+            acceleration,
+        )
         positions = np.array([v.position for v in batch], dtype=np.float64).reshape(k, 2)
         x, y, new_heading, new_speed = bicycle_step_array(
             positions[:, 0], positions[:, 1], heading, speed, steering, acceleration, length, dt

@@ -53,11 +53,13 @@ class ScriptableTraffic(Protocol):
 
 
 class LaneKeepingIDMVehicle(IDMVehicle):
-    """An IDM vehicle that never changes lane (section IV.A: "always travel on its lane").
+    """An IDM vehicle that never changes lane (section IV.A: "always travel on its lane") and never
+    reverses.
 
     Longitudinal behaviour is highway-env's IDM unchanged (``COMFORT_ACC_MAX`` 3 m/s^2,
     ``COMFORT_ACC_MIN`` -5 m/s^2, ``TIME_WANTED`` 1.5 s, ``DISTANCE_WANTED`` 10 m, ``DELTA`` 4);
-    the desired speed is the initial speed unless ``target_speed`` is given. As in the parent, the
+    the desired speed is the initial speed unless ``target_speed`` is given. One departure: it
+    stops at 0 m/s instead of reversing (:attr:`MIN_SPEED`). As in the parent, the
     desired speed is capped by the lane's ``speed_limit`` [m/s]: the scenario builds lanes whose
     limit is at least the fastest initial speed, so that 136 km/h traffic does not brake to the
     limit.
@@ -81,6 +83,12 @@ class LaneKeepingIDMVehicle(IDMVehicle):
     #: driver closing a gap) is applied unless IDM asks for braking harder than
     #: ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` (2 m/s^2), in which case IDM's command is kept.
     acceleration_override: float | None = None
+    #: Lowest speed [m/s]. highway-env's ``Vehicle`` allows -40: its IDM, told to brake at a
+    #: standstill (a car stopped too close behind another), drives backwards, up to -4 m/s measured
+    #: in ``cut-in`` episodes. Traffic on a highway does not reverse: with 0 a braking step stops at
+    #: 0 within the frame (as the scripted brakes and the ego do). A subclass that sets a negative
+    #: value gets highway-env's reversing IDM back.
+    MIN_SPEED: float = 0.0
 
     #: Whether this class still uses the control laws the float fast path reproduces; computed once
     #: per class at class creation (see ``__init_subclass__``), never mutated afterwards.
@@ -198,14 +206,16 @@ class LaneKeepingIDMVehicle(IDMVehicle):
 
     # ------------------------------------------------------------------ dynamics
     def step(self, dt: float) -> None:
-        """``IDMVehicle.step`` (timer, then the kinematic bicycle of ``Vehicle.step``) in floats.
+        """``IDMVehicle.step`` (timer, then the kinematic bicycle of ``Vehicle.step``) in floats,
+        braking limited to stop at 0 (see :attr:`MIN_SPEED`).
 
         :param dt: integration step [s].
         """
         self.timer += dt
         self.clip_actions()
-        if self.acceleration_override is not None:
-            # a scripted brake (a stress event) stops the car within the frame, it never reverses
+        if self.MIN_SPEED >= 0.0 or self.acceleration_override is not None:
+            # braking stops the car within the frame, it never reverses; a scripted brake (a stress
+            # event) stops even a subclass that allows reversing
             self.action["acceleration"] = stopping_acceleration(
                 self.action["acceleration"], float(self.speed), dt
             )
