@@ -94,6 +94,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "lateral_acceleration_limit",
     "lane_change_retime_tolerance",
     "stationary_queue_gap",
+    "gap_speed_match",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

@@ -425,3 +425,88 @@ def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:
     )  # its centre (49 m behind) is nearer than the one ahead (74 m)
     roomy = {**short_beside, "beside_dx_front": 60.0, "beside_dx_rear": 60.0}
     assert policy.choose({**base, **roomy}) == 2
+
+
+def test_gap_speed_match_floors_the_command_inside_the_chosen_gap_only() -> None:
+    """``gap_speed_match``: adjusting inside the chosen gap, 5 m/s slower than the slower of its
+    cars, far enough behind its front, the floor is min(limit, deficit / SPEED_MATCH_TIME); outside
+    the gap, following, off, faster than the gap, without a rear car or too close to the front: none."""
+    from highway_lc_hrl.safety.settings import SPEED_MATCH_TIME
+
+    def scene(front_x: float, rear: bool = True) -> tuple[FastRoad, PurePursuitEgo]:
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=20.0, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        cars = [(front_x, 27.0), (front_x + 170.0, 27.0)] + ([(-30.0, 25.0)] if rear else [])
+        for x, speed in cars:  # the gap beside (25 and 27 m/s), and one more car: a gap ahead
+            _car(road, 0, x, speed)
+        return road, ego
+
+    def executor(road: FastRoad, ego: PurePursuitEgo, limit: float | None) -> LaneChangeExecutor:
+        return LaneChangeExecutor(
+            road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings(gap_speed_match=limit)
+        )
+
+    road, ego = scene(30.0)
+    on = executor(road, ego, 2.0)
+    assert on.speed_match_floor() is None  # following: nothing chosen
+    on.apply_decision(2)  # the gap beside
+    assert on.in_chosen_gap() and on.front_is_clear(on.chosen_gap().front)
+    assert on.speed_match_floor() == pytest.approx(min(2.0, 5.0 / SPEED_MATCH_TIME))
+    small = executor(road, ego, 1.0)
+    small.apply_decision(2)
+    assert small.speed_match_floor() == pytest.approx(1.0)  # the limit caps it
+    on.apply_decision(3)  # the gap ahead: the ego is not in it
+    assert not on.in_chosen_gap() and on.speed_match_floor() is None
+    off = executor(road, ego, None)
+    off.apply_decision(2)
+    assert off.speed_match_floor() is None
+    ego.speed = 26.0  # faster than the gap's slower car: nothing to catch up
+    on.apply_decision(2)
+    on.refresh(0.1)
+    assert on.speed_match_floor() is None
+    # 8 m behind the front car (centre to centre): it must drop back first, no floor to undo that
+    road, ego = scene(8.0)
+    close = executor(road, ego, 2.0)
+    close.apply_decision(2)
+    assert close.in_chosen_gap() and not close.front_is_clear(close.chosen_gap().front)
+    assert close.speed_match_floor() is None
+    # no rear car: nobody the deficit endangers
+    road, ego = scene(30.0, rear=False)
+    open_behind = executor(road, ego, 2.0)
+    open_behind.apply_decision(2)
+    assert open_behind.in_chosen_gap() and open_behind.speed_match_floor() is None
+
+
+def test_gap_speed_match_raises_the_applied_command_and_is_validated() -> None:
+    """Through the env: an ego inside the chosen gap that commands braking is raised to the floor
+    (after the rate limit, within the guard); bad values are a clear error naming the key."""
+    config = {
+        **FREE,
+        "jerk_limit": None,
+        "gap_speed_match": 1.5,
+        # 6 m/s slower than the follower 30 m behind: the RSS start rule refuses the gap
+        "initial_condition": {
+            **FREE["initial_condition"],
+            "ego_speed": 18.0,
+            "gap_length": 60.0,
+            "gap_offset": 0.0,
+        },
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    env.step({"decision": 0, "acceleration": np.array([-1.0], dtype=np.float32)})
+    assert env.vehicle.acceleration_command == pytest.approx(-1.0)  # following: the module's command
+    executor = env.executor
+    assert executor is not None
+    env.step({"decision": 2, "acceleration": np.array([-1.0], dtype=np.float32)})
+    assert executor.phase == "adjusting" and executor.in_chosen_gap()
+    assert env.vehicle.acceleration_command == pytest.approx(1.5)  # lifted to the floor
+    off = LaneChangeEnv(config={**config, "gap_speed_match": None})
+    off.reset(seed=0)
+    off.step({"decision": 0, "acceleration": np.array([-1.0], dtype=np.float32)})
+    off.step({"decision": 2, "acceleration": np.array([-1.0], dtype=np.float32)})
+    assert off.vehicle.acceleration_command == pytest.approx(-1.0)
+    for bad in (0.0, -1.0, 6.0, "fast"):
+        with pytest.raises((ValueError, TypeError), match="gap_speed_match"):
+            LaneChangeEnv(config={"gap_speed_match": bad})

@@ -372,7 +372,11 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             new = self.control_steps % self.config["decision_period"] == 0
             executor.apply_decision(parsed.decision, new=new)
         if parsed.acceleration is not None:
-            requested = self.rate_limited(parsed.acceleration)
+            requested = parsed.acceleration
+            floor = executor.speed_match_floor()
+            if floor is not None:
+                requested = max(requested, floor)
+            requested = self.rate_limited(requested)
             self.vehicle.act({"acceleration": executor.command(requested, self._previous_acceleration)})
         frames = self.config["simulation_frequency"] // self.config["policy_frequency"]
         dt = 1.0 / self.config["simulation_frequency"]

@@ -91,6 +91,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "emergency_release": True,  # once the guard's emergency brake (below the action box) lets go,
     # the rate limit resumes from the box's lower bound (docs/paper-mapping.md, "Letting go of the
     # emergency brake")
+    "gap_speed_match": None,  # [m/s^2] adjusting inside the chosen gap, slower than its rear car and
+    # clear of its front car, the executor raises the command towards the gap's speed by at most
+    # this (None: off)
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
@@ -343,6 +346,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "lateral_acceleration_limit": (0.1, 100.0, "m/s^2"),
     "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),
     "stationary_queue_gap": (0.1, 200.0, "m"),
+    "gap_speed_match": (0.1, 5.0, "m/s^2"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),

@@ -70,6 +70,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "emergency_release": False,
     "lane_change_retime_tolerance": None,
     "stationary_queue_gap": None,
+    "gap_speed_match": None,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -251,6 +252,7 @@ AMENDABLE_KEYS = (
     "jerk_limit",
     "guard_jerk_limit",
     "emergency_release",
+    "gap_speed_match",
 )
 
 

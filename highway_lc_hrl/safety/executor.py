@@ -48,6 +48,7 @@ from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
     GAP_SELECTIONS,
     PHASES,
+    SPEED_MATCH_TIME,
     ExecutorSettings,
     GuardParameters,
     Phase,
@@ -188,6 +189,32 @@ class LaneChangeExecutor(SafetyRules):
     def in_chosen_gap(self) -> bool:
         """Whether the ego is inside the chosen gap (always, in ``paper``)."""
         return self._gap_bounds is None or self.chosen_gap().contains(self.ego_state.s)
+
+    def speed_match_floor(self) -> float | None:
+        """Lower bound [m/s^2] on the commanded acceleration that brings the ego up to its gap's
+        speed (config ``gap_speed_match``), or ``None`` when none applies.
+
+        While adjusting inside the chosen gap, an ego slower than the gap's rear car cannot pass the
+        RSS start rule against it: once the ego is far enough behind the gap's front car (the start
+        rule's front half, :meth:`~highway_lc_hrl.safety.rules.SafetyRules.front_is_clear`, holds),
+        the bound is ``min(gap_speed_match, (v_g - v) / SPEED_MATCH_TIME)`` with ``v_g`` the slower
+        of the rear and the front car. No bound without a rear car, or while the ego must still drop
+        back from the front one (the module does that by braking, which a bound would undo). It acts
+        before the actuator's rate limit and the guard, so the jerk limit and every guard bound
+        still hold.
+        """
+        limit = self.settings.gap_speed_match
+        if limit is None or self.phase != Phase.ADJUSTING or not self.in_chosen_gap():
+            return None
+        gap = self.chosen_gap()
+        rear, front = self._perceived(gap.rear), self._perceived(gap.front)
+        if rear is None:
+            return None
+        reference = rear.v_lon if front is None else min(rear.v_lon, front.v_lon)
+        deficit = reference - self.ego_state.v_lon
+        if deficit <= 0.0 or (front is not None and not self.front_is_clear(front)):
+            return None
+        return min(limit, deficit / SPEED_MATCH_TIME)
 
     # ------------------------------------------------------------------ the control step
     def apply_decision(self, decision: int, new: bool = True) -> None:

@@ -248,11 +248,7 @@ class SafetyRules:
         t = self.manoeuvre_duration
         front, rear = (self._perceived(v) for v in self.neighbours(self.target))
         leader = self._perceived(self.neighbours(self.leader_lane)[0])
-        if front is not None and (
-            front.s - ego.s <= 0
-            or not _clearance_holds(ego, front, t, s.minimum_distance + s.lane_change_time_gap * ego.v_lon)
-            or not self.lon_safe(front)
-        ):
+        if front is not None and not self.front_is_clear(front):
             return False
         if rear is not None and (
             ego.s - rear.s <= 0
@@ -267,6 +263,20 @@ class SafetyRules:
                 if self.far_number in other.lanes and not self.lon_safe(other):
                     return False
         return True
+
+    def front_is_clear(self, front: TrackedVehicle) -> bool:
+        """The start rule's half towards the T-front ``front`` (see :meth:`gap_is_safe`): ahead of the
+        ego, its clearance and the constant-speed prediction of it over the manoeuvre duration at
+        least ``d_0 + tau_g v_ego``, and (with ``rss``) at the RSS longitudinal safe distance."""
+        s = self.settings
+        ego = self.ego_state
+        return (
+            front.s - ego.s > 0
+            and _clearance_holds(
+                ego, front, self.manoeuvre_duration, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
+            )
+            and self.lon_safe(front)
+        )
 
     def gap_became_unsafe(self) -> bool:
         """The paper-side abort rule: before the ego's centre crosses into the target lane, the

@@ -43,6 +43,8 @@ QUEUE_STOPPED_SPEED = 1.0
 #: Ego speed [m/s] below which the ``stationary_queue_gap`` bound lets go (the modules and the IDM
 #: bound take the ego the rest of the way, so that it can still pull up to a queue or set off).
 QUEUE_RELEASE_SPEED = 5.0
+#: Time [s] in which ``gap_speed_match`` would close the ego's speed deficit to its gap.
+SPEED_MATCH_TIME = 2.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +92,10 @@ class ExecutorSettings:
     :param stationary_queue_gap: while no manoeuvre runs, the bumper gap [m] at which the guard
         brings the ego to rest behind a stopped vehicle ahead in its lane (room to pull out and
         speed up into the target lane), braking evenly from afar; ``None`` for no such bound.
+    :param gap_speed_match: while adjusting inside the chosen gap, slower than its rear car and
+        clear of its front car, the executor raises the command to at least
+        ``min(gap_speed_match, deficit / SPEED_MATCH_TIME)`` [m/s^2] (the guard still caps it;
+        :meth:`~highway_lc_hrl.safety.executor.LaneChangeExecutor.speed_match_floor`); ``None``: off.
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
@@ -111,6 +117,7 @@ class ExecutorSettings:
     lateral_acceleration_limit: float | None = None
     stationary_queue_gap: float | None = None
     guard_jerk_limit: float | None = None
+    gap_speed_match: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -123,6 +130,7 @@ class ExecutorSettings:
             ("lateral_acceleration_limit", "m/s^2"),
             ("stationary_queue_gap", "m"),
             ("guard_jerk_limit", "m/s^3"),
+            ("gap_speed_match", "m/s^2"),
         ):
             value = getattr(self, name)
             valid = isinstance(value, int | float) and math.isfinite(value) and value > 0
@@ -160,4 +168,5 @@ class ExecutorSettings:
             guard_jerk_limit=(
                 None if config["guard_jerk_limit"] is None else float(config["guard_jerk_limit"])
             ),
+            gap_speed_match=(None if config["gap_speed_match"] is None else float(config["gap_speed_match"])),
         )
