@@ -22,6 +22,7 @@ from highway_lc_hrl.vehicle.laws import (
     idm_desired_gap,
     idm_desired_gap_array,
     stopping_acceleration,
+    stopping_acceleration_array,
 )
 
 
@@ -132,3 +133,17 @@ def test_stopping_acceleration_stops_at_zero_and_never_reverses() -> None:
     assert stopping_acceleration(-8.0, 5.0, 0.1) == -8.0  # far from a stop: unchanged
     assert stopping_acceleration(-8.0, -0.1, 0.1) == 0.0  # a negative speed counts as 0
     assert stopping_acceleration(1.5, 0.0, 0.1) == 1.5  # never touches a positive command
+
+
+def test_stopping_acceleration_array_twin_gives_the_scalar_numbers() -> None:
+    rng = np.random.default_rng(3)
+    acc = rng.uniform(-10.0, 4.0, 200)
+    speed = rng.uniform(-1.0, 3.0, 200)
+    applies = rng.random(200) < 0.7
+    array = stopping_acceleration_array(acc, speed, 0.1, applies)
+    scalar = [
+        stopping_acceleration(a, v, 0.1) if on else a for a, v, on in zip(acc, speed, applies, strict=True)
+    ]
+    np.testing.assert_array_equal(array, scalar)  # bit for bit
+    assert (array != acc).any()  # the limit acted somewhere
+    np.testing.assert_array_equal(stopping_acceleration_array(acc, speed, 0.1, False), acc)

@@ -57,7 +57,12 @@ from highway_lc_hrl.road.batch_rules import (
 )
 from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable, wrap_to_pi
 from highway_lc_hrl.vehicle import idm_twins
-from highway_lc_hrl.vehicle.laws import bicycle_step_array, idm_acceleration_array, idm_desired_gap_array
+from highway_lc_hrl.vehicle.laws import (
+    bicycle_step_array,
+    idm_acceleration_array,
+    idm_desired_gap_array,
+    stopping_acceleration_array,
+)
 
 _TWO_PI = 2.0 * math.pi
 #: Below this many lane-keeping IDM vehicles, per-vehicle float math beats numpy's per-call overhead.
@@ -463,12 +468,8 @@ class FastRoad(Road):
             np.minimum(acceleration, 1.0 * (max_speed - speed)),
             np.where(speed < min_speed, np.maximum(acceleration, 1.0 * (min_speed - speed)), acceleration),
         )
-        # LaneKeepingIDMVehicle.step: MIN_SPEED >= 0, a braking step stops at 0 (laws.stopping_acceleration)
-        acceleration = np.where(
-            (min_speed >= 0.0) & (acceleration < 0.0),
-            np.maximum(acceleration, -np.maximum(speed, 0.0) / dt),
-            acceleration,
-        )
+        # LaneKeepingIDMVehicle.step: with MIN_SPEED >= 0 a braking step stops at 0
+        acceleration = stopping_acceleration_array(acceleration, speed, dt, min_speed >= 0.0)
         positions = np.array([v.position for v in batch], dtype=np.float64).reshape(k, 2)
         x, y, new_heading, new_speed = bicycle_step_array(
             positions[:, 0], positions[:, 1], heading, speed, steering, acceleration, length, dt

@@ -204,9 +204,11 @@ class LaneChangeExecutor(SafetyRules):
         still hold.
         """
         limit = self.settings.gap_speed_match
-        if limit is None or self.phase != Phase.ADJUSTING or not self.in_chosen_gap():
+        if limit is None or self.phase != Phase.ADJUSTING:
             return None
-        gap = self.chosen_gap()
+        gap = self.chosen_gap()  # in_chosen_gap's test, without resolving the gap a second time
+        if self._gap_bounds is not None and not gap.contains(self.ego_state.s):
+            return None
         rear, front = self._perceived(gap.rear), self._perceived(gap.front)
         if rear is None:
             return None

@@ -34,6 +34,8 @@ __all__ = [
     "idm_acceleration_array",
     "idm_desired_gap",
     "idm_desired_gap_array",
+    "stopping_acceleration",
+    "stopping_acceleration_array",
 ]
 
 
@@ -196,6 +198,21 @@ def stopping_acceleration(acceleration: float, speed: float, dt: float) -> float
     if acceleration >= 0.0:
         return acceleration
     return max(acceleration, -max(speed, 0.0) / dt)
+
+
+def stopping_acceleration_array(
+    acceleration: np.ndarray, speed: np.ndarray, dt: float, applies: np.ndarray | bool = True
+) -> np.ndarray:
+    """Array twin of :func:`stopping_acceleration`, for the vehicles where ``applies`` holds (the
+    others keep their command).
+
+    :param acceleration: commanded accelerations [m/s^2].
+    :param speed: speeds before the step [m/s].
+    :param dt: step [s], > 0.
+    :param applies: per vehicle, whether the limit applies (default: all).
+    """
+    stopping = np.maximum(acceleration, -np.maximum(speed, 0.0) / dt)
+    return np.where(applies & (acceleration < 0.0), stopping, acceleration)
 
 
 def bicycle_step_array(
