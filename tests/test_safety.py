@@ -486,6 +486,31 @@ def test_a_stopped_car_the_ego_is_laterally_safe_from_does_not_hold_it_back_by_a
     assert executor.passed_beside(2, front) and not executor.passed_beside(2, drifting)
 
 
+def test_a_car_astride_the_lane_line_does_not_hide_the_car_squarely_ahead() -> None:
+    """Falsification's case 1134: a stopped car astride the lane line (laterally clear of the ego by
+    0.63 m) is the nearest claimer of the ego's lane; a stopped car squarely ahead, 1 m beyond it,
+    is within the RSS distance. The RSS response must see the second one too."""
+    road = _road()
+    ego = _ego(road, 2, speed=4.0)
+    astride = _stopped(road, 2, 8.5)  # bumper gap 3.5 m
+    astride.position = np.array([8.5, 2 * W - 2.63])  # its right edge 0.245 m into lane 2
+    squarely = _stopped(road, 2, 9.5)  # bumper gap 4.5 m < RSS 4 * 0.5 + 0.25 + 5^2 / 10 = 4.75 m
+    executor = _executor(road, ego, far_lane_caution=False)
+    executor.phase = Phase.FOLLOWING
+    executor.refresh(0.0)
+    near, far = (next(t for t in executor.tracked if t.vehicle is car) for car in (astride, squarely))
+    assert 2 in near.lanes and executor.neighbours(lane(2))[0] is near
+    assert [t.vehicle for t in executor.holding_back(2)] == [astride, squarely]
+    assert not executor.dangerous(near) and executor.dangerous(far)
+    assert executor.guard_bound() == pytest.approx(-5.0) and executor.proper_response
+    # without the car squarely ahead nothing is dangerous: no proper response
+    road.vehicles.remove(squarely)
+    executor.refresh(0.1)
+    executor.proper_response = False
+    executor.guard_bound()
+    assert not executor.proper_response
+
+
 def test_queue_bound_worked_by_hand() -> None:
     road = _road()
     ego = _ego(road, 2, speed=25.0)

@@ -24,8 +24,8 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
   of the lane a running manoeuvre heads for (T while executing, O while aborting), claimers
   included (but not a claimer of the lane the ego is leaving that it is already laterally safe
   from, :meth:`SafetyRules.passed_beside`), and the RSS proper response ``-b_min`` while the
-  situation with one of them is dangerous (RSS Definition 8: longitudinal and lateral distances
-  both below their safe values) or while neither continuing nor returning is safe; with
+  situation with any claimer ahead in those lanes is dangerous (RSS Definition 8: longitudinal and
+  lateral distances both below their safe values) or while neither continuing nor returning is safe; with
   ``lateral_acceleration_limit`` set, while a manoeuvre runs, also the bound that keeps the speed
   at most the one at which the rest of the path reaches that lateral acceleration
   (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`: the path ``y(x)`` is tracked whatever
@@ -218,6 +218,8 @@ class SafetyRules:
             lon_gap, d_lon = self._lon(ego, other)
         else:
             lon_gap, d_lon = self._lon(other, ego)
+        if lon_gap >= d_lon:
+            return False  # longitudinally safe: not dangerous, whatever the lateral distances
         return rss.is_dangerous(lon_gap, d_lon, *self._lateral(other.y, other.width, other.v_lat))
 
     def _lateral(self, y: float, width: float, v_lat: float) -> tuple[float, float]:
@@ -351,6 +353,18 @@ class SafetyRules:
         gap, safe = self._lateral(0.5 * (y_low + y_high), front.width + (y_high - y_low), front.v_lat)
         return gap >= safe
 
+    def holding_back(self, lane: int) -> list[TrackedVehicle]:
+        """The claimers of ``lane`` ahead of the ego that hold it back, nearest first: every one but
+        those it is leaving the lane beside (:meth:`passed_beside`). The guard's IDM bound follows the
+        first; its RSS responses check them all, since a claimer that overlaps ``lane`` by a corner
+        (a wreck astride the lane line, laterally clear of the ego) can hide the car squarely ahead.
+
+        :param lane: a lane number of the corridor.
+        """
+        s = self.ego_state.s
+        ahead = sorted((t for t in self.tracked if lane in t.lanes and t.s >= s), key=lambda t: t.s)
+        return [t for t in ahead if not self.passed_beside(lane, t)]
+
     def guard_bound(self) -> float:
         """Upper bound [m/s^2] the guard puts on the ego's acceleration command: the smaller of
         :meth:`guard_bounds`' two (see there).
@@ -371,9 +385,10 @@ class SafetyRules:
         The IDM acceleration with an unbounded desired speed, ``a_max (1 - (s*/s)^2)``,
         ``s* = s_0 + max(0, v T + v dv / (2 sqrt(a_max b)))`` (``s`` the bumper-to-bumper gap, ``dv``
         the closing speed, ``a_max`` the action box's upper bound) towards the nearest claimer ahead
-        in each lane the ego occupies (both lanes while a manoeuvre runs) unless the ego is leaving
-        that lane beside it (:meth:`passed_beside`); with ``rss``, at most the
-        proper response ``-b_min`` while one of them is in a dangerous situation with the ego or
+        in each lane the ego occupies (both lanes while a manoeuvre runs) that holds it back
+        (:meth:`holding_back`: not one it is leaving the lane beside, :meth:`passed_beside`); with
+        ``rss``, at most the proper response ``-b_min`` while any claimer ahead that holds it back
+        (not only the nearest) is in a dangerous situation with the ego or
         while :attr:`proper_response` is set, and the emergency brake ``-emergency_deceleration``
         (below the action box's lower bound) while braking at ``b_min`` would not avoid a dangerous
         vehicle ahead that keeps its present deceleration
@@ -390,9 +405,10 @@ class SafetyRules:
         emergency = False
         v = ego.v_lon
         for lane in sorted(self.guarded_lanes()):
-            front, _ = nearest_in_lane(self.tracked, lane, ego.s)
-            if front is None or self.passed_beside(lane, front):
+            ahead = self.holding_back(lane)
+            if not ahead:
                 continue
+            front = ahead[0]
             if guard is not None:
                 gap = front.s - ego.s - 0.5 * (ego.length + front.length)
                 # the IDM law with an unbounded desired speed, s* floored at s_0 (Treiber)
@@ -402,12 +418,16 @@ class SafetyRules:
                 s_star = guard.minimum_gap + max(0.0, dynamic_gap)
                 a = low if gap <= 0 else idm_acceleration(v, None, gap, s_star, high, delta=0.0)
                 bound = min(bound, max(a, low))
-            if p is not None and self.dangerous(front):
+            if p is None:
+                continue
+            for other in ahead:  # not only the nearest: a car beside the lane line can hide one
+                if not self.dangerous(other):
+                    continue
                 self.proper_response = True
-                gap = front.s - ego.s - 0.5 * (ego.length + front.length)
-                action = getattr(front.vehicle, "action", None)
+                gap = other.s - ego.s - 0.5 * (ego.length + other.length)
+                action = getattr(other.vehicle, "action", None)
                 a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
-                if rss.required_deceleration(gap, v, front.v_lon, -a_front) > p.min_braking:
+                if rss.required_deceleration(gap, v, other.v_lon, -a_front) > p.min_braking:
                     emergency = True
         rest = high
         if p is not None and self.proper_response:
