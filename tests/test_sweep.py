@@ -88,6 +88,10 @@ def test_results_table_gives_the_spread_over_seeds(tmp_path: Path) -> None:
     # x = 1: success 0.5, 1.0, 0.9 -> mean 0.8, std 0.2646, min 0.5, max 1; x = 2: one final seed
     assert '| `{"x": 1}` | 3 | 0.8 | 0.2646 | 0.5 | 1 |' in md
     assert '| `{"x": 2}` | 1 | 0.2 | 0 | 0.2 | 0.2 |' in md
+    assert "## Wall time" not in md
+    # with the sweep's wall time: against the trials' summed times (4 final trials of 1 s)
+    write_results(tmp_path, spec, rows, wall_seconds=2.0)
+    assert "the trials' times sum to 4 s; wall / sum = 0.50" in (tmp_path / "results.md").read_text()
 
 
 @pytest.mark.slow

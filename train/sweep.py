@@ -349,7 +349,9 @@ def run_sweep(
             ),
             run_config=tune.RunConfig(name=spec.name, storage_path=str(storage), verbose=1),
         )
+    start = time.perf_counter()
     results = tuner.fit()
+    wall = time.perf_counter() - start
     rows = []
     for result in results:
         metrics = dict(result.metrics or {})
@@ -366,12 +368,28 @@ def run_sweep(
                 "model": metrics.get("model", ""),
             }
         )
-    return write_results(sweep_dir, spec, rows)
+    return write_results(sweep_dir, spec, rows, wall_seconds=wall, resumed=resume)
 
 
-def write_results(sweep_dir: Path, spec: SweepSpec, rows: list[dict[str, Any]]) -> Path:
+def write_results(
+    sweep_dir: Path,
+    spec: SweepSpec,
+    rows: list[dict[str, Any]],
+    wall_seconds: float | None = None,
+    resumed: bool = False,
+) -> Path:
     """``results.csv`` (one row per trial, sorted by configuration then seed) and ``results.md``
-    (the trials, then mean, std, min and max over seeds per configuration of the final trials)."""
+    (the trials, then mean, std, min and max over seeds per configuration of the final trials, then
+    the wall time against the trials' summed times).
+
+    :param sweep_dir: the sweep's directory.
+    :param spec: the spec.
+    :param rows: one dict per trial (the ``results.csv`` columns).
+    :param wall_seconds: the wall time [s] of the run that produced the rows (``Tuner.fit``), or
+        ``None`` (no wall-time section).
+    :param resumed: whether that run resumed an interrupted sweep (its wall time and the trials'
+        times then cover only the resumed part).
+    """
     sweep_dir.mkdir(parents=True, exist_ok=True)
     params = sorted({k for row in rows for k in row if k.startswith("param:")})
     columns = ["trial_id", "seed", *params, "status", *METRICS, "episodes", "seconds", "model"]
@@ -420,6 +438,17 @@ def write_results(sweep_dir: Path, spec: SweepSpec, rows: list[dict[str, Any]]) 
             std = statistics.stdev(values) if len(values) > 1 else 0.0
             cells += [fmt(statistics.fmean(values)), fmt(std), fmt(min(values)), fmt(max(values))]
         lines.append("| " + " | ".join(cells) + " |")
+    if wall_seconds is not None:
+        trial_seconds = sum(float(r["seconds"]) for r in rows if r.get("seconds") is not None)
+        ratio = f"{wall_seconds / trial_seconds:.2f}" if trial_seconds > 0 else "n/a"
+        lines += [
+            "",
+            "## Wall time",
+            "",
+            f"Wall time {wall_seconds:.0f} s{' (this resumed run only)' if resumed else ''}; the "
+            f"trials' times sum to {trial_seconds:.0f} s; wall / sum = {ratio} "
+            f"({spec.cpus_per_trial} CPU per trial).",
+        ]
     (sweep_dir / "results.md").write_text("\n".join(lines) + "\n")
     return path
 
