@@ -565,31 +565,24 @@ def test_amend_env_config_changes_an_executor_setting_and_says_so(models: tuple,
 
 
 def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> None:
-    # Trained with the lateral envelope and the comfort floor (no amendment needed since 2026-12-18):
-    # the manifest's env config is what the agent runs with, the floor included.
+    # Trained from scratch with the fast preset as it stands (2026-12-24): the lateral envelope, the
+    # comfort floor, the command's rate limit, the guard's onset rate and the release of the
+    # emergency brake were all in its training env, so its manifest carries them and no amendment.
     agent = HierarchicalAgent.pretrained()
     assert agent.env_config["lateral_acceleration_limit"] == 3.0
     assert agent.env_config["deceleration_limit"] == 2.5
     env = agent.make_env()
-    assert env.unwrapped.config["deceleration_limit"] == 2.5
-    # the command's rate limit and the guard's onset rate were amended after training (2026-12-24),
-    # then the release of the emergency brake, each with the reason; nothing else was
-    amendments = agent.metadata["env_config_amendments"]
-    assert [sorted(a["changes"]) for a in amendments] == [
-        ["guard_jerk_limit", "jerk_limit"],
-        ["emergency_release"],
-    ]
-    assert amendments[0]["changes"]["jerk_limit"] == {"from": 2.5, "to": 2.0}
-    assert amendments[0]["changes"]["guard_jerk_limit"] == {"from": None, "to": 2.0}
-    assert amendments[1]["changes"]["emergency_release"] == {"from": False, "to": True}
-    assert env.unwrapped.config["jerk_limit"] == env.unwrapped.config["guard_jerk_limit"] == 2.0
-    assert env.unwrapped.config["emergency_release"] is True
+    config = env.unwrapped.config
+    assert config["deceleration_limit"] == 2.5
+    assert config["jerk_limit"] == config["guard_jerk_limit"] == 2.0
+    assert config["emergency_release"] is True
+    assert "env_config_amendments" not in agent.metadata
+    assert "decision_amendments" not in agent.metadata
     env.close()
-    # its keep budget is the fast preset's (set on the bundle by amend_keep_budget, with the reason)
+    # its keep budget is the fast preset's, written by the training itself
     from train.presets import stage_settings
 
     assert agent.keep_budget == stage_settings("fast", "decision").keep_budget == 5.0
-    assert agent.metadata["decision_amendments"][-1]["keep_budget"]["to"] == 5.0
 
 
 def _keeping_dqn(dqn: DQN, observations: list[np.ndarray], shift: str) -> DQN:
