@@ -387,8 +387,8 @@ def write_results(
     :param rows: one dict per trial (the ``results.csv`` columns).
     :param wall_seconds: the wall time [s] of the run that produced the rows (``Tuner.fit``), or
         ``None`` (no wall-time section).
-    :param resumed: whether that run resumed an interrupted sweep (its wall time and the trials'
-        times then cover only the resumed part).
+    :param resumed: whether that run resumed an interrupted sweep (its wall time then covers only
+        the resumed run, while trials finished before the interruption keep the times they reported).
     """
     sweep_dir.mkdir(parents=True, exist_ok=True)
     params = sorted({k for row in rows for k in row if k.startswith("param:")})
