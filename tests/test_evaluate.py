@@ -640,3 +640,22 @@ def test_write_manifest_refuses_a_bundle_it_could_not_read_back(tmp_path: Path) 
     with pytest.raises(BundleError, match="unknown bundle format 'zip'"):
         write_manifest(tmp_path, {"policy": (tmp_path / "policy.zip", "DQN")}, {}, {}, "zip")
     assert not (tmp_path / "manifest.json").exists()
+
+
+# ---------------------------------------------------------------------------------- episode hashes
+def test_episode_hashes_repeat_and_see_a_change_of_behaviour() -> None:
+    from evaluate.episode_hashes import episode_hashes
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+
+    th.set_num_threads(1)
+    agent = HierarchicalAgent.pretrained()
+    first = episode_hashes(agent, ["nominal"], episodes=1, seed=500)
+    assert first == episode_hashes(agent, ["nominal"], episodes=1, seed=500)
+    assert set(first) == {"nominal"} and re.fullmatch(r"[0-9a-f]{16}", first["nominal"])
+    assert episode_hashes(agent, ["nominal"], episodes=1, seed=501) != first  # another episode
+    agent.gap_adjustment = agent.car_following  # the car-following module adjusts to the gap: another command
+    assert episode_hashes(agent, ["nominal"], episodes=1, seed=500) != first
+    with pytest.raises(ValueError, match="unknown scenarios"):
+        episode_hashes(agent, ["motorway"], episodes=1, seed=500)
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        episode_hashes(agent, ["nominal"], episodes=0, seed=500)

@@ -536,6 +536,23 @@ def test_queue_bound_worked_by_hand() -> None:
     assert off.queue_bound() == 5.0
 
 
+def test_a_moving_car_astride_the_lane_line_does_not_hide_the_stopped_car_from_the_queue_bound() -> None:
+    """The nearest claimer of the ego's lane is a moving car astride the lane line (passing a
+    stopped car); the queue bound must brake for the stopped car behind it, as if it were alone."""
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    stopped = _stopped(road, 2, 150.0)  # bumper gap 145 m: -625 / (2 (145 - 40))
+    passing = _car(road, 1, 60.0, speed=20.0)
+    passing.position = np.array([60.0, 2 * W - 2.63])  # its right edge 0.245 m into lane 2
+    executor = _executor(road, ego, stationary_queue_gap=40.0)
+    near = next(t for t in executor.tracked if t.vehicle is passing)
+    assert 2 in near.lanes and executor.neighbours(lane(2))[0] is near
+    assert executor.queue_bound() == pytest.approx(-625.0 / 210.0)
+    road.vehicles.remove(stopped)  # the moving car alone: the IDM bound's business
+    executor.refresh(0.1)
+    assert executor.queue_bound() == 5.0
+
+
 def test_queue_bound_brings_the_ego_to_rest_evenly_at_the_queue_gap() -> None:
     road = _road()
     ego = _ego(road, 2, speed=25.0)

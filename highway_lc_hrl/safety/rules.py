@@ -449,11 +449,15 @@ class SafetyRules:
         The IDM bound alone lets the ego pull up to ``s_0`` behind a stopped car; a pending lane
         change then has neither the room to steer out nor the run-up to reach the target lane's
         speed, and a stopped ego cannot plan one. With ``s`` the bumper gap to the nearest claimer
-        ahead in the lane of origin, slower than :data:`QUEUE_STOPPED_SPEED`, and ``v`` the ego's
+        ahead in the lane of origin that is slower than :data:`QUEUE_STOPPED_SPEED`, and ``v`` the ego's
         speed: the constant deceleration that stops at ``g_q``, ``-v^2 / (2 (s - g_q))`` (the box's
         lower bound once ``s <= g_q``), never below the action box's lower bound; it lets go below
         :data:`QUEUE_RELEASE_SPEED` (the IDM bound and the modules take the ego the rest of the way,
         so it can still pull up or set off). The box's upper bound otherwise.
+
+        That claimer need not be the nearest one (:meth:`holding_back`): a moving car astride the
+        lane line, passing a stopped one, would otherwise hide it until it has gone, as a wreck
+        astride the line once hid a stopped car from the RSS check.
         """
         low, high = self.settings.acceleration_range
         queue_gap = self.settings.stationary_queue_gap
@@ -462,8 +466,11 @@ class SafetyRules:
             return high
         if ego.v_lon <= QUEUE_RELEASE_SPEED:
             return high
-        front = self._perceived(nearest_in_lane(self.tracked, self.origin_number, ego.s)[0])
-        if front is None or front.v_lon >= QUEUE_STOPPED_SPEED:
+        front = next(
+            (t for t in self.holding_back(self.origin_number) if t.v_lon < QUEUE_STOPPED_SPEED), None
+        )
+        front = self._perceived(front)
+        if front is None:
             return high
         room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
         if room <= 0.0:
