@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 import highway_lc_hrl  # noqa: F401  (registers the envs)
+from evaluate.make_commands import MAKE_COMMANDS
 from highway_lc_hrl.baselines import FlatLaneChangeEnv, GapAcceptancePolicy, IDMMobilLaneChangeEnv
 from highway_lc_hrl.envs.config import default_config, merge_config
 from highway_lc_hrl.envs.scenarios import scenario_config
@@ -64,15 +65,6 @@ DESCRIPTIONS: dict[str, str] = {
     "flat-dqn": "SB3 DQN end to end on highway-env's meta-actions (one per second), highway-env's "
     "controllers",
 }
-
-#: Commands that make the shipped models (printed when one is missing).
-MAKE_COMMANDS: dict[str, str] = {
-    "hrl": "python -m train.pipeline --seed 2 --preset fast --install",
-    "td3": "python -m train.pipeline --seed 0 --preset fast --module-algorithm TD3 --install",
-    "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
-}
-
-MAKE_COMMANDS["hrl-now"] = MAKE_COMMANDS["hrl"]  # the ablation runs the hrl bundle
 
 PRETRAINED_BUNDLES = {"hrl": "hrl-v0", "hrl-now": "hrl-v0", "td3": "td3-v0"}
 

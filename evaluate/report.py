@@ -44,12 +44,12 @@ from typing import Any
 
 from evaluate.agents import (
     AGENTS,
-    MAKE_COMMANDS,
     ModelNotFoundError,
     build_agent,
     default_model_path,
 )
 from evaluate.core import EVAL_SEED, command_line
+from evaluate.make_commands import MAKE_COMMANDS
 from evaluate.report_cells import (
     Job,
     cached_cell,

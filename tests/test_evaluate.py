@@ -659,3 +659,17 @@ def test_episode_hashes_repeat_and_see_a_change_of_behaviour() -> None:
         episode_hashes(agent, ["motorway"], episodes=1, seed=500)
     with pytest.raises(ValueError, match="episodes must be >= 1"):
         episode_hashes(agent, ["nominal"], episodes=0, seed=500)
+
+
+@pytest.mark.parametrize("agent", ["hrl", "hrl-now", "td3", "flat-dqn"])
+def test_make_commands_name_the_seed_and_learner_of_the_shipped_models(agent: str) -> None:
+    """The command printed for a missing model makes the model that ships: its training seed, its
+    module learner and its preset, as its manifest records them."""
+    from evaluate.agents import default_model_path
+    from evaluate.make_commands import MAKE_COMMANDS
+
+    metadata = json.loads((Path(default_model_path(agent)) / "manifest.json").read_text())["metadata"]
+    command = MAKE_COMMANDS[agent]
+    assert f"--seed {metadata['seed']} " in command + " "
+    assert f"--preset {metadata['preset']}" in command
+    assert ("--module-algorithm TD3" in command) == (metadata.get("module_algorithm") == "TD3")
