@@ -472,7 +472,7 @@ def test_bundle_package_versions_are_recorded_and_a_mismatch_warned(models: tupl
 
 
 @pytest.mark.parametrize(
-    ("name", "decision_space"), [("hrl-v0", "gaps"), ("hrl-paper-v0", "paper"), ("td3-v0", "paper")]
+    ("name", "decision_space"), [("hrl-v0", "gaps"), ("hrl-paper-v0", "paper"), ("td3-v0", "gaps")]
 )
 def test_shipped_bundles_load_without_a_version_warning(name: str, decision_space: str) -> None:
     import warnings
@@ -483,7 +483,7 @@ def test_shipped_bundles_load_without_a_version_warning(name: str, decision_spac
         warnings.simplefilter("error", BundleVersionWarning)
         agent = HierarchicalAgent.pretrained(name)
     assert agent.decision_period == 10
-    # the bundles of the previous release load in the paper's decision space (LEGACY_DEFAULTS)
+    # the previous release's agent loads in the paper's decision space (LEGACY_DEFAULTS)
     assert agent.env_config["decision_space"] == decision_space
     assert agent.decision_model.action_space.n == (4 if decision_space == "gaps" else 2)
 
