@@ -15,10 +15,11 @@ from highway_env.vehicle.objects import Obstacle
 
 from highway_lc_hrl.envs import CarFollowingEnv, LaneChangeEnv
 from highway_lc_hrl.road import FastRoad, straight_road_network
-from highway_lc_hrl.road.fast_road import BATCH_MIN_VEHICLES
 from highway_lc_hrl.vehicle import LaneKeepingIDMVehicle
 
 STOCK = {"fast_simulation": False, "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"}
+#: A crowded road: more vehicles than any scenario ships with.
+CROWDED = 53
 
 
 def _states(road: Road) -> list[list[float]]:
@@ -48,7 +49,7 @@ def _run_env(env_class: type, config: dict, seed: int, steps: int, accelerations
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("vehicles_count", [10, 2 * BATCH_MIN_VEHICLES + 5])
+@pytest.mark.parametrize("vehicles_count", [10, CROWDED])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("env_class", [CarFollowingEnv, LaneChangeEnv])
 def test_fast_classes_reproduce_stock_trajectories(env_class: type, seed: int, vehicles_count: int) -> None:
@@ -61,7 +62,7 @@ def test_fast_classes_reproduce_stock_trajectories(env_class: type, seed: int, v
     np.testing.assert_allclose(fast, stock, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("vehicles_count", [10, 2 * BATCH_MIN_VEHICLES + 5])
+@pytest.mark.parametrize("vehicles_count", [10, CROWDED])
 def test_collisions_reproduce_stock(vehicles_count: int) -> None:
     """A rear-end crash and its aftermath (impacts, crashed vehicles) match the stock simulation."""
     config = {
@@ -244,7 +245,7 @@ def test_subclass_overriding_idm_uses_its_override() -> None:
 
     assert Timid.FAST_PATH is False
     road = FastRoad(network=straight_road_network(), np_random=np.random.RandomState(0))
-    road.vehicles = [Timid(road, [float(10 * k), 0.0], 0.0, 20.0) for k in range(2 * BATCH_MIN_VEHICLES)]
+    road.vehicles = [Timid(road, [float(10 * k), 0.0], 0.0, 20.0) for k in range(CROWDED)]
     road.act()
     assert all(v.action["acceleration"] == -1.0 for v in road.vehicles)
 
@@ -377,7 +378,7 @@ class _SlowLaneKeeper(LaneKeepingIDMVehicle):
         self.action["acceleration"] = min(self.action["acceleration"], 0.5)
 
 
-@pytest.mark.parametrize("count", [12, 2 * BATCH_MIN_VEHICLES + 5])
+@pytest.mark.parametrize("count", [12, CROWDED])
 def test_other_vehicle_classes_on_a_fast_road_step_as_on_a_stock_road(count: int) -> None:
     """A mix of our traffic, highway-env's IDM (lane changes on), plain Vehicles, an overriding subclass."""
     classes = [LaneKeepingIDMVehicle, IDMVehicle, Vehicle, _SlowLaneKeeper]
@@ -421,10 +422,9 @@ def _stopped_queue(road_class: type, cls: type, count: int) -> Road:
 @pytest.mark.parametrize("road_class", [FastRoad, Road])
 def test_lane_keeping_traffic_stops_at_zero_instead_of_reversing(road_class: type) -> None:
     """Stopped too close behind a stopped car, highway-env's IDM brakes on and drives backwards;
-    ours stops at 0 m/s (MIN_SPEED), on the batched step of a fast road (3 x 10 cars, above
-    BATCH_MIN_VEHICLES) and the scalar step of a stock road alike; a subclass setting MIN_SPEED
-    negative reverses again, exactly as the stock class."""
-    assert 3 * 10 >= BATCH_MIN_VEHICLES
+    ours stops at 0 m/s (MIN_SPEED), on the fast road's own step of its traffic and on a stock
+    road (the vehicle's own step) alike; a subclass setting MIN_SPEED negative reverses again,
+    exactly as the stock class."""
     speeds: dict[type, np.ndarray] = {}
     for cls in (LaneKeepingIDMVehicle, IDMVehicle, _ReversingLaneKeeper):
         speeds[cls] = _drive(_stopped_queue(road_class, cls, 10), 30)[:, :, 3]
@@ -434,7 +434,24 @@ def test_lane_keeping_traffic_stops_at_zero_instead_of_reversing(road_class: typ
     np.testing.assert_allclose(speeds[_ReversingLaneKeeper], speeds[IDMVehicle], rtol=0, atol=1e-9)
 
 
-def test_stopping_traffic_batched_and_scalar_steps_agree() -> None:
-    """The fast road's vectorised step applies the same stop-at-0 limit as the scalar one."""
+def test_stopping_traffic_fast_road_and_own_steps_agree_bit_for_bit() -> None:
+    """The fast road's step of lane-keeping traffic applies the same stop-at-0 limit as the
+    vehicle's own step (on a stock road), to the bit."""
     fast, stock = (_drive(_stopped_queue(c, LaneKeepingIDMVehicle, 10), 30) for c in (FastRoad, Road))
-    np.testing.assert_allclose(fast, stock, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(fast, stock)
+
+
+@pytest.mark.parametrize("vehicles_count", [16, CROWDED])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fast_road_drives_lane_keeping_traffic_as_its_own_methods_bit_for_bit(
+    seed: int, vehicles_count: int
+) -> None:
+    """FastRoad acts and steps LaneKeepingIDMVehicle itself (lane numbers from its table, leaders
+    from its index); a stock Road calls each vehicle's own act and step. Dense traffic, short
+    headways, the ego braking and accelerating through a lane change: the same states to the bit."""
+    accelerations = 2.0 * np.sin(0.1 * np.arange(120))
+    config = {"vehicles_count": vehicles_count, "traffic_headway_range": [0.7, 1.6]}
+    fast = _run_env(LaneChangeEnv, config, seed, 120, accelerations)
+    own = _run_env(LaneChangeEnv, {**config, "fast_simulation": False}, seed, 120, accelerations)
+    assert fast.shape == own.shape and fast.shape[1] == vehicles_count + 1
+    np.testing.assert_array_equal(fast, own)

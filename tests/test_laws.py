@@ -1,5 +1,5 @@
-"""The laws written once (highway_lc_hrl.vehicle.laws): IDM and the kinematic bicycle, scalar and
-array twins, against each other, against highway-env and against values worked by hand."""
+"""The laws written once (highway_lc_hrl.vehicle.laws): IDM and the kinematic bicycle, against
+highway-env and against values worked by hand."""
 
 from __future__ import annotations
 
@@ -16,13 +16,9 @@ from highway_lc_hrl.control import pure_pursuit_steering, pure_pursuit_steering_
 from highway_lc_hrl.vehicle.laws import (
     bicycle_rates,
     bicycle_step,
-    bicycle_step_array,
     idm_acceleration,
-    idm_acceleration_array,
     idm_desired_gap,
-    idm_desired_gap_array,
     stopping_acceleration,
-    stopping_acceleration_array,
 )
 
 
@@ -36,30 +32,6 @@ def test_idm_by_hand() -> None:
     # An unbounded desired speed leaves the free term a; a negative speed counts as standing still.
     assert idm_acceleration(50.0, None, None, 0.0, 2.0, 4.0) == 2.0
     assert idm_acceleration(-3.0, 40.0, None, 0.0, 2.0, 4.0) == 2.0
-
-
-def test_idm_array_twin_gives_the_scalar_numbers() -> None:
-    # To rounding, not to the bit: numpy's vectorised pow may differ from libm's by an ulp.
-    rng = np.random.default_rng(0)
-    n = 500
-    v = rng.uniform(-1.0, 45.0, n)
-    v0 = rng.uniform(5.0, 45.0, n)
-    dv = rng.uniform(-15.0, 15.0, n)
-    eq = 10.0 + v * 1.5
-    a = rng.uniform(0.5, 3.0, n)
-    b = rng.uniform(1.0, 5.0, n)
-    delta = np.full(n, 4.0)
-    gap = rng.uniform(0.5, 200.0, n)
-    gap[::7] = np.inf  # free road
-    s_star = idm_desired_gap_array(v, dv, eq, a, b)
-    s_star[::7] = 0.0
-    array = idm_acceleration_array(v, v0, gap, s_star, a, delta)
-    for i in range(n):
-        free = i % 7 == 0
-        s_i = 0.0 if free else idm_desired_gap(v[i], dv[i], eq[i], a[i], b[i])
-        assert s_i == pytest.approx(s_star[i], rel=1e-14, abs=1e-12)
-        scalar = idm_acceleration(v[i], v0[i], None if free else gap[i], s_i, a[i], delta[i])
-        assert scalar == pytest.approx(array[i], rel=1e-13, abs=1e-12), i
 
 
 def test_idm_is_highway_envs_idm() -> None:
@@ -96,7 +68,7 @@ def test_bicycle_step_is_highway_envs_vehicle_step(steering: float) -> None:
     )
 
 
-def test_bicycle_by_hand_and_array_twin() -> None:
+def test_bicycle_by_hand() -> None:
     # Straight ahead: no slip, no yaw, v along the heading.
     slip, vx, vy, yaw_rate = bicycle_rates(10.0, math.pi / 2, 0.0, 5.0)
     assert (slip, yaw_rate) == (0.0, 0.0)
@@ -104,19 +76,6 @@ def test_bicycle_by_hand_and_array_twin() -> None:
     # tan(delta) = 2: beta = atan(1) = pi/4, yaw rate = v sin(pi/4) / 2.5.
     slip, _, _, yaw_rate = bicycle_rates(10.0, 0.0, math.atan(2.0), 5.0)
     assert slip == pytest.approx(math.pi / 4) and yaw_rate == pytest.approx(10.0 * math.sqrt(0.5) / 2.5)
-    rng = np.random.default_rng(1)
-    n = 200
-    x, y, h, v = (
-        rng.uniform(0, 500, n),
-        rng.uniform(-5, 5, n),
-        rng.uniform(-0.5, 0.5, n),
-        rng.uniform(0, 40, n),
-    )
-    st, acc, length = rng.uniform(-0.6, 0.6, n), rng.uniform(-5, 5, n), np.full(n, 5.0)
-    ax, ay, ah, av = bicycle_step_array(x, y, h, v, st, acc, length, 0.1)
-    for i in range(n):
-        s = bicycle_step(x[i], y[i], h[i], v[i], st[i], acc[i], 5.0, 0.1)
-        np.testing.assert_allclose(s[:4], [ax[i], ay[i], ah[i], av[i]], rtol=1e-14, atol=1e-12)
 
 
 def test_eq18_sin_form_is_the_angle_form() -> None:
@@ -133,17 +92,3 @@ def test_stopping_acceleration_stops_at_zero_and_never_reverses() -> None:
     assert stopping_acceleration(-8.0, 5.0, 0.1) == -8.0  # far from a stop: unchanged
     assert stopping_acceleration(-8.0, -0.1, 0.1) == 0.0  # a negative speed counts as 0
     assert stopping_acceleration(1.5, 0.0, 0.1) == 1.5  # never touches a positive command
-
-
-def test_stopping_acceleration_array_twin_gives_the_scalar_numbers() -> None:
-    rng = np.random.default_rng(3)
-    acc = rng.uniform(-10.0, 4.0, 200)
-    speed = rng.uniform(-1.0, 3.0, 200)
-    applies = rng.random(200) < 0.7
-    array = stopping_acceleration_array(acc, speed, 0.1, applies)
-    scalar = [
-        stopping_acceleration(a, v, 0.1) if on else a for a, v, on in zip(acc, speed, applies, strict=True)
-    ]
-    np.testing.assert_array_equal(array, scalar)  # bit for bit
-    assert (array != acc).any()  # the limit acted somewhere
-    np.testing.assert_array_equal(stopping_acceleration_array(acc, speed, 0.1, False), acc)

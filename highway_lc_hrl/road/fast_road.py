@@ -1,24 +1,31 @@
-"""A highway-env ``Road`` with a per-lane sorted neighbour index and a vectorised collision broad phase.
+"""A highway-env ``Road`` with a per-lane sorted neighbour index, lane-keeping traffic in floats and a
+sweep-line collision broad phase.
 
 highway-env's ``Road.neighbour_vehicles`` scans every vehicle for every query (O(N) per query, O(N^2)
-per frame) and ``Road.step`` runs the pairwise collision check on all O(N^2) pairs. :class:`FastRoad`
-keeps the parent's semantics and answers the same questions faster:
+per frame), ``Road.step`` runs the pairwise collision check on all O(N^2) pairs, and its vehicles
+compute their laws with numpy on scalars. :class:`FastRoad` keeps the parent's semantics and
+answers the same questions faster:
 
 - **Neighbour search.** Once per frame (lazily, after the vehicles moved) every vehicle and object is
-  projected on every straight lane in one vectorised pass; those on a lane (highway-env's
-  ``on_lane`` rule with its 1 m lateral margin) are kept sorted by longitudinal coordinate. A query
-  is then a bisection. Ties in the longitudinal coordinate are resolved exactly as the parent
-  resolves them (the later vehicle in ``vehicles + objects`` is the front one, the earlier the
-  rear one).
-- **Collision broad phase.** All pairwise centre distances are computed at once and compared to the
-  parent's own spherical pre-check bound; only the surviving pairs go through the parent's
-  ``handle_collisions`` (the exact polygon test), in the parent's order.
+  projected on every straight lane; those on a lane (highway-env's ``on_lane`` rule with its 1 m
+  lateral margin) are kept sorted by longitudinal coordinate. A query is then a bisection. Ties in
+  the longitudinal coordinate are resolved exactly as the parent resolves them (the later vehicle in
+  ``vehicles + objects`` is the front one, the earlier the rear one).
+- **Lane-keeping traffic.** :class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle` on straight
+  lanes is acted and stepped by the road in one loop (its own laws, the lane's numbers from the
+  road's lane table, the leader from the index), bit for bit its own ``act`` and ``step``.
+- **Collision broad phase.** A sweep along x keeps only the pairs within the parent's own spherical
+  pre-check bound; they go through the parent's ``handle_collisions`` (the exact polygon test), in
+  the parent's order.
 - **Closest lane.** :meth:`closest_lane_index` is highway-env's ``get_closest_lane_index`` in floats
-  for straight lanes, used by :class:`~highway_lc_hrl.vehicle.LaneKeepingIDMVehicle`.
-
+  for straight lanes.
 - **Stock IDM + MOBIL traffic.** highway-env's own ``IDMVehicle`` (and any subclass keeping its
   methods) is acted and stepped by :mod:`highway_lc_hrl.vehicle.idm_twins`, its methods in floats;
   the vehicles stay highway-env's class.
+
+The scene has tens of vehicles: at that size Python floats beat numpy's per-call overhead (a
+vectorised traffic path, removed on 2026-12-24, was slower up to 60 vehicles and 7 % faster at 100;
+docs/paper-mapping.md does not depend on it).
 
 Fallbacks: a lane that is not a ``StraightLane``, or ``neighbour_vehicles_connected_lanes=True``, is
 answered by the parent's code; so are the ``act``/``step`` of vehicle classes other than
@@ -43,34 +50,16 @@ from typing import Any
 import numpy as np
 from highway_env.road.lane import AbstractLane
 from highway_env.road.road import LaneIndex, Road
-from highway_env.vehicle.kinematics import Vehicle
-from highway_env.vehicle.objects import Landmark, RoadObject
+from highway_env.vehicle.objects import Landmark
 
-from highway_lc_hrl.road.batch_rules import (
-    IDM_PARAMETERS,
-    STEP_PARAMETERS,
-    batch_act_ok,
-    batch_step_ok,
-    clearly_apart,
-    clip_array,
-    not_zero_array,
-)
-from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable, wrap_to_pi
+from highway_lc_hrl.road.batch_rules import batch_act_ok, batch_step_ok, clearly_apart
+from highway_lc_hrl.road.lane_table import LaneIndexEntry, LaneTable
 from highway_lc_hrl.vehicle import idm_twins
-from highway_lc_hrl.vehicle.laws import (
-    bicycle_step_array,
-    idm_acceleration_array,
-    idm_desired_gap_array,
-    stopping_acceleration_array,
-)
+from highway_lc_hrl.vehicle.idm_twins import clip, straight_steering
+from highway_lc_hrl.vehicle.laws import bicycle_step, stopping_acceleration
 
 _TWO_PI = 2.0 * math.pi
-#: Below this many lane-keeping IDM vehicles, per-vehicle float math beats numpy's per-call overhead.
-BATCH_MIN_VEHICLES = 24
 _HALF_LANE_END = AbstractLane.VEHICLE_LENGTH / 2
-_STANDARD_VELOCITY = (Vehicle.velocity, RoadObject.velocity)
-#: Marker of an ambiguous vectorised neighbour answer (equal longitudinal coordinates).
-_TIE = object()
 
 
 class FastRoad(Road):
@@ -121,7 +110,7 @@ class FastRoad(Road):
         index: dict[LaneIndex, LaneIndexEntry] = {}
         if entities and table.straight_position:
             positions = np.array([e.position for e in entities], dtype=np.float64).reshape(-1, 2)
-            index = table.sorted_on_lanes(positions)
+            index = table.sorted_on_lanes(positions.tolist())
         self._index = index
         self._index_entities = entities
         self._index_key = key
@@ -129,38 +118,13 @@ class FastRoad(Road):
         self._entity_position = {id(e): k for k, e in enumerate(entities)}
         return index
 
-    def _entity_velocities(self, rows: list[int]) -> np.ndarray:
-        """World velocities [m/s] of the indexed entities ``rows``, shape (len(rows), 2)."""
-        entities = self._index_entities
-        picked = [entities[k] for k in rows]
-        speeds = np.array([e.speed for e in picked], dtype=np.float64)
-        headings = np.array([e.heading for e in picked], dtype=np.float64)
-        velocities = np.stack([speeds * np.cos(headings), speeds * np.sin(headings)], axis=1)
-        for r, e in enumerate(picked):
-            if type(e).velocity not in _STANDARD_VELOCITY:
-                velocities[r] = e.velocity
-        return velocities
-
     # ------------------------------------------------------------------ queries
     def closest_lane_index(self, x: float, y: float, heading: float | None = None) -> LaneIndex:
         """``RoadNetwork.get_closest_lane_index`` in floats [m, m, rad]; the parent's code elsewhere."""
         table = self._lane_table()
         if not table.all_straight:
             return self.network.get_closest_lane_index(np.array([x, y]), heading)
-        best = math.inf
-        best_k = 0
-        for k, (sx, sy, d0, d1, length, lane_heading, _) in enumerate(table.params):
-            dx = x - sx
-            dy = y - sy
-            s = dx * d0 + dy * d1
-            r = dx * -d1 + dy * d0
-            distance = abs(r) + max(s - length, 0.0) + max(0.0 - s, 0.0)
-            if heading is not None:
-                distance += 1.0 * abs(((heading - lane_heading + math.pi) % _TWO_PI) - math.pi)
-            if distance < best:
-                best = distance
-                best_k = k
-        return table.indexes[best_k]
+        return table.indexes[_closest_straight_lane(table, x, y, heading)]
 
     def neighbour_vehicles(self, vehicle: Any, lane_index: LaneIndex | None = None) -> tuple[Any, Any]:
         """The preceding and following vehicles of ``vehicle`` on ``lane_index`` (parent's semantics).
@@ -192,44 +156,16 @@ class FastRoad(Road):
         x, y = vehicle.position.tolist()
         s = (x - sx) * d0 + (y - sy) * d1
         s_list = entry.s_list
-        n = len(s_list)
-        order = entry.order
         j = bisect_left(s_list, s)
-        # Front: the smallest s_v >= s, excluding the vehicle itself; among equal s_v the parent keeps
-        # the last one in iteration order, which is the last one of the sorted run.
-        front = None
-        i = j
-        while i < n and entities[order[i]] is vehicle:
-            i += 1
-        if i < n:
-            s_front = s_list[i]
-            last = i
-            while last + 1 < n and s_list[last + 1] == s_front:
-                last += 1
-            while entities[order[last]] is vehicle:
-                last -= 1
-            front = entities[order[last]]
-        # Rear: the largest s_v < s; among equal s_v the parent keeps the first one in iteration order.
-        rear = None
-        i = j - 1
-        while i >= 0 and entities[order[i]] is vehicle:
-            i -= 1
-        if i >= 0:
-            s_rear = s_list[i]
-            first = i
-            while first - 1 >= 0 and s_list[first - 1] == s_rear:
-                first -= 1
-            while entities[order[first]] is vehicle:
-                first += 1
-            rear = entities[order[first]]
-        return front, rear
+        return _front_in(entry, entities, vehicle, j), _rear_in(entry, entities, vehicle, j)
 
     # ------------------------------------------------------------------ simulation
     def act(self) -> None:
         """Decide the actions of each entity on the road.
 
-        Lane-keeping IDM vehicles on straight lanes are evaluated in one vectorised batch (the same
-        formulas as ``IDMVehicle.act``); every other vehicle's own ``act`` is called. Actions only
+        Lane-keeping IDM vehicles on straight lanes are evaluated by :meth:`_act_lane_keeping` (their
+        own ``act``, bit for bit), stock ``IDMVehicle`` by :func:`idm_twins.act`; every other
+        vehicle's own ``act`` is called. Actions only
         read positions and velocities, which no ``act`` changes, so the order does not matter.
         """
         self.invalidate()
@@ -255,122 +191,61 @@ class FastRoad(Road):
                 batch.append(vehicle)
             else:
                 vehicle.act()
-        if len(batch) >= BATCH_MIN_VEHICLES:
-            self._act_batch(batch, table)
-        else:
+        self._act_lane_keeping(batch, table)
+
+    def _act_lane_keeping(self, batch: list[Any], table: LaneTable) -> None:
+        """``LaneKeepingIDMVehicle.act`` of each vehicle of ``batch``, bit for bit, with the lane's
+        numbers from the lane table and the leader from this frame's neighbour index (the vehicle's
+        own ``act`` reads them from the lane object and asks :meth:`neighbour_vehicles` each time).
+
+        A vehicle whose lane object is not its lane index's, that is near its lane's end (the
+        parent's ``follow_road`` may hand over), or whose class overrides its geometry
+        (``OWN_LANE_IDM``), runs its own ``act``; so does every vehicle when the parent's neighbour
+        search is asked for (``neighbour_vehicles_connected_lanes``).
+        """
+        if self.neighbour_vehicles_connected_lanes:
             for vehicle in batch:
                 vehicle.act()
-
-    def _act_batch(self, batch: list[Any], table: LaneTable) -> None:
-        """Vectorised ``IDMVehicle.act`` (lane keeping, straight lanes) for ``batch``."""
-        k = len(batch)
-        lane_params = np.array([table.params[table.straight_position[v.lane_index]] for v in batch])
-        sx, sy, d0, d1, length, lane_heading = (lane_params[:, i] for i in range(6))
-        params = np.array([IDM_PARAMETERS(v) for v in batch], dtype=np.float64)
-        cam, camin, delta, d_wanted, t_wanted, acc_max, max_steer, kp_lat, kp_head, veh_length, target = (
-            params.T
-        )
-        positions = np.array([v.position for v in batch], dtype=np.float64).reshape(k, 2)
-        headings = np.array([v.heading for v in batch], dtype=np.float64)
-        speeds = np.array([v.speed for v in batch], dtype=np.float64)
-        limits = np.array(
-            [math.nan if v.lane.speed_limit is None else v.lane.speed_limit for v in batch], dtype=np.float64
-        )
-        dx = positions[:, 0] - sx
-        dy = positions[:, 1] - sy
-        s = dx * d0 + dy * d1
-        lat = dx * -d1 + dy * d0
-
-        # Lane end: the parent's follow_road may hand over to a next road; let it.
-        at_end = s > length - _HALF_LANE_END
-        fronts, front_s = self._fronts(batch, s)
-        fallback = at_end | np.array([f is _TIE for f in fronts])
-
-        # Lateral: ControlledVehicle.steering_control on a straight lane.
-        nz_speed = not_zero_array(speeds)
-        heading_command = np.arcsin(clip_array(-kp_lat * lat / nz_speed, -1, 1))
-        heading_ref = lane_heading + clip_array(heading_command, -np.pi / 4, np.pi / 4)
-        heading_rate_command = kp_head * wrap_to_pi(heading_ref - headings)
-        slip_angle = np.arcsin(clip_array(veh_length / 2 / nz_speed * heading_rate_command, -1, 1))
-        steering = clip_array(np.arctan(2 * np.tan(slip_angle)), -max_steer, max_steer)
-        steering = clip_array(steering, -max_steer, max_steer)
-
-        # Longitudinal: IDMVehicle.acceleration.
-        target = np.where(
-            np.isnan(limits), target, clip_array(target, 0, np.where(np.isnan(limits), 0, limits))
-        )
-        # A free road is gap = inf, s* = 0: the interaction term is exactly 0 there.
-        gap = np.full(k, np.inf)
-        d_star = np.zeros(k)
-        has_front = np.array([f is not None and f is not _TIE for f in fronts])
-        if has_front.any():
-            rows = np.flatnonzero(has_front)
-            front_velocity = self._entity_velocities([self._entity_position[id(fronts[i])] for i in rows])
-            cos_h, sin_h = np.cos(headings[rows]), np.sin(headings[rows])
-            v = speeds[rows]
-            dv = (v * cos_h - front_velocity[:, 0]) * cos_h + (v * sin_h - front_velocity[:, 1]) * sin_h
-            d_star[rows] = idm_desired_gap_array(
-                v, dv, d_wanted[rows] + v * t_wanted[rows], cam[rows], -camin[rows]
-            )
-            gap[rows] = not_zero_array(front_s[rows] - s[rows])
-        acceleration = idm_acceleration_array(speeds, np.abs(not_zero_array(target)), gap, d_star, cam, delta)
-        acceleration = clip_array(acceleration, -acc_max, acc_max)
-
-        steering_list = steering.tolist()
-        acceleration_list = acceleration.tolist()
-        fallback_list = fallback.tolist()
-        for i, vehicle in enumerate(batch):
-            if fallback_list[i]:
-                vehicle.act()
-            else:
-                vehicle.action = {"steering": steering_list[i], "acceleration": acceleration_list[i]}
-
-    def _fronts(self, batch: list[Any], s: np.ndarray) -> tuple[list[Any], np.ndarray]:
-        """Front vehicle of each batch vehicle on its own lane, and its longitudinal coordinate.
-
-        Returns ``_TIE`` where equal coordinates make the vectorised answer ambiguous (the caller
-        then uses the exact scalar path).
-        """
+            return
         index = self._neighbour_index()
         entities = self._index_entities
-        position = self._entity_position
-        fronts: list[Any] = [None] * len(batch)
-        front_s = np.zeros(len(batch))
-        groups: dict[LaneIndex, list[int]] = {}
-        for i, vehicle in enumerate(batch):
-            groups.setdefault(vehicle.lane_index, []).append(i)
-        for lane_index, rows in groups.items():
-            entry = index[lane_index]
-            n = len(entry.s)
-            rows_arr = np.array(rows)
-            own = np.array([position[id(batch[i])] for i in rows])
-            j = np.searchsorted(entry.s, s[rows_arr], side="left")
-            j_clipped = np.minimum(j, max(n - 1, 0))
-            found = (j < n) & (entry.order[j_clipped] == own) if n else np.zeros(len(rows), bool)
-            f = j + 1
-            has = found & (f < n)
-            if n:
-                s_arr = entry.s
-                f_c = np.minimum(f, n - 1)
-                f_next = np.minimum(f + 1, n - 1)
-                tie = has & ((s_arr[f_c] == s_arr[j_clipped]) | ((f + 1 < n) & (s_arr[f_next] == s_arr[f_c])))
+        params = table.params
+        lanes = table.lanes
+        straight_position = table.straight_position
+        for vehicle in batch:
+            k = straight_position[vehicle.lane_index]
+            lane = lanes[k]
+            sx, sy, d0, d1, length, lane_heading, _ = params[k]
+            x, y = vehicle.position.tolist()
+            dx = x - sx
+            dy = y - sy
+            s = dx * d0 + dy * d1
+            if (
+                not vehicle.OWN_LANE_IDM
+                or vehicle.lane is not lane
+                or vehicle.road is not self
+                or s > length - _HALF_LANE_END
+            ):
+                vehicle.act()
+                continue
+            limit = vehicle.MAX_STEERING_ANGLE
+            steering = clip(straight_steering(vehicle, lane_heading, dx * -d1 + dy * d0), -limit, limit)
+            entry = index.get(vehicle.lane_index)
+            front = None
+            if entry is not None:
+                front = _front_in(entry, entities, vehicle, bisect_left(entry.s_list, s))
+            if not front:
+                command = vehicle.own_lane_idm(lane.speed_limit, s, None, 0.0)
             else:
-                tie = np.zeros(len(rows), bool)
-            for r in np.flatnonzero(~found | tie).tolist():
-                fronts[rows[r]] = _TIE  # ambiguous (or not on its lane's index): the exact scalar path
-            ok = np.flatnonzero(has & ~tie)
-            if ok.size:
-                targets = entry.order[f[ok]].tolist()
-                values = entry.s[f[ok]]
-                for r, e, value in zip(ok.tolist(), targets, values.tolist(), strict=True):
-                    fronts[rows[r]] = entities[e]
-                    front_s[rows[r]] = value
-        return fronts, front_s
+                fx, fy = front.position.tolist()
+                command = vehicle.own_lane_idm(lane.speed_limit, s, front, (fx - sx) * d0 + (fy - sy) * d1)
+            acc_max = vehicle.ACC_MAX
+            vehicle.action = {"steering": steering, "acceleration": clip(command, -acc_max, acc_max)}
 
     def step(self, dt: float) -> None:
-        """Step every vehicle, then resolve collisions with a vectorised broad phase.
+        """Step every vehicle, then resolve collisions after a sweep-line broad phase.
 
-        Lane-keeping IDM vehicles that are not crashed are integrated in one vectorised batch
+        Lane-keeping IDM vehicles that are not crashed are integrated by :meth:`_step_lane_keeping`
         (``IDMVehicle.step``: timer, ``clip_actions``, kinematic bicycle, lane update); every other
         vehicle's own ``step`` is called.
 
@@ -406,35 +281,63 @@ class FastRoad(Road):
                 batch.append(vehicle)
             else:
                 vehicle.step(dt)
-        if len(batch) >= BATCH_MIN_VEHICLES:
-            self._step_batch(batch, dt)
-        else:
-            for vehicle in batch:
-                vehicle.step(dt)
+        self._step_lane_keeping(batch, dt)
         self.invalidate()
+
+    def _step_lane_keeping(self, batch: list[Any], dt: float) -> None:
+        """``LaneKeepingIDMVehicle.step`` of each vehicle of ``batch`` (none crashed, no impact, no
+        override, no history recorded), bit for bit, its lane update through the lane table.
+
+        :param dt: timestep [s]
+        """
+        table = self._lane_table()
+        lanes = table.lanes
+        all_straight = table.all_straight
+        for vehicle in batch:
+            if vehicle.road is not self:
+                vehicle.step(dt)
+                continue
+            vehicle.timer += dt
+            # Vehicle.clip_actions, not crashed
+            action = vehicle.action
+            steering = action["steering"] = float(action["steering"])
+            command = action["acceleration"] = float(action["acceleration"])
+            speed = vehicle.speed
+            if speed > vehicle.MAX_SPEED:
+                command = action["acceleration"] = min(command, 1.0 * (vehicle.MAX_SPEED - speed))
+            elif speed < vehicle.MIN_SPEED:
+                command = action["acceleration"] = max(command, 1.0 * (vehicle.MIN_SPEED - speed))
+            speed = float(speed)
+            if vehicle.MIN_SPEED >= 0.0:
+                command = action["acceleration"] = stopping_acceleration(command, speed, dt)
+            position = vehicle.position
+            x, y = position.tolist()
+            x, y, heading, speed, _, _, _ = bicycle_step(
+                x, y, float(vehicle.heading), speed, steering, command, vehicle.LENGTH, dt
+            )
+            position[0] = x
+            position[1] = y
+            vehicle.heading = heading
+            vehicle.speed = speed
+            if all_straight:
+                k = _closest_straight_lane(table, x, y, heading)
+                vehicle.lane_index = table.indexes[k]
+                vehicle.lane = lanes[k]
+            else:
+                vehicle.on_state_update()
 
     def resolve_collisions(self, dt: float) -> None:
         """The second half of :meth:`step`: highway-env's collision test on every pair that a
-        vectorised broad phase cannot rule out, in the parent's order.
+        broad phase (:func:`_broad_phase`) cannot rule out, in the parent's order.
 
         :param dt: the timestep just integrated [s] (the parent's broad phase reaches ``v dt``).
         """
         vehicles = self.vehicles
         n = len(vehicles)
         if n > 1:
-            positions = np.array([v.position for v in vehicles], dtype=np.float64).reshape(n, 2)
-            diagonals = np.array([v.diagonal for v in vehicles], dtype=np.float64)
-            reach = np.array([v.speed for v in vehicles], dtype=np.float64) * dt
-            delta = positions[None, :, :] - positions[:, None, :]
-            distance = np.sqrt(delta[..., 0] ** 2 + delta[..., 1] ** 2)
-            # The parent skips a pair (i < j) when |p_j - p_i| > (D_i + D_j) / 2 + v_i dt; a small
-            # tolerance keeps the broad phase conservative, the parent's test then decides exactly.
-            bound = (diagonals[:, None] + diagonals[None, :]) / 2 + reach[:, None] + 1e-6
-            candidates = np.triu(distance <= bound, k=1)
-            rows, cols = np.nonzero(candidates)
             pairs = [
                 (i, j)
-                for i, j in zip(rows.tolist(), cols.tolist(), strict=True)
+                for i, j in _broad_phase(vehicles, dt)
                 if not clearly_apart(vehicles[i], vehicles[j], dt)
             ]
         else:
@@ -453,54 +356,97 @@ class FastRoad(Road):
             for other in objects:
                 vehicle.handle_collisions(other, dt)
 
-    def _step_batch(self, batch: list[Any], dt: float) -> None:
-        """Vectorised ``IDMVehicle.step`` for ``batch`` (none crashed, no pending impact)."""
-        table = self._lane_table()
-        k = len(batch)
-        params = np.array([STEP_PARAMETERS(v) for v in batch], dtype=np.float64)
-        speed, heading, max_speed, min_speed, length, timer = params.T
-        actions = [v.action for v in batch]
-        steering = np.array([float(a["steering"]) for a in actions], dtype=np.float64)
-        acceleration = np.array([float(a["acceleration"]) for a in actions], dtype=np.float64)
-        # Vehicle.clip_actions
-        acceleration = np.where(
-            speed > max_speed,
-            np.minimum(acceleration, 1.0 * (max_speed - speed)),
-            np.where(speed < min_speed, np.maximum(acceleration, 1.0 * (min_speed - speed)), acceleration),
-        )
-        # LaneKeepingIDMVehicle.step: with MIN_SPEED >= 0 a braking step stops at 0
-        acceleration = stopping_acceleration_array(acceleration, speed, dt, min_speed >= 0.0)
-        positions = np.array([v.position for v in batch], dtype=np.float64).reshape(k, 2)
-        x, y, new_heading, new_speed = bicycle_step_array(
-            positions[:, 0], positions[:, 1], heading, speed, steering, acceleration, length, dt
-        )
-        new_timer = timer + dt
-        lanes = table.closest_lanes(x, y, new_heading)
-        rows = zip(
-            batch,
-            actions,
-            steering.tolist(),
-            acceleration.tolist(),
-            x.tolist(),
-            y.tolist(),
-            new_heading.tolist(),
-            new_speed.tolist(),
-            new_timer.tolist(),
-            lanes,
-            strict=True,
-        )
-        get_lane = self.network.get_lane
-        for vehicle, action, st, acc, xi, yi, hi, vi, ti, lane_index in rows:
-            action["steering"] = st
-            action["acceleration"] = acc
-            position = vehicle.position
-            position[0] = xi
-            position[1] = yi
-            vehicle.heading = hi
-            vehicle.speed = vi
-            vehicle.timer = ti
-            if lane_index is None:
-                vehicle.on_state_update()
-            elif lane_index != vehicle.lane_index:
-                vehicle.lane_index = lane_index
-                vehicle.lane = get_lane(lane_index)
+
+def _front_in(entry: LaneIndexEntry, entities: list[Any], vehicle: Any, j: int) -> Any:
+    """The parent's front vehicle of ``vehicle`` at ``s`` [m] on a lane: the smallest ``s_v >= s``,
+    excluding the vehicle itself; among equal ``s_v`` the parent keeps the last one in iteration
+    order, which is the last one of the sorted run. ``j`` is ``bisect_left(entry.s_list, s)``."""
+    s_list = entry.s_list
+    order = entry.order_list
+    n = len(s_list)
+    i = j
+    while i < n and entities[order[i]] is vehicle:
+        i += 1
+    if i >= n:
+        return None
+    s_front = s_list[i]
+    last = i
+    while last + 1 < n and s_list[last + 1] == s_front:
+        last += 1
+    while entities[order[last]] is vehicle:
+        last -= 1
+    return entities[order[last]]
+
+
+def _rear_in(entry: LaneIndexEntry, entities: list[Any], vehicle: Any, j: int) -> Any:
+    """The parent's rear vehicle: the largest ``s_v < s``; among equal ``s_v`` the first one in
+    iteration order. ``j`` is ``bisect_left(entry.s_list, s)``."""
+    s_list = entry.s_list
+    order = entry.order_list
+    i = j - 1
+    while i >= 0 and entities[order[i]] is vehicle:
+        i -= 1
+    if i < 0:
+        return None
+    s_rear = s_list[i]
+    first = i
+    while first - 1 >= 0 and s_list[first - 1] == s_rear:
+        first -= 1
+    while entities[order[first]] is vehicle:
+        first += 1
+    return entities[order[first]]
+
+
+def _closest_straight_lane(table: LaneTable, x: float, y: float, heading: float | None) -> int:
+    """The position in ``table`` of highway-env's ``get_closest_lane_index`` of the point (x, y) [m]
+    with heading [rad] (or none), every lane of the network being straight."""
+    best = math.inf
+    best_k = 0
+    for k, (sx, sy, d0, d1, length, lane_heading, _) in enumerate(table.params):
+        dx = x - sx
+        dy = y - sy
+        s = dx * d0 + dy * d1
+        r = dx * -d1 + dy * d0
+        beyond = s - length
+        before = 0.0 - s
+        # max(a, 0.0) written out: 0.0 only when a < 0.0 (as max keeps its first argument on ties)
+        distance = abs(r) + (0.0 if beyond < 0.0 else beyond) + (0.0 if before < 0.0 else before)
+        if heading is not None:
+            distance += 1.0 * abs(((heading - lane_heading + math.pi) % _TWO_PI) - math.pi)
+        if distance < best:
+            best = distance
+            best_k = k
+    return best_k
+
+
+def _broad_phase(vehicles: list[Any], dt: float) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j`` in list order, that highway-env's spherical pre-check of
+    ``handle_collisions`` may not skip: ``|p_j - p_i| <= (D_i + D_j) / 2 + v_i dt`` (diagonals D
+    [m], speed v [m/s], dt [s]), with a 1e-6 m tolerance that keeps it conservative; the exact test
+    decides. A sweep along x over the vehicles sorted by x: only pairs closer in x than the largest
+    bound are measured (tens of vehicles: Python floats beat numpy's per-call overhead).
+    """
+    n = len(vehicles)
+    xy = np.array([v.position for v in vehicles], dtype=np.float64).reshape(n, 2).tolist()
+    diagonals = [float(v.diagonal) for v in vehicles]
+    reach = [float(v.speed) * dt for v in vehicles]
+    # the largest bound any pair can have, with a margin for rounding
+    widest = max(diagonals) + max(max(reach), 0.0) + 1e-6
+    widest += 1e-9 * abs(widest) + 1e-9
+    by_x = sorted(range(n), key=lambda k: xy[k][0])
+    pairs: list[tuple[int, int]] = []
+    for a, i in enumerate(by_x):
+        xi, yi = xy[i]
+        for b in range(a + 1, n):
+            j = by_x[b]
+            xj, yj = xy[j]
+            if xj - xi > widest:
+                break
+            first, second = (i, j) if i < j else (j, i)
+            dx = xj - xi
+            dy = yj - yi
+            bound = (diagonals[first] + diagonals[second]) / 2 + reach[first] + 1e-6
+            if math.sqrt(dx * dx + dy * dy) <= bound:
+                pairs.append((first, second))
+    pairs.sort()
+    return pairs

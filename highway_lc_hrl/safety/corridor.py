@@ -134,7 +134,8 @@ class Corridor:
         """Position of a lane index in :attr:`lanes`, or ``None`` when it is not a side lane."""
         if index is None:
             return None
-        index = tuple(index)
+        if type(index) is not tuple:
+            index = tuple(index)
         number = self._numbers.get(index)
         if number is not None:
             return number

@@ -147,21 +147,28 @@ def _sign(x: int | float) -> int:
 # ============================================================================ lateral control
 
 
-def straight_steering(vehicle: Any, lane: StraightLane, lateral: float) -> float:
+def straight_steering(vehicle: Any, lane_heading: float, lateral: float) -> float:
     """``ControlledVehicle.steering_control`` towards a straight lane, in floats [rad].
 
     :param vehicle: the controlled vehicle (its speed, heading and gains are read).
-    :param lane: the lane to follow.
-    :param lateral: the vehicle's lateral coordinate on ``lane`` [m].
+    :param lane_heading: the lane's heading, ``float(lane.heading)`` [rad].
+    :param lateral: the vehicle's lateral coordinate on the lane [m].
     """
+    # clip and not_zero written out (this runs for every traffic vehicle at every step; the same
+    # comparisons, so the same numbers)
     speed = float(vehicle.speed)
-    lateral_speed_command = -vehicle.KP_LATERAL * lateral
-    heading_command = math.asin(clip(lateral_speed_command / not_zero(speed), -1.0, 1.0))
-    heading_ref = float(lane.heading) + clip(heading_command, -_QUARTER_PI, _QUARTER_PI)
-    heading_rate_command = vehicle.KP_HEADING * wrap_to_pi(heading_ref - float(vehicle.heading))
-    slip_angle = math.asin(clip(vehicle.LENGTH / 2 / not_zero(speed) * heading_rate_command, -1.0, 1.0))
+    nz_speed = speed if abs(speed) > 1e-2 else (1e-2 if speed >= 0 else -1e-2)
+    ratio = -vehicle.KP_LATERAL * lateral / nz_speed
+    heading_command = math.asin(min(max(ratio, -1.0), 1.0))
+    heading_ref = lane_heading + min(max(heading_command, -_QUARTER_PI), _QUARTER_PI)
+    heading_rate_command = vehicle.KP_HEADING * (
+        ((heading_ref - float(vehicle.heading) + math.pi) % _TWO_PI) - math.pi
+    )
+    slip = vehicle.LENGTH / 2 / nz_speed * heading_rate_command
+    slip_angle = math.asin(min(max(slip, -1.0), 1.0))
     steering_angle = math.atan(2 * math.tan(slip_angle))
-    return clip(steering_angle, -vehicle.MAX_STEERING_ANGLE, vehicle.MAX_STEERING_ANGLE)
+    limit = vehicle.MAX_STEERING_ANGLE
+    return min(max(steering_angle, -limit), limit)
 
 
 def _steering(vehicle: Any, target_lane_index: LaneIndex) -> float:
@@ -169,7 +176,7 @@ def _steering(vehicle: Any, target_lane_index: LaneIndex) -> float:
     if type(lane) is not StraightLane:
         return float(vehicle.steering_control(target_lane_index))
     x, y = _position(vehicle)
-    return straight_steering(vehicle, lane, straight_coordinates(lane, x, y)[1])
+    return straight_steering(vehicle, float(lane.heading), straight_coordinates(lane, x, y)[1])
 
 
 # ============================================================================ IDM

@@ -5,37 +5,28 @@ change to a law is a change in one place:
 
 - **IDM** (Treiber, Hennecke & Helbing 2000): :func:`idm_desired_gap` (the dynamic desired gap
   ``s*``) and :func:`idm_acceleration`; the traffic (:mod:`highway_lc_hrl.vehicle.traffic`), the
-  default longitudinal policies (:mod:`highway_lc_hrl.envs.policies`) and, as the array twins
-  :func:`idm_desired_gap_array` / :func:`idm_acceleration_array`, the vectorised traffic of
-  :class:`~highway_lc_hrl.road.fast_road.FastRoad`. The callers differ only in what they feed in
-  (highway-env's ``not_zero`` on the gap, a floor on ``s*``), never in the law.
+  default longitudinal policies (:mod:`highway_lc_hrl.envs.policies`) and the lane-keeping traffic
+  that :class:`~highway_lc_hrl.road.fast_road.FastRoad` acts itself. The callers differ only in
+  what they feed in (highway-env's ``not_zero`` on the gap, a floor on ``s*``), never in the law.
 - **Kinematic bicycle** of highway-env's ``Vehicle.step`` (about the centre, ``l_f = l_r =
-  LENGTH / 2``): :func:`bicycle_rates` and :func:`bicycle_step`, and the array twin
-  :func:`bicycle_step_array`; :func:`stopping_acceleration` keeps a braking step from driving the
-  speed below 0 (highway-env's ``clip_actions`` corrects a negative speed only on the next frame).
+  LENGTH / 2``): :func:`bicycle_rates` and :func:`bicycle_step`; :func:`stopping_acceleration`
+  keeps a braking step from driving the speed below 0 (highway-env's ``clip_actions`` corrects a
+  negative speed only on the next frame).
 
-The scalar functions use ``math`` on Python floats (the hot paths call them per vehicle and per
-frame); the array twins use numpy with the same operations in the same order, so both agree to
-rounding on the same inputs (numpy's vectorised ``pow``, ``sin``, ``cos`` may differ from libm's by
-an ulp; ``tests/test_laws.py``). Pure math: no highway-env import.
+The functions use ``math`` on Python floats (the hot paths call them per vehicle and per frame).
+Pure math: no highway-env import.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
 __all__ = [
     "bicycle_rates",
     "bicycle_step",
-    "bicycle_step_array",
     "idm_acceleration",
-    "idm_acceleration_array",
     "idm_desired_gap",
-    "idm_desired_gap_array",
     "stopping_acceleration",
-    "stopping_acceleration_array",
 ]
 
 
@@ -89,48 +80,6 @@ def idm_acceleration(
     if gap is not None:
         acceleration -= max_acceleration * math.pow(desired_gap / gap, 2)
     return acceleration
-
-
-def idm_desired_gap_array(
-    speed: np.ndarray,
-    closing_speed: np.ndarray,
-    equilibrium_gap: np.ndarray,
-    max_acceleration: np.ndarray,
-    comfort_deceleration: np.ndarray,
-) -> np.ndarray:
-    """Array twin of :func:`idm_desired_gap` (same units, element-wise).
-
-    :param speed: own speeds [m/s].
-    :param closing_speed: ``v - v_leader`` [m/s].
-    :param equilibrium_gap: ``s_0 + v T`` [m].
-    :param max_acceleration: a [m/s^2].
-    :param comfort_deceleration: b [m/s^2].
-    """
-    return equilibrium_gap + speed * closing_speed / (2 * np.sqrt(max_acceleration * comfort_deceleration))
-
-
-def idm_acceleration_array(
-    speed: np.ndarray,
-    desired_speed: np.ndarray,
-    gap: np.ndarray,
-    desired_gap: np.ndarray,
-    max_acceleration: np.ndarray,
-    delta: np.ndarray,
-) -> np.ndarray:
-    """Array twin of :func:`idm_acceleration` (same units, element-wise).
-
-    A free road is ``gap = inf`` with a finite ``desired_gap`` (the interaction term is then exactly
-    0, so the result equals the scalar function's with ``gap=None``).
-
-    :param speed: own speeds [m/s].
-    :param desired_speed: v_0 [m/s], non-zero.
-    :param gap: distances to the leaders [m], non-zero, ``inf`` for none.
-    :param desired_gap: ``s*`` [m].
-    :param max_acceleration: a [m/s^2].
-    :param delta: acceleration exponents [-].
-    """
-    acceleration = max_acceleration * (1 - np.power(np.maximum(speed, 0) / desired_speed, delta))
-    return acceleration - max_acceleration * np.power(desired_gap / gap, 2)
 
 
 # ============================================================================ kinematic bicycle
@@ -198,46 +147,3 @@ def stopping_acceleration(acceleration: float, speed: float, dt: float) -> float
     if acceleration >= 0.0:
         return acceleration
     return max(acceleration, -max(speed, 0.0) / dt)
-
-
-def stopping_acceleration_array(
-    acceleration: np.ndarray, speed: np.ndarray, dt: float, applies: np.ndarray | bool = True
-) -> np.ndarray:
-    """Array twin of :func:`stopping_acceleration`, for the vehicles where ``applies`` holds (the
-    others keep their command).
-
-    :param acceleration: commanded accelerations [m/s^2].
-    :param speed: speeds before the step [m/s].
-    :param dt: step [s], > 0.
-    :param applies: per vehicle, whether the limit applies (default: all).
-    """
-    stopping = np.maximum(acceleration, -np.maximum(speed, 0.0) / dt)
-    return np.where(applies & (acceleration < 0.0), stopping, acceleration)
-
-
-def bicycle_step_array(
-    x: np.ndarray,
-    y: np.ndarray,
-    heading: np.ndarray,
-    speed: np.ndarray,
-    steering: np.ndarray,
-    acceleration: np.ndarray,
-    length: np.ndarray,
-    dt: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Array twin of :func:`bicycle_step`: ``(x, y, heading, speed)`` after one step.
-
-    :param x: centre x [m].
-    :param y: centre y [m].
-    :param heading: headings [rad].
-    :param speed: speeds [m/s].
-    :param steering: front steering angles [rad].
-    :param acceleration: longitudinal accelerations [m/s^2].
-    :param length: vehicle lengths [m].
-    :param dt: step [s].
-    """
-    beta = np.arctan(1 / 2 * np.tan(steering))
-    vx = speed * np.cos(heading + beta)
-    vy = speed * np.sin(heading + beta)
-    yaw_rate = speed * np.sin(beta) / (length / 2)
-    return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt

@@ -154,7 +154,8 @@ class LaneKeepingIDMVehicle(IDMVehicle):
             super().act(action)
             self._apply_override()
             return
-        steering = clip(straight_steering(self, lane, lat), -self.MAX_STEERING_ANGLE, self.MAX_STEERING_ANGLE)
+        limit = self.MAX_STEERING_ANGLE
+        steering = clip(straight_steering(self, float(lane.heading), lat), -limit, limit)
         front, _ = self.road.neighbour_vehicles(self, self.lane_index)
         if self.OWN_LANE_IDM:
             command = self._own_lane_acceleration(lane, s, front)
@@ -166,19 +167,32 @@ class LaneKeepingIDMVehicle(IDMVehicle):
 
     def _own_lane_acceleration(self, lane: StraightLane, s: float, front: Any) -> float:
         """``idm_twins.acceleration(self, self, front)`` on its own straight lane, whose longitudinal
-        coordinate ``s`` [m] the caller has: the same operations in the same order, without the
-        generic function's checks (valid while :attr:`OWN_LANE_IDM` holds) [m/s^2].
+        coordinate ``s`` [m] the caller has (:meth:`own_lane_idm` on the lane's numbers) [m/s^2]."""
+        if not front:
+            return self.own_lane_idm(lane.speed_limit, s, None, 0.0)
+        fx, fy = front.position.tolist()
+        front_s, _ = straight_coordinates(lane, fx, fy)
+        return self.own_lane_idm(lane.speed_limit, s, front, front_s)
+
+    def own_lane_idm(self, speed_limit: float | None, s: float, front: Any, front_s: float) -> float:
+        """``idm_twins.acceleration(self, self, front)`` on the vehicle's own straight lane: the same
+        operations in the same order, without the generic function's checks (valid while
+        :attr:`OWN_LANE_IDM` holds). :class:`~highway_lc_hrl.road.FastRoad` calls it with the lane's
+        numbers from its lane table, the vehicle's own ``act`` through ``_own_lane_acceleration``.
+
+        :param speed_limit: the lane's ``speed_limit`` [m/s], ``None`` for none.
+        :param s: the vehicle's longitudinal coordinate on the lane [m].
+        :param front: its leader on the lane, or ``None``.
+        :param front_s: the leader's longitudinal coordinate on the lane [m] (unused without one).
+        :return: the IDM acceleration [m/s^2], before the ``ACC_MAX`` clip.
         """
         target_speed = float(self.target_speed)
-        limit = lane.speed_limit
-        if limit is not None:
-            target_speed = clip(target_speed, 0.0, float(limit))
+        if speed_limit is not None:
+            target_speed = clip(target_speed, 0.0, float(speed_limit))
         target_speed = abs(not_zero(target_speed))
         speed = float(self.speed)
         if not front:
             return idm_acceleration(speed, target_speed, None, 0.0, self.COMFORT_ACC_MAX, self.DELTA)
-        fx, fy = front.position.tolist()
-        front_s, _ = straight_coordinates(lane, fx, fy)
         heading = float(self.heading)
         d0, d1 = math.cos(heading), math.sin(heading)
         fvx, fvy = world_velocity(front)
