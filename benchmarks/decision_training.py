@@ -33,8 +33,8 @@ from train.decision import train_decision
 
 #: name -> preset overrides of the decision stage.
 SETTINGS: dict[str, dict[str, int]] = {
-    "n_envs 1 (the preset)": {},
-    "n_envs 2, gradient_steps 2": {"decision.n_envs": 2, "decision.algo.gradient_steps": 2},
+    "n_envs 1 (the preset before)": {"decision.n_envs": 1, "decision.algo.gradient_steps": 1},
+    "n_envs 2, gradient_steps 2 (the preset)": {"decision.n_envs": 2, "decision.algo.gradient_steps": 2},
 }
 
 

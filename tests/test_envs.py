@@ -319,3 +319,18 @@ def test_make_vec_async() -> None:
         assert rewards.shape == (2,) and not np.array_equal(obs[0], obs[1])
     finally:
         envs.close()
+
+
+def test_info_action_is_a_copy_of_the_action_taken() -> None:
+    """info["action"] holds the action as taken, not the caller's objects: changing them afterwards
+    changes nothing in the info (a deep copy; arrays keep their dtype)."""
+    env = gym.make("highway_lc_hrl:lane-change-v0")
+    env.reset(seed=0)
+    acceleration = np.array([0.5], dtype=np.float32)
+    action = {"decision": np.int64(2), "acceleration": acceleration}
+    _, _, _, _, info = env.step(action)
+    acceleration[0] = -3.0
+    action["decision"] = 0
+    assert info["action"]["decision"] == 2 and info["action"]["acceleration"].tolist() == [0.5]
+    assert info["action"]["acceleration"].dtype == np.float32
+    assert info["action"]["acceleration"] is not acceleration

@@ -471,7 +471,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
         info = {
             "speed": float(self.vehicle.speed),
             "crashed": bool(self.vehicle.crashed),
-            "action": copy.deepcopy(action),
+            "action": _copy_action(action),
             "lane_index": self.vehicle.lane_index,
             "lane_change_started": self.lane_change_started,
             "lane_change_completed": self.lane_change_completed,
@@ -495,3 +495,17 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             dict(terms) if terms is not None and self.control_steps > 0 else self._rewards(action)
         )
         return info
+
+
+def _copy_action(action: Any) -> Any:
+    """``copy.deepcopy(action)`` for ``info["action"]``, without its generic machinery on the
+    actions the envs take (a plain dict of numbers and numeric arrays, an array, a number): the
+    same copy at a tenth of the cost, at every control step. Anything else is deep-copied."""
+    kind = type(action)
+    if kind is dict:
+        return {key: _copy_action(value) for key, value in action.items()}
+    if kind is np.ndarray and action.dtype != object:
+        return action.copy()
+    if kind in (int, float, bool, str, type(None)) or isinstance(action, np.number):
+        return action
+    return copy.deepcopy(action)

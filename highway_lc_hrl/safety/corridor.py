@@ -162,17 +162,27 @@ class Corridor:
         """The vehicle in the reference frame, with its lane claims (see the module docstring)."""
         position = vehicle.position
         x, y_world = float(position[0]), float(position[1])
-        s, y = self.frame(x, y_world)
         speed, heading = float(vehicle.speed), float(vehicle.heading)
-        if self._straight:
+        if self._straight:  # frame() written out: this runs for every vehicle at every step
+            dx, dy = x - self._origin[0], y_world - self._origin[1]
+            d0, d1 = self._direction
+            s, y = dx * d0 + dy * d1, -dx * d1 + dy * d0
             relative = heading - self._heading
         else:
+            s, y = self.frame(x, y_world)
             relative = heading - float(self.reference_lane.heading_at(s))
         v_lon, v_lat = speed * math.cos(relative), speed * math.sin(relative)
         length, width = float(vehicle.LENGTH), float(vehicle.WIDTH)
         half = 0.5 * width
-        lane_number = self.lane_number(getattr(vehicle, "lane_index", None))
-        target_number = self.lane_number(getattr(vehicle, "target_lane_index", None))
+        numbers = self._numbers
+        index = getattr(vehicle, "lane_index", None)
+        lane_number = numbers.get(index) if type(index) is tuple else None
+        if lane_number is None:
+            lane_number = self.lane_number(index)
+        index = getattr(vehicle, "target_lane_index", None)
+        target_number = numbers.get(index) if type(index) is tuple else None
+        if target_number is None:
+            target_number = self.lane_number(index)
         changing_target = target_number is not None and target_number != lane_number
         moving = abs(v_lat) > self.lateral_speed_threshold
         y_end = y + v_lat * self.horizon if moving else y
