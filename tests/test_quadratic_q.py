@@ -738,3 +738,32 @@ def test_predict_refuses_a_non_finite_observation(bad: float) -> None:
         model.predict(obs, deterministic=True)
     with pytest.raises(ValueError, match="finite observation"):
         model.predict(np.stack([np.zeros(3, np.float32), obs]))
+
+
+class _TrainCounter(nn.ReLU):
+    """An activation with its own ``train`` (counts the calls), as a user's module might have."""
+
+    calls = 0
+
+    def train(self, mode: bool = True) -> _TrainCounter:
+        type(self).calls += 1
+        return super().train(mode)
+
+
+def test_set_training_mode_gives_nn_module_trains_state_and_honours_overrides() -> None:
+    """The policy sets every submodule's ``training`` flag directly where all keep
+    ``nn.Module.train`` (the same state as ``train(mode)``), and calls ``train`` otherwise."""
+    env = IdentityEnvBox(ep_length=10)
+    model = QuadraticQ("MlpPolicy", env, learning_starts=10, seed=0)
+    policy = model.policy
+    for mode in (True, False, True):
+        policy.set_training_mode(mode)
+        assert policy.training is mode
+        assert all(m.training is mode for m in policy.q_net.modules())
+        assert not any(m.training for m in policy.q_net_target.modules())  # the target stays in eval
+    custom = QuadraticQ("MlpPolicy", env, policy_kwargs={"activation_fn": _TrainCounter}, seed=0)
+    custom.policy.set_training_mode(False)
+    before = _TrainCounter.calls
+    custom.policy.set_training_mode(True)
+    assert _TrainCounter.calls > before  # the override ran
+    assert all(m.training for m in custom.policy.q_net.modules())

@@ -449,9 +449,19 @@ class QuadraticQPolicy(BasePolicy):
 
         :param mode: True for training mode
         """
-        # ``nn.Module.train`` walks every submodule; SB3 calls this at every env step and every update.
+        # SB3 calls this at every env step and at every update, so the mode flips twice per learner
+        # step; ``nn.Module.train`` walks every submodule through ``Module.__setattr__``. Where every
+        # submodule keeps ``nn.Module.train`` (which only sets ``training`` on each), the flags are
+        # set directly: the same state, about a quarter of the cost.
         if self.training != mode or self.q_net.training != mode:
-            self.q_net.set_training_mode(mode)
+            modules = list(self.q_net.modules())
+            if type(self.q_net).set_training_mode is BasePolicy.set_training_mode and all(
+                type(m).train is nn.Module.train for m in modules
+            ):
+                for module in modules:
+                    module.__dict__["training"] = mode
+            else:
+                self.q_net.set_training_mode(mode)
             self.training = mode
 
 
