@@ -2,7 +2,8 @@
 
 The decision stage (``train.decision.train_decision``, the fast preset with its two envs, over the
 shipped bundle's frozen modules) for ``--decisions`` decisions, then the car-following stage
-(``train.longitudinal.train_module``) for ``--steps`` learner steps, seed 0, set-up included. A
+(``train.longitudinal.train_module``) for ``--steps`` learner steps, seed 0, set-up included (and
+SB3's own decisions per second of the decision stage's learning loop, without it). A
 change meant to make training cheaper without changing what is learned is measured by running this
 file from the two checkouts alternately, with the same interpreter, and comparing the medians::
 
@@ -19,6 +20,7 @@ is shared and noisy.
 from __future__ import annotations
 
 import argparse
+import csv
 import tempfile
 import time
 from pathlib import Path
@@ -48,6 +50,9 @@ def main() -> None:
             str(bundle / "gap_adjustment.zip"),
         )
         decision = time.perf_counter() - start
+        with (Path(tmp) / "decision" / "logs" / "progress.csv").open() as f:
+            rows = list(csv.DictReader(f))
+        rate = float(rows[-1]["time/fps"]) if rows else float("nan")
         start = time.perf_counter()
         train_module(
             "car_following",
@@ -55,7 +60,7 @@ def main() -> None:
         )
         car_following = time.perf_counter() - start
     print(
-        f"decision: {decision:.1f} s for {ns.decisions} decisions  "
+        f"decision: {decision:.1f} s for {ns.decisions} decisions ({rate:.0f} decisions/s in SB3's loop)  "
         f"car_following: {car_following:.1f} s for {ns.steps} steps"
     )
 
