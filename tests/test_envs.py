@@ -334,3 +334,25 @@ def test_info_action_is_a_copy_of_the_action_taken() -> None:
     assert info["action"]["decision"] == 2 and info["action"]["acceleration"].tolist() == [0.5]
     assert info["action"]["acceleration"].dtype == np.float32
     assert info["action"]["acceleration"] is not acceleration
+
+
+def test_a_highway_env_observation_type_can_be_swapped_in() -> None:
+    """A subclass that replaces the observation by highway-env's own KinematicObservation (as
+    benchmarks/env_throughput.py does) still resets and steps: the env's measurements of eq. (1)
+    do not need our observation class."""
+    from highway_env.envs.common.observation import KinematicObservation
+
+    from highway_lc_hrl.envs import CarFollowingEnv
+
+    class KinematicCarFollowing(CarFollowingEnv):
+        def define_spaces(self) -> None:
+            super().define_spaces()
+            self.observation_type = KinematicObservation(self, vehicles_count=5)  # type: ignore[assignment]
+            self.observation_space = self.observation_type.space()
+
+    env = KinematicCarFollowing(config={"vehicles_count": 6})
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (5, 5)
+    for _ in range(3):
+        obs, _, _, _, info = env.step(np.array([0.5], dtype=np.float32))
+    assert obs.shape == (5, 5) and np.isfinite(obs).all() and info["control_step"] == 3

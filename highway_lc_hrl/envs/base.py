@@ -339,7 +339,8 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             self.vehicle,
             self.leader_lane_index,
             self.config["observation"]["perception_distance"],
-            self.observation_type.candidate_gaps,
+            # an observation type of highway-env's own (swapped in by a user) describes no gaps
+            bool(getattr(self.observation_type, "candidate_gaps", False)),
         )
 
     # ------------------------------------------------------------------ the control step

@@ -24,8 +24,8 @@ answers the same questions faster:
   the vehicles stay highway-env's class.
 
 The scene has tens of vehicles: at that size Python floats beat numpy's per-call overhead (a
-vectorised traffic path, removed on 2026-12-24, was slower up to 60 vehicles and 7 % faster at 100;
-docs/paper-mapping.md does not depend on it).
+vectorised traffic path, removed on 2026-12-24, was slower up to 60 vehicles and 7 % faster at 100:
+README, Speed).
 
 Fallbacks: a lane that is not a ``StraightLane``, or ``neighbour_vehicles_connected_lanes=True``, is
 answered by the parent's code; so are the ``act``/``step`` of vehicle classes other than
