@@ -87,6 +87,8 @@ AGENT_KEYS: tuple[str, ...] = (
     "lane_change_retime_tolerance",
     "stationary_queue_gap",
     "gap_speed_match",
+    "gap_alignment",
+    "gap_commitment",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

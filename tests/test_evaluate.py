@@ -673,3 +673,56 @@ def test_make_commands_name_the_seed_and_learner_of_the_shipped_models(agent: st
     assert f"--seed {metadata['seed']} " in command + " "
     assert f"--preset {metadata['preset']}" in command
     assert ("--module-algorithm TD3" in command) == (metadata.get("module_algorithm") == "TD3")
+
+
+def test_trace_has_a_row_per_control_step_that_agrees_with_the_env(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``evaluate.trace``: one row per control step of the episode, its phases the env's, the
+    refusal named exactly while adjusting (and one of the start rule's parts), the CSV the rows, the
+    printed table every ``--every`` steps; a bad ``--every`` and scenario are errors."""
+    from evaluate import trace
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+    from highway_lc_hrl.safety.rules import START_REFUSALS
+
+    agent = HierarchicalAgent.pretrained()
+    rows, info = trace.trace_episode(agent, "nominal", 3_000_001)
+    assert [r["step"] for r in rows] == list(range(1, len(rows) + 1)) and len(rows) == info["control_step"]
+    assert all(set(r) == set(trace.COLUMNS) for r in rows)
+    phases = [r["phase"] for r in rows]
+    assert phases[-1] == info["lane_change_phase"]
+    for r in rows:
+        if r["phase"] == "adjusting":
+            assert r["start refused by"] in ("", *START_REFUSALS) and isinstance(r["in gap"], bool)
+        else:
+            assert r["start refused by"] == "" and r["in gap"] == ""
+    if info["lane_change_started"]:
+        first = phases.index("executing")
+        assert first > 0 and phases[first - 1] == "adjusting"
+    csv_path = tmp_path / "trace.csv"
+    trace.main(["--scenario", "nominal", "--seed", "3000001", "--every", "20", "--csv", str(csv_path)])
+    printed = capsys.readouterr().out
+    table = [line for line in printed.splitlines() if line.startswith("| ") and not line.startswith("| step")]
+    assert len(table) == len([r for r in rows if r["step"] % 20 == 0 or r is rows[-1]])
+    with csv_path.open() as f:
+        assert sum(1 for _ in f) == len(rows) + 1
+    with pytest.raises(SystemExit):
+        trace.main(["--every", "0"])
+    with pytest.raises(ValueError, match="unknown scenario"):
+        trace.trace_episode(agent, "rush-hour", 0)
+
+
+def test_every_executor_setting_of_a_bundle_reaches_the_evaluated_env() -> None:
+    """The keys a bundle may be amended with (executor settings) are agent keys: an evaluation
+    runs the bundle with them, not with the package defaults (the shipped bundle's gap alignment
+    and commitment among them)."""
+    from evaluate.agents import AGENT_KEYS, build_agent
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+    from highway_lc_hrl.hierarchy.bundle import AMENDABLE_KEYS
+
+    assert set(AMENDABLE_KEYS) <= set(AGENT_KEYS)
+    bundle = HierarchicalAgent.pretrained().env_config
+    config = build_agent("hrl").env_config("dense")
+    for key in AMENDABLE_KEYS:
+        assert config[key] == bundle[key], key
+    assert config["gap_alignment"] == 1.5 and config["gap_commitment"] is True

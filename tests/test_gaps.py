@@ -510,3 +510,135 @@ def test_gap_speed_match_raises_the_applied_command_and_is_validated() -> None:
     for bad in (0.0, -1.0, 6.0, "fast"):
         with pytest.raises((ValueError, TypeError), match="gap_speed_match"):
             LaneChangeEnv(config={"gap_speed_match": bad})
+
+
+def test_start_refusal_names_the_part_of_the_start_rule_that_refuses() -> None:
+    """``start_refusal`` walks the start rule in its order and ``gap_is_safe`` is exactly "no
+    refusal": a rear car too close is ``rear-clearance``, one at the clearance but faster than the
+    RSS distance allows is ``rear-rss``, a front car too close is ``front-clearance``, one alongside
+    ``front-alongside``; a gap with room on both sides admits the start."""
+    from highway_lc_hrl.safety.rules import START_REFUSALS
+
+    def refusal(cars: list[tuple[float, float]], speed: float = 20.0) -> str | None:
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=speed, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        for x, speed in cars:
+            _car(road, 0, x, speed)
+        executor = LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings())
+        executor.apply_decision(2)
+        found = executor.start_refusal()
+        assert found is None or found in START_REFUSALS
+        assert executor.gap_is_safe() == (found is None)
+        return found
+
+    # d_0 + tau_g v = 5 + 0.5 * 20 = 15 m bumper to bumper each side, 5 m cars
+    assert refusal([(40.0, 20.0), (-40.0, 20.0)]) is None
+    assert refusal([(40.0, 20.0), (-18.0, 20.0)]) == "rear-clearance"  # 13 m behind
+    # at 40 m/s, matched: 26 m behind holds d_0 + tau_g v = 25 m but not RSS's 0.7 v + 0.35 = 28.35 m
+    assert refusal([(80.0, 40.0), (-31.0, 40.0)], speed=40.0) == "rear-rss"
+    assert refusal([(18.0, 20.0), (-40.0, 20.0)]) == "front-clearance"  # 13 m ahead
+    assert refusal([(0.0, 20.0), (-60.0, 20.0)]) == "front-alongside"  # level with the ego
+
+
+def test_gap_alignment_steers_to_where_both_clearances_hold_and_only_there() -> None:
+    """``gap_alignment``: inside the chosen gap, long enough for both required clearances, the
+    command is ``K_P e + K_V (v_gap - v)`` (bounded), towards equal margins; outside the gap, in a gap
+    too short, without a rear car, following, or off: none. Through the env the aligned command
+    replaces the module's, and the key is validated."""
+    from highway_lc_hrl.safety.settings import ALIGNMENT_GAINS
+
+    k_p = ALIGNMENT_GAINS[0]
+
+    def executor(cars: list[tuple[float, float]], limit: float | None = 2.0) -> LaneChangeExecutor:
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=20.0, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        for x, speed in cars:
+            _car(road, 0, x, speed)
+        return LaneChangeExecutor(
+            road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings(gap_alignment=limit)
+        )
+
+    # rear 18 m behind (13 m bumper, needs 15), front 26 m ahead (21 m, needs 15): 4 m too far back
+    on = executor([(26.0, 20.0), (-18.0, 20.0)])
+    assert on.alignment_command() is None  # following
+    on.apply_decision(2)
+    assert on.in_chosen_gap() and on.start_refusal() == "rear-clearance"
+    error = 0.5 * ((21.0 - 15.0) - (13.0 - 15.0))
+    assert on.alignment_command() == pytest.approx(k_p * error)
+    # the gap's cars 2 m/s faster than the ego: the speed term adds to it, and the bound caps it
+    faster = executor([(30.0, 22.0), (-30.0, 22.0)], limit=0.5)
+    faster.apply_decision(2)
+    assert faster.alignment_command() == pytest.approx(0.5)
+    # a gap too short for both clearances at these speeds: the module keeps control
+    short = executor([(18.0, 20.0), (-18.0, 20.0)])
+    short.apply_decision(2)
+    assert short.in_chosen_gap() and short.alignment_command() is None
+    # the gap ahead: the ego is not in it
+    ahead = executor([(26.0, 20.0), (-18.0, 20.0), (120.0, 20.0)])
+    ahead.apply_decision(3)
+    assert not ahead.in_chosen_gap() and ahead.alignment_command() is None
+    open_behind = executor([(26.0, 20.0)])
+    open_behind.apply_decision(2)
+    assert open_behind.in_chosen_gap() and open_behind.alignment_command() is None
+    off = executor([(26.0, 20.0), (-18.0, 20.0)], limit=None)
+    off.apply_decision(2)
+    assert off.alignment_command() is None
+
+    config = {
+        **FREE,
+        "jerk_limit": None,
+        "gap_alignment": 1.0,
+        "initial_condition": {**FREE["initial_condition"], "gap_length": 60.0, "gap_offset": -10.0},
+    }
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    executor_ = env.executor
+    assert executor_ is not None
+    env.step({"decision": 2, "acceleration": np.array([-3.0], dtype=np.float32)})
+    aligned = executor_.alignment_command()
+    assert executor_.phase == "adjusting" and aligned is not None
+    env.step({"decision": 2, "acceleration": np.array([-3.0], dtype=np.float32)})
+    assert env.vehicle.acceleration_command != pytest.approx(-3.0)  # the module's command replaced
+    assert abs(env.vehicle.acceleration_command) <= 1.0 + 1e-9
+    for bad in (0.0, -1.0, 6.0, "fast"):
+        with pytest.raises((ValueError, TypeError), match="gap_alignment"):
+            LaneChangeEnv(config={"gap_alignment": bad})
+
+
+def test_gap_commitment_keeps_a_gap_that_fits_and_lets_go_of_one_that_does_not() -> None:
+    """``gap_commitment``: inside a chosen gap long enough for the start rule, naming another gap
+    keeps it (keeping the lane still leaves it); once a car cuts in between, the space left is the
+    start rule's (nearest claimers), too short, and the next gap named is taken; off: the old rule."""
+
+    def executor(commit: bool) -> tuple[FastRoad, LaneChangeExecutor]:
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=20.0, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        for x in (26.0, -18.0, -80.0):  # the gap beside fits (34 m of clearance for 30), one behind
+            _car(road, 0, x, 20.0)
+        settings = ExecutorSettings(gap_alignment=1.0, gap_commitment=commit)
+        return road, LaneChangeExecutor(road, ego, ("0", "1", 1), ("0", "1", 0), settings)
+
+    road, on = executor(True)
+    on.apply_decision(2)
+    held = on.chosen_gap()
+    assert on.gap_fit() is not None
+    on.apply_decision(1)  # "behind": committed, the gap stays
+    assert on.chosen_gap() == held and on.phase == "adjusting"
+    _, off = executor(False)
+    off.apply_decision(2)
+    off.apply_decision(1)
+    assert off.chosen_gap() != held  # without commitment the gap behind is taken
+    # a car cuts in 12 m ahead of the ego: the nearest T-front, 7 m of clearance, too short
+    _car(road, 0, 12.0, 20.0)
+    on.refresh(0.1)
+    assert on.in_chosen_gap() and on.gap_fit() is None and on.alignment_command() is None
+    on.apply_decision(1)
+    assert on.chosen_gap() != held
+    _, kept = executor(True)
+    kept.apply_decision(2)
+    assert kept.gap_fit() is not None
+    kept.apply_decision(0)  # keeping the lane leaves even a gap that fits
+    assert kept.phase == "following" and kept.gap_choice is None

@@ -576,13 +576,19 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     assert config["deceleration_limit"] == 2.5
     assert config["jerk_limit"] == config["guard_jerk_limit"] == 2.0
     assert config["emergency_release"] is True
-    assert "env_config_amendments" not in agent.metadata
     assert "decision_amendments" not in agent.metadata
     env.close()
     # its keep budget is the fast preset's, written by the training itself
     from train.presets import stage_settings
 
-    assert agent.keep_budget == stage_settings("fast", "decision").keep_budget == 5.0
+    decision = stage_settings("fast", "decision")
+    assert agent.keep_budget == decision.keep_budget == 5.0
+    # the one amendment: the preset's bundle_env (gap alignment and commitment), added after the
+    # training (2026-12-24, night) with exactly the values a new run of the preset writes
+    (amendment,) = agent.metadata["env_config_amendments"]
+    assert decision.bundle_env is not None and set(amendment["changes"]) == set(decision.bundle_env)
+    for key, value in decision.bundle_env.items():
+        assert amendment["changes"][key]["to"] == value == agent.env_config[key]
 
 
 def _keeping_dqn(dqn: DQN, observations: list[np.ndarray], shift: str) -> DQN:

@@ -278,6 +278,19 @@ def test_every_preset_has_every_stage_in_one_schema() -> None:
             lambda d: d["decision"].update(keep_budget="5 s"),
             "stage 'decision': keep_budget must be None or a number",
         ),
+        (
+            lambda d: d["gap_adjustment"].update(bundle_env={"gap_alignment": 1.0}),
+            "stage 'gap_adjustment': 'bundle_env' belongs to a decision stage",
+        ),
+        (
+            lambda d: d["decision"].update(bundle_env={"vehicles_count": 12}),
+            r"'bundle_env' keys \['vehicles_count'\] are not executor settings",
+        ),
+        (
+            lambda d: d["decision"].update(bundle_env={"gap_alignment": 9.0}),
+            r"'bundle_env': config 'gap_alignment' must be in \[0.1, 5.0\]",
+        ),
+        (lambda d: d["decision"].update(bundle_env=[1]), "'bundle_env' must be a mapping"),
     ],
 )
 def test_presets_reject_bad_sections(
@@ -289,6 +302,20 @@ def test_presets_reject_bad_sections(
     monkeypatch.setattr(presets, "HYPERPARAMS", tmp_path)
     with pytest.raises(ValueError, match=match):
         load_preset("fast")
+
+
+def test_bundle_env_is_the_agents_and_not_the_training_envs() -> None:
+    """A decision stage's ``bundle_env`` goes into the bundle's env config only: the stage's (and
+    every module stage's) training env config does not hold it; ``--set`` reaches it."""
+    decision = stage_settings("fast", "decision")
+    assert decision.bundle_env == {"gap_alignment": 1.5, "gap_commitment": True}
+    for key, value in decision.bundle_env.items():
+        assert decision.agent_env_config[key] == value and key not in decision.env_config
+    for stage in ("car_following", "gap_adjustment"):
+        assert stage_settings("fast", stage).bundle_env is None
+    changed = stage_settings("fast", "decision", overrides={"decision.bundle_env.gap_alignment": 1.0})
+    assert changed.agent_env_config["gap_alignment"] == 1.0
+    assert {**decision.agent_env_config, "gap_alignment": 1.0} == changed.agent_env_config
 
 
 def test_presets_hold_the_paper_values() -> None:
@@ -314,8 +341,10 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     agent = HierarchicalAgent.load(out / "bundle")
     assert agent.metadata["training_steps"] == {"car_following": 150, "gap_adjustment": 150, "decision": 150}
     assert "python -m train.pipeline" in agent.metadata["command"]
-    budget = stage_settings("fast", "decision").keep_budget
-    assert budget is not None and agent.keep_budget == budget  # the preset's keep budget is the bundle's
+    decision = stage_settings("fast", "decision")
+    assert decision.keep_budget is not None and agent.keep_budget == decision.keep_budget
+    # the preset's bundle_env is the bundle's, over the decision stage's env config
+    assert decision.bundle_env and all(agent.env_config[k] == v for k, v in decision.bundle_env.items())
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
     for stage in ("car_following", "gap_adjustment", "decision"):  # each stage's record travels too
         record = json.loads((out / "bundle" / "logs" / stage / "run.json").read_text())

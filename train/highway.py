@@ -59,7 +59,7 @@ def train_highway(args: TrainArgs, bundle: Path, command: str = "") -> Path:
         decision,
         car_following,
         gap_adjustment,
-        env_config=record["env_config"],
+        env_config={**record["env_config"], **(settings_for(args, "highway_decision").bundle_env or {})},
         keep_budget=settings_for(args, "highway_decision").keep_budget,
         metadata={
             "command": command,

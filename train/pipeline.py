@@ -227,7 +227,7 @@ def run_pipeline(
         DQN.load(decision_path, device="cpu"),
         module_class.load(paths["car_following"], device="cpu"),
         module_class.load(paths["gap_adjustment"], device="cpu"),
-        env_config=decision.env_config,
+        env_config=decision.agent_env_config,
         keep_budget=decision.keep_budget,
         metadata={
             "command": f"python -m train.pipeline --seed {args.seed} --preset {args.preset}"
@@ -236,6 +236,9 @@ def run_pipeline(
             + (f" --module-algorithm {module_algorithm}" if module_algorithm != "QuadraticQ" else "")
             + (" --parallel" if parallel else "")
             + (f" --env-config {shlex.quote(json.dumps(args.env_config))}" if args.env_config else "")
+            + "".join(
+                f" --set {shlex.quote(f'{key}={json.dumps(value)}')}" for key, value in args.overrides.items()
+            )
             + (f" --modules-from {shlex.quote(str(modules_from))}" if modules_from else ""),
             "module_algorithm": module_algorithm,
             "seed": args.seed,

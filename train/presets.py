@@ -18,7 +18,9 @@ from typing import Any, NamedTuple
 
 import yaml
 
-from highway_lc_hrl.hierarchy.bundle import check_keep_budget
+from highway_lc_hrl.envs.config import default_config, merge_config
+from highway_lc_hrl.envs.validation import validate_config
+from highway_lc_hrl.hierarchy.bundle import AMENDABLE_KEYS, check_keep_budget
 
 HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 PRESETS = ("fast", "paper")
@@ -66,10 +68,12 @@ STAGE_KEYS = (
     "env_profiles",
     "reward_scale",
     "keep_budget",
+    "bundle_env",
     "n_envs",
 )
 #: The stages whose model is a hierarchical agent's decision layer: only they may hold
-#: ``keep_budget`` (the bundle's agent's, :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`).
+#: ``keep_budget`` and ``bundle_env`` (the bundle's agent's,
+#: :class:`~highway_lc_hrl.hierarchy.HierarchicalAgent`).
 DECISION_STAGES = ("decision", "highway_decision")
 
 
@@ -88,6 +92,10 @@ class StageSettings(NamedTuple):
     :param n_envs: the stage's training envs (``SubprocVecEnv`` when > 1; ``--n-envs`` overrides
         it). Part of what is learned: SB3 applies ``gradient_steps`` per vectorised step, so a
         section that sets ``n_envs`` sets ``gradient_steps`` with it.
+    :param bundle_env: executor settings (keys of
+        :data:`~highway_lc_hrl.hierarchy.bundle.AMENDABLE_KEYS`, which act on the command after the
+        models) that the bundle's agent runs with on top of ``env_config`` (a decision stage's;
+        :attr:`agent_env_config`). Like ``keep_budget``, the DQN's training does not see them.
     """
 
     env_config: dict[str, Any]
@@ -97,6 +105,12 @@ class StageSettings(NamedTuple):
     env_profiles: list[dict[str, Any]]
     keep_budget: float | None = None
     n_envs: int = 1
+    bundle_env: Mapping[str, Any] | None = None
+
+    @property
+    def agent_env_config(self) -> dict[str, Any]:
+        """The bundle's env config: the stage's ``env_config`` with ``bundle_env`` over it."""
+        return {**copy.deepcopy(self.env_config), **copy.deepcopy(dict(self.bundle_env or {}))}
 
 
 def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -141,7 +155,37 @@ def load_preset(preset: str, overrides: Mapping[str, Any] | None = None) -> dict
                 check_keep_budget(data[stage]["keep_budget"])
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"{where}: {exc}") from exc
+        if "bundle_env" in data[stage]:
+            check_bundle_env(where, stage, data[stage]["bundle_env"])
     return data
+
+
+def check_bundle_env(where: str, stage: str, values: Any) -> dict[str, Any]:
+    """A decision stage's ``bundle_env`` checked: a mapping of executor settings
+    (:data:`~highway_lc_hrl.hierarchy.bundle.AMENDABLE_KEYS`) whose values the env accepts.
+
+    :param where: what holds it, for the error message.
+    :param stage: the stage's name.
+    :raises ValueError: for another stage, a value that is not a mapping, a key outside
+        ``AMENDABLE_KEYS`` or a value the env's config validation refuses, naming it.
+    """
+    if stage not in DECISION_STAGES:
+        raise ValueError(f"{where}: 'bundle_env' belongs to a decision stage ({', '.join(DECISION_STAGES)})")
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where}: 'bundle_env' must be a mapping of executor settings, got {values!r}")
+    unknown = sorted(set(values) - set(AMENDABLE_KEYS))
+    if unknown:
+        raise ValueError(
+            f"{where}: 'bundle_env' keys {unknown} are not executor settings; "
+            f"allowed: {', '.join(AMENDABLE_KEYS)}"
+        )
+    config = default_config()
+    merge_config(config, values)
+    try:
+        validate_config(config)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: 'bundle_env': {exc}") from exc
+    return dict(values)
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -276,6 +320,7 @@ def stage_settings(
         profiles,
         check_keep_budget(section.get("keep_budget")),
         section.get("n_envs", 1),
+        dict(section["bundle_env"]) if "bundle_env" in section else None,
     )
 
 

@@ -216,7 +216,7 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
             DQN.load(path, device="cpu"),
             module_class.load(files["car_following"], device="cpu"),
             module_class.load(files["gap_adjustment"], device="cpu"),
-            env_config=decision.env_config,
+            env_config=decision.agent_env_config,
             keep_budget=decision.keep_budget,
             metadata={"seed": args.seed, "preset": args.preset, "sweep": spec.name},
         ).save(model)

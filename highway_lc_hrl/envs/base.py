@@ -374,6 +374,9 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             executor.apply_decision(parsed.decision, new=new)
         if parsed.acceleration is not None:
             requested = parsed.acceleration
+            aligned = executor.alignment_command()
+            if aligned is not None:
+                requested = aligned
             floor = executor.speed_match_floor()
             if floor is not None:
                 requested = max(requested, floor)

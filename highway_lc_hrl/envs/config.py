@@ -94,6 +94,11 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "gap_speed_match": None,  # [m/s^2] adjusting inside the chosen gap, slower than its rear car and
     # clear of its front car, the executor raises the command towards the gap's speed by at most
     # this (None: off)
+    "gap_alignment": None,  # [m/s^2] adjusting inside a chosen gap long enough for the start rule,
+    # the executor steers the ego to the position where both clearances hold, at most this hard
+    # (None: off; docs/paper-mapping.md, "Aligning in the gap")
+    "gap_commitment": False,  # adjusting inside a chosen gap long enough for the start rule, a
+    # decision naming another gap keeps it (docs/paper-mapping.md, "Aligning in the gap")
     "lane_change_duration": None,  # [s] t of eq. (5) and the quintic; None: the ego's comfort policy
     "abort_unsafe_lane_change": True,  # abort the manoeuvre when the target gap becomes unsafe
     "lateral_acceleration_limit": 3.0,  # [m/s^2] the guard bounds the speed on a running
@@ -347,6 +352,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),
     "stationary_queue_gap": (0.1, 200.0, "m"),
     "gap_speed_match": (0.1, 5.0, "m/s^2"),
+    "gap_alignment": (0.1, 5.0, "m/s^2"),
     "lane_change_duration": (0.5, 30.0, "s"),
     "lane_change_time_gap": (0.0, 10.0, "s"),
     "reaction_time": (0.0, 10.0, "s"),

@@ -135,6 +135,8 @@ class LaneChangeConfig(TypedDict):
     lane_change_retime_tolerance: float | None  # [-]
     stationary_queue_gap: float | None  # [m]
     gap_speed_match: float | None  # [m/s^2]
+    gap_alignment: float | None  # [m/s^2]
+    gap_commitment: bool
     lane_change_time_gap: float  # [s]
     safety_guard: SafetyGuardConfig | None
     # safety layer

@@ -90,6 +90,11 @@ class ExecutorView:
         """The executor's start rule now (:meth:`LaneChangeExecutor.gap_is_safe`)."""
         return self._executor().gap_is_safe()
 
+    def start_refusal(self) -> str | None:
+        """Which part of the start rule refuses the lane change now, ``None`` if it admits it
+        (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.start_refusal`)."""
+        return self._executor().start_refusal()
+
     def gap_became_unsafe(self) -> bool:
         """The executor's paper-side abort rule now (:meth:`LaneChangeExecutor.gap_became_unsafe`)."""
         return self._executor().gap_became_unsafe()

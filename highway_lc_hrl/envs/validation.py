@@ -265,6 +265,9 @@ def validate_config(config: Mapping[str, Any]) -> None:
         _positive(config, "stationary_queue_gap")
     if config["gap_speed_match"] is not None:
         _positive(config, "gap_speed_match")
+    if config["gap_alignment"] is not None:
+        _positive(config, "gap_alignment")
+    _boolean(config, "gap_commitment")
     _boolean(config, "abort_unsafe_lane_change")
     _positive(config, "lane_change_time_gap", allow_zero=True)
     _positive(config, "reaction_time", allow_zero=True)

@@ -71,6 +71,8 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "lane_change_retime_tolerance": None,
     "stationary_queue_gap": None,
     "gap_speed_match": None,
+    "gap_alignment": None,
+    "gap_commitment": False,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -253,6 +255,8 @@ AMENDABLE_KEYS = (
     "guard_jerk_limit",
     "emergency_release",
     "gap_speed_match",
+    "gap_alignment",
+    "gap_commitment",
 )
 
 

@@ -42,8 +42,10 @@ from typing import Any
 from highway_env.road.road import LaneIndex, Road
 
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
+from highway_lc_hrl.safety.rss import longitudinal_safe_distance
 from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.settings import (
+    ALIGNMENT_GAINS,
     DECISION_SPACES,
     ENVELOPE_JERK,
     GAP_SELECTIONS,
@@ -218,6 +220,60 @@ class LaneChangeExecutor(SafetyRules):
             return None
         return min(limit, deficit / SPEED_MATCH_TIME)
 
+    def alignment_command(self) -> float | None:
+        """The command [m/s^2] that aligns the ego in its chosen gap (config ``gap_alignment``), or
+        ``None`` when none applies.
+
+        While adjusting inside the chosen gap (``gaps``), with the start rule's T-rear and T-front
+        perceived (:meth:`gap_fit`), the start rule asks for a clearance behind the ego of
+        ``req_r = d_0 + tau_g v_r`` and ahead of ``req_f = d_0 + tau_g v`` (with ``rss``, at least
+        the RSS longitudinal distance of each pair). When the gap is long enough for both at once
+        (``c_r + c_f >= req_r + req_f``, the bumper-to-bumper clearances ``c``), the command is the
+        alignment law
+        ``K_P e + K_V ((v_r + v_f) / 2 - v)`` bounded to ``+-gap_alignment``, with
+        ``e = ((c_f - req_f) - (c_r - req_r)) / 2`` the distance [m] to the position where the two
+        margins are equal (:data:`~highway_lc_hrl.safety.settings.ALIGNMENT_GAINS`). The rate limit
+        and the guard still act on it. No command outside the gap, without both cars, or in a gap
+        too short at these speeds: the module's command stands.
+        """
+        limit = self.settings.gap_alignment
+        if limit is None:
+            return None
+        fit = self.gap_fit()
+        if fit is None:
+            return None
+        error, v_gap = fit
+        k_p, k_v = ALIGNMENT_GAINS
+        command = k_p * error + k_v * (v_gap - self.ego_state.v_lon)
+        return max(-limit, min(limit, command))
+
+    def gap_fit(self) -> tuple[float, float] | None:
+        """``(e, v_gap)`` when the ego is adjusting inside its chosen gap, the start rule's T-rear
+        and T-front (the nearest claimers of the target lane behind and ahead of the ego, a car
+        that has cut into the gap included) are both perceived, and the space between them is long
+        enough for the rule's two clearances at once (see :meth:`alignment_command`): ``e`` [m] how
+        far ahead the position of equal margins is, ``v_gap`` [m/s] the mean speed of the two
+        cars; else ``None``."""
+        if self.phase != Phase.ADJUSTING or self._gap_bounds is None:
+            return None
+        ego = self.ego_state
+        if not self.chosen_gap().contains(ego.s):
+            return None
+        front, rear = (self._perceived(v) for v in self.neighbours(self.target))
+        if rear is None or front is None:
+            return None
+        s = self.settings
+        c_rear = ego.s - rear.s - 0.5 * (rear.length + ego.length)
+        c_front = front.s - ego.s - 0.5 * (ego.length + front.length)
+        req_rear = s.minimum_distance + s.lane_change_time_gap * rear.v_lon
+        req_front = s.minimum_distance + s.lane_change_time_gap * ego.v_lon
+        if s.rss is not None:
+            req_rear = max(req_rear, longitudinal_safe_distance(rear.v_lon, ego.v_lon, s.rss))
+            req_front = max(req_front, longitudinal_safe_distance(ego.v_lon, front.v_lon, s.rss))
+        if c_rear + c_front < req_rear + req_front:
+            return None
+        return 0.5 * ((c_front - req_front) - (c_rear - req_rear)), 0.5 * (rear.v_lon + front.v_lon)
+
     # ------------------------------------------------------------------ the control step
     def apply_decision(self, decision: int, new: bool = True) -> None:
         """Move the phase with the decision layer's output (see the module docstring).
@@ -228,7 +284,9 @@ class LaneChangeExecutor(SafetyRules):
         committed). An abort that settles returns to ``adjusting`` if the decision is not 0 then,
         else to ``following``. In ``gaps`` a decision naming a gap chooses it again when it differs
         from the last one or while no gap is held (``gap_selection`` ``held``), or also when ``new``
-        (a decision time; ``every_decision``); in between the chosen gap is held.
+        (a decision time; ``every_decision``); in between the chosen gap is held. With
+        ``gap_commitment``, a decision naming a gap changes nothing while :meth:`gap_fit` holds (the
+        ego is inside a chosen gap long enough for the start rule); a 0 still leaves it.
 
         :param decision: an integer in ``[0, decision_count)``.
         :param new: whether this is a new decision (the decision layer was asked at this step).
@@ -241,6 +299,8 @@ class LaneChangeExecutor(SafetyRules):
                 f"{self.settings.decision_space!r}, got {decision}"
             )
         changed = decision != self.decision
+        if decision != 0 and self.settings.gap_commitment and self.gap_fit() is not None:
+            return  # committed to the gap it is in: another named gap does not move it (gap_commitment)
         self.decision = decision
         if decision != 0 and self.settings.decision_space == "gaps":
             if self.settings.gap_selection == "held":

@@ -61,6 +61,19 @@ def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float
     return min(c, c + (front.v_lon - rear.v_lon) * horizon) >= required
 
 
+#: What :meth:`SafetyRules.start_refusal` can name, in the order the start rule tests them.
+START_REFUSALS = (
+    "front-alongside",
+    "front-clearance",
+    "front-rss",
+    "rear-alongside",
+    "rear-clearance",
+    "rear-rss",
+    "leader",
+    "far-lane",
+)
+
+
 class SafetyRules:
     """The tracked scene and the safety rules of one ego's lane change from ``origin`` to ``target``
     (see the module docstring); :attr:`phase` says which rules apply.
@@ -243,42 +256,66 @@ class SafetyRules:
         the manoeuvre duration t must both be at least ``d_0 + tau_g v_rear``; towards the leader
         in the lane being left only ``d_0``, over the first half of t. With ``rss``, the T-front and
         the T-rear must also be at the RSS longitudinal safe distance. Absent (or unperceived)
-        vehicles impose nothing.
+        vehicles impose nothing. :meth:`start_refusal` says which part refuses.
+        """
+        return self.start_refusal() is None
+
+    def start_refusal(self) -> str | None:
+        """Which part of the start rule (:meth:`gap_is_safe`) refuses the lane change now, in the
+        order the rule tests them, or ``None`` when it admits it: one of :data:`START_REFUSALS`.
+
+        ``front-*`` concern the T-front (:meth:`front_refusal`); ``rear-alongside``: the T-rear is
+        not behind the ego's centre; ``rear-clearance``: its clearance to the ego, now or predicted
+        over the manoeuvre, is below ``d_0 + tau_g v_rear``; ``rear-rss``: it is not at the RSS
+        longitudinal distance; ``leader``: the clearance to the leader in the lane being left,
+        over half the manoeuvre, is below ``d_0``; ``far-lane``: a car claiming the lane beyond the
+        target lane is not at the RSS distance (``far_lane_caution``).
         """
         s = self.settings
         ego = self.ego_state
         t = self.manoeuvre_duration
         front, rear = (self._perceived(v) for v in self.neighbours(self.target))
         leader = self._perceived(self.neighbours(self.leader_lane)[0])
-        if front is not None and not self.front_is_clear(front):
-            return False
-        if rear is not None and (
-            ego.s - rear.s <= 0
-            or not _clearance_holds(rear, ego, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon)
-            or not self.lon_safe(rear)
-        ):
-            return False
+        if front is not None:
+            refusal = self.front_refusal(front)
+            if refusal is not None:
+                return refusal
+        if rear is not None:
+            if ego.s - rear.s <= 0:
+                return "rear-alongside"
+            if not _clearance_holds(rear, ego, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon):
+                return "rear-clearance"
+            if not self.lon_safe(rear):
+                return "rear-rss"
         if leader is not None and not _clearance_holds(ego, leader, t / 2, s.minimum_distance):
-            return False
+            return "leader"
         if s.rss is not None and s.far_lane_caution and self.far_number is not None:
             for other in self.tracked:
                 if self.far_number in other.lanes and not self.lon_safe(other):
-                    return False
-        return True
+                    return "far-lane"
+        return None
 
     def front_is_clear(self, front: TrackedVehicle) -> bool:
         """The start rule's half towards the T-front ``front`` (see :meth:`gap_is_safe`): ahead of the
         ego, its clearance and the constant-speed prediction of it over the manoeuvre duration at
         least ``d_0 + tau_g v_ego``, and (with ``rss``) at the RSS longitudinal safe distance."""
+        return self.front_refusal(front) is None
+
+    def front_refusal(self, front: TrackedVehicle) -> str | None:
+        """Which part of :meth:`front_is_clear` fails for ``front``, or ``None``: ``front-alongside``
+        (not ahead of the ego's centre), ``front-clearance`` (clearance now or predicted below
+        ``d_0 + tau_g v_ego``) or ``front-rss`` (not at the RSS longitudinal distance)."""
         s = self.settings
         ego = self.ego_state
-        return (
-            front.s - ego.s > 0
-            and _clearance_holds(
-                ego, front, self.manoeuvre_duration, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
-            )
-            and self.lon_safe(front)
-        )
+        if front.s - ego.s <= 0:
+            return "front-alongside"
+        if not _clearance_holds(
+            ego, front, self.manoeuvre_duration, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
+        ):
+            return "front-clearance"
+        if not self.lon_safe(front):
+            return "front-rss"
+        return None
 
     def gap_became_unsafe(self) -> bool:
         """The paper-side abort rule: before the ego's centre crosses into the target lane, the

@@ -45,6 +45,9 @@ QUEUE_STOPPED_SPEED = 1.0
 QUEUE_RELEASE_SPEED = 5.0
 #: Time [s] in which ``gap_speed_match`` would close the ego's speed deficit to its gap.
 SPEED_MATCH_TIME = 2.0
+#: Gains of ``gap_alignment``'s law ``a = K_P e + K_V (v_gap - v)``: position [1/s^2] and speed [1/s]
+#: (critically damped: natural frequency 0.5 rad/s, damping ratio 1).
+ALIGNMENT_GAINS = (0.25, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +99,14 @@ class ExecutorSettings:
         clear of its front car, the executor raises the command to at least
         ``min(gap_speed_match, deficit / SPEED_MATCH_TIME)`` [m/s^2] (the guard still caps it;
         :meth:`~highway_lc_hrl.safety.executor.LaneChangeExecutor.speed_match_floor`); ``None``: off.
+    :param gap_alignment: while adjusting inside the chosen gap, when the gap is long enough for
+        both of the start rule's clearances at once, the executor replaces the command by the
+        alignment law towards the position where both hold, bounded to +-``gap_alignment``
+        [m/s^2] (:meth:`~highway_lc_hrl.safety.executor.LaneChangeExecutor.alignment_command`);
+        ``None``: off.
+    :param gap_commitment: while the ego adjusts inside a chosen gap that :meth:`gap_fit
+        <highway_lc_hrl.safety.executor.LaneChangeExecutor.gap_fit>` finds long enough, a decision
+        naming a gap keeps that gap (a decision to keep the lane still leaves it).
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
@@ -118,6 +129,8 @@ class ExecutorSettings:
     stationary_queue_gap: float | None = None
     guard_jerk_limit: float | None = None
     gap_speed_match: float | None = None
+    gap_alignment: float | None = None
+    gap_commitment: bool = False
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -131,6 +144,7 @@ class ExecutorSettings:
             ("stationary_queue_gap", "m"),
             ("guard_jerk_limit", "m/s^3"),
             ("gap_speed_match", "m/s^2"),
+            ("gap_alignment", "m/s^2"),
         ):
             value = getattr(self, name)
             valid = isinstance(value, int | float) and math.isfinite(value) and value > 0
@@ -169,4 +183,6 @@ class ExecutorSettings:
                 None if config["guard_jerk_limit"] is None else float(config["guard_jerk_limit"])
             ),
             gap_speed_match=(None if config["gap_speed_match"] is None else float(config["gap_speed_match"])),
+            gap_alignment=(None if config["gap_alignment"] is None else float(config["gap_alignment"])),
+            gap_commitment=bool(config["gap_commitment"]),
         )

@@ -90,6 +90,16 @@ decision:
   # (HierarchicalAgent keep_budget; the DQN's training is unchanged; docs/paper-mapping.md, "A budget
   # for waiting": SUMO Krauss dense 57 -> 65 % over three seeds, highway-env's scenarios level).
   keep_budget: 5.0
+  # The bundle's executor aligns the ego in a chosen gap that fits the start rule and keeps that gap
+  # against a decision naming another one (docs/paper-mapping.md, "Aligning in the gap": dense 95.0
+  # -> 97.8 % on development seeds over the five training seeds). Like keep_budget, the DQN's training
+  # does not see them; the module stages never do.
+  bundle_env:
+    gap_alignment: 1.5
+    gap_commitment: true
+  # 120,000 decisions: at 60,000 the greedy layers complete fewer lane changes (nominal 97.8 against
+  # 99.2 %, dense 92.2 against 95.0 % over five seeds), although the training returns level off by
+  # then (docs/paper-mapping.md, "Training length of the decision layer").
   total_timesteps: 120000
   # Two training envs (SubprocVecEnv, one per core): the env, not the DQN, is this stage's cost.
   # SB3 applies gradient_steps per vectorised step, so 2 keeps one update per 4 decisions; epsilon

@@ -1,0 +1,185 @@
+"""Why an episode went as it did: the hierarchy's state, step by step, for one seeded episode.
+
+    python -m evaluate.trace --scenario dense --seed 3000005                      # the shipped hrl-v0
+    python -m evaluate.trace --bundle models/seeds/hrl/seed-1 --scenario dense --seed 3000005 --every 5
+    python -m evaluate.trace --scenario cut-in --seed 3000012 --csv runs/trace.csv
+
+Steps the hierarchical agent of a bundle (``HierarchicalAgent``, deterministic) through the episode
+reset with ``--seed`` on ``--scenario`` and prints, every ``--every`` control steps (default 10,
+one decision period), one row (:data:`COLUMNS`): the time, the executor's phase, the decision and
+the gap it holds, the ego's speed, the acceleration the module commanded and the one the ego
+applied after the safety layer (with whether the guard bound it), the ego's leader and the chosen
+gap's rear and front car (distance along the lane, centre to centre, and speed, from the safety
+layer's tracked scene), whether the ego is inside the gap and, while it adjusts, which part of the
+start rule refuses the lane change (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.start_refusal`;
+empty once it admits it). The last line gives the outcome. ``--csv`` writes every control step.
+Use development seeds (3,000,000 + i), not the report's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch as th
+
+from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
+from highway_lc_hrl.hierarchy import HierarchicalAgent
+from highway_lc_hrl.safety.corridor import TrackedVehicle
+from highway_lc_hrl.safety.gaps import CANDIDATES
+from highway_lc_hrl.safety.settings import Phase
+
+#: Columns of a row (units in brackets): distances are centre to centre along the lane, from the ego.
+COLUMNS = (
+    "step",
+    "time [s]",
+    "phase",
+    "decision",
+    "gap",
+    "v_ego [m/s]",
+    "command [m/s^2]",
+    "applied [m/s^2]",
+    "guard",
+    "leader dx [m]",
+    "leader v [m/s]",
+    "rear dx [m]",
+    "rear v [m/s]",
+    "front dx [m]",
+    "front v [m/s]",
+    "in gap",
+    "start refused by",
+)
+
+
+def _decision_name(decision: int, decision_space: str) -> str:
+    if decision_space != "gaps":
+        return "now" if decision else "not now"
+    return "keep" if decision == 0 else CANDIDATES[decision - 1]
+
+
+def _relative(other: TrackedVehicle | None, s_ego: float) -> tuple[float, float]:
+    if other is None:
+        return math.nan, math.nan
+    return other.s - s_ego, other.v_lon
+
+
+def trace_row(env: Any, action: Any) -> dict[str, Any]:
+    """One row of :data:`COLUMNS` for the env's state after a step taken with ``action``.
+
+    :param env: the unwrapped ``lane-change-v0`` env (after ``step``).
+    :param action: the agent's action of that step (``{"decision", "acceleration"}``).
+    """
+    executor = env.executor
+    ego_s = executor.ego_state.s
+    leader, _ = executor.neighbours(executor.leader_lane)
+    adjusting = executor.phase == Phase.ADJUSTING
+    gap = executor.chosen_gap() if adjusting else executor.beside_gap()
+    applied = (
+        env.vehicle.action.get("acceleration", math.nan) if isinstance(env.vehicle.action, dict) else math.nan
+    )
+    row = {
+        "step": env.control_steps,
+        "time [s]": round(env.time, 3),
+        "phase": executor.phase.value,
+        "decision": _decision_name(int(action["decision"]), executor.settings.decision_space),
+        "gap": executor.gap_choice or "",
+        "v_ego [m/s]": float(env.vehicle.speed),
+        "command [m/s^2]": float(action["acceleration"][0]),
+        "applied [m/s^2]": float(applied),
+        "guard": bool(env.guard_active),
+    }
+    for name, other in (("leader", leader), ("rear", gap.rear), ("front", gap.front)):
+        dx, v = _relative(other, ego_s)
+        row[f"{name} dx [m]"], row[f"{name} v [m/s]"] = dx, v
+    row["in gap"] = bool(executor.in_chosen_gap()) if adjusting else ""
+    row["start refused by"] = (env.start_refusal() or "") if adjusting else ""
+    return row
+
+
+def trace_episode(
+    agent: HierarchicalAgent, scenario: str, seed: int, env_config: dict[str, Any] | None = None
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Every control step of one episode as rows of :data:`COLUMNS`, and its last ``info``.
+
+    :param agent: the agent (reset here).
+    :param scenario: a scenario of :data:`~highway_lc_hrl.envs.scenarios.SCENARIOS`.
+    :param seed: the episode's reset seed.
+    :param env_config: env keys over the scenario's.
+    :raises ValueError: for an unknown scenario.
+    """
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; choose from {sorted(SCENARIOS)}")
+    config = scenario_config(scenario)
+    if env_config:
+        config.update(env_config)
+    env = agent.make_env(config)
+    try:
+        obs, info = env.reset(seed=seed)
+        agent.reset()
+        rows = []
+        done = False
+        while not done:
+            action, _ = agent.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            rows.append(trace_row(env.unwrapped, action))
+    finally:
+        env.close()
+    return rows, info
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.2f}"
+    return str(value)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m evaluate.trace",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--bundle", default=None, help="a hierarchical bundle (default the shipped hrl-v0)")
+    parser.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS))
+    parser.add_argument(
+        "--seed", type=int, default=3_000_000, help="the episode's reset seed (default 3000000)"
+    )
+    parser.add_argument("--every", type=int, default=10, help="print every N-th control step (default 10)")
+    parser.add_argument("--csv", default=None, help="also write every control step to this CSV file")
+    parser.add_argument("--env-config", default=None, help="JSON object of env keys over the scenario's")
+    args = parser.parse_args(argv)
+    if args.every < 1:
+        parser.error(f"--every must be >= 1, got {args.every}")
+    th.set_num_threads(1)
+    agent = HierarchicalAgent.load(args.bundle) if args.bundle else HierarchicalAgent.pretrained()
+    rows, info = trace_episode(
+        agent, args.scenario, args.seed, json.loads(args.env_config) if args.env_config else None
+    )
+    if args.csv:
+        path = Path(args.csv)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+    out = sys.stdout
+    out.write("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n")
+    for row in rows:
+        if row["step"] % args.every == 0 or row is rows[-1]:
+            out.write("| " + " | ".join(_cell(row[c]) for c in COLUMNS) + " |\n")
+    out.write(
+        f"\nlane change completed: {info['lane_change_completed']}, crashed: {info['crashed']}, "
+        f"started: {info['lane_change_started']}, aborts: {info['lane_change_aborts']}, "
+        f"time: {info['time']:.1f} s\n"
+    )
+
+
+if __name__ == "__main__":
+    main()
