@@ -29,6 +29,7 @@ from typing import Any
 
 import torch as th
 
+from evaluate.agents import merged_config
 from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
 from highway_lc_hrl.hierarchy import HierarchicalAgent
 from highway_lc_hrl.safety.corridor import TrackedVehicle
@@ -79,10 +80,7 @@ def trace_row(env: Any, action: Any) -> dict[str, Any]:
     ego_s = executor.ego_state.s
     leader, _ = executor.neighbours(executor.leader_lane)
     adjusting = executor.phase == Phase.ADJUSTING
-    gap = executor.chosen_gap() if adjusting else executor.beside_gap()
-    applied = (
-        env.vehicle.action.get("acceleration", math.nan) if isinstance(env.vehicle.action, dict) else math.nan
-    )
+    gap = executor.observed_gap()  # the chosen gap while adjusting, else the gap beside
     row = {
         "step": env.control_steps,
         "time [s]": round(env.time, 3),
@@ -91,7 +89,7 @@ def trace_row(env: Any, action: Any) -> dict[str, Any]:
         "gap": executor.gap_choice or "",
         "v_ego [m/s]": float(env.vehicle.speed),
         "command [m/s^2]": float(action["acceleration"][0]),
-        "applied [m/s^2]": float(applied),
+        "applied [m/s^2]": float(env.vehicle.acceleration_command),
         "guard": bool(env.guard_active),
     }
     for name, other in (("leader", leader), ("rear", gap.rear), ("front", gap.front)):
@@ -115,10 +113,8 @@ def trace_episode(
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose from {sorted(SCENARIOS)}")
-    config = scenario_config(scenario)
-    if env_config:
-        config.update(env_config)
-    env = agent.make_env(config)
+    # the bundle's config, the scenario's keys, then env_config's (observation merged key by key)
+    env = agent.make_env(merged_config(agent.env_config, scenario_config(scenario), env_config))
     try:
         obs, info = env.reset(seed=seed)
         agent.reset()

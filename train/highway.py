@@ -55,12 +55,13 @@ def train_highway(args: TrainArgs, bundle: Path, command: str = "") -> Path:
     record = json.loads((out / "decision" / "run.json").read_text())
     _, car_following, gap_adjustment = load_parts(bundle, manifest)
     decision = ALGORITHMS["DQN"].load(path, device="cpu")
+    settings = settings_for(args, "highway_decision")
     agent = HierarchicalAgent(
         decision,
         car_following,
         gap_adjustment,
-        env_config={**record["env_config"], **(settings_for(args, "highway_decision").bundle_env or {})},
-        keep_budget=settings_for(args, "highway_decision").keep_budget,
+        env_config={**record["env_config"], **(settings.bundle_env or {})},
+        keep_budget=settings.keep_budget,
         metadata={
             "command": command,
             "seed": args.seed,

@@ -42,7 +42,7 @@ from typing import Any
 from highway_env.road.road import LaneIndex, Road
 
 from highway_lc_hrl.safety.gaps import CANDIDATES, Gap, candidate_gaps, find_gap
-from highway_lc_hrl.safety.rss import longitudinal_safe_distance
+from highway_lc_hrl.safety.rss import longitudinal_gap, longitudinal_safe_distance
 from highway_lc_hrl.safety.rules import SafetyRules
 from highway_lc_hrl.safety.settings import (
     ALIGNMENT_GAINS,
@@ -262,14 +262,14 @@ class LaneChangeExecutor(SafetyRules):
         front, rear = (self._perceived(v) for v in self.neighbours(self.target))
         if rear is None or front is None:
             return None
-        s = self.settings
-        c_rear = ego.s - rear.s - 0.5 * (rear.length + ego.length)
-        c_front = front.s - ego.s - 0.5 * (ego.length + front.length)
-        req_rear = s.minimum_distance + s.lane_change_time_gap * rear.v_lon
-        req_front = s.minimum_distance + s.lane_change_time_gap * ego.v_lon
-        if s.rss is not None:
-            req_rear = max(req_rear, longitudinal_safe_distance(rear.v_lon, ego.v_lon, s.rss))
-            req_front = max(req_front, longitudinal_safe_distance(ego.v_lon, front.v_lon, s.rss))
+        c_rear = longitudinal_gap(rear.s, rear.length, ego.s, ego.length)
+        c_front = longitudinal_gap(ego.s, ego.length, front.s, front.length)
+        req_rear = self.start_clearance(rear.v_lon)
+        req_front = self.start_clearance(ego.v_lon)
+        p = self.settings.rss
+        if p is not None:
+            req_rear = max(req_rear, longitudinal_safe_distance(rear.v_lon, ego.v_lon, p))
+            req_front = max(req_front, longitudinal_safe_distance(ego.v_lon, front.v_lon, p))
         if c_rear + c_front < req_rear + req_front:
             return None
         return 0.5 * ((c_front - req_front) - (c_rear - req_rear)), 0.5 * (rear.v_lon + front.v_lon)

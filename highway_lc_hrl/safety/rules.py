@@ -212,6 +212,11 @@ class SafetyRules:
         assert self.settings.rss is not None
         return gap, rss.longitudinal_safe_distance(rear.v_lon, front.v_lon, self.settings.rss)
 
+    def start_clearance(self, v_rear: float) -> float:
+        """The start rule's bumper-to-bumper clearance [m] of a pair whose rear car drives at
+        ``v_rear`` [m/s]: ``d_0 + tau_g v_rear``."""
+        return self.settings.minimum_distance + self.settings.lane_change_time_gap * v_rear
+
     def lon_safe(self, other: TrackedVehicle) -> bool:
         """Whether the ego and ``other`` are at least the RSS longitudinal distance apart (True
         without ``rss``)."""
@@ -283,7 +288,7 @@ class SafetyRules:
         if rear is not None:
             if ego.s - rear.s <= 0:
                 return "rear-alongside"
-            if not _clearance_holds(rear, ego, t, s.minimum_distance + s.lane_change_time_gap * rear.v_lon):
+            if not _clearance_holds(rear, ego, t, self.start_clearance(rear.v_lon)):
                 return "rear-clearance"
             if not self.lon_safe(rear):
                 return "rear-rss"
@@ -305,13 +310,10 @@ class SafetyRules:
         """Which part of :meth:`front_is_clear` fails for ``front``, or ``None``: ``front-alongside``
         (not ahead of the ego's centre), ``front-clearance`` (clearance now or predicted below
         ``d_0 + tau_g v_ego``) or ``front-rss`` (not at the RSS longitudinal distance)."""
-        s = self.settings
         ego = self.ego_state
         if front.s - ego.s <= 0:
             return "front-alongside"
-        if not _clearance_holds(
-            ego, front, self.manoeuvre_duration, s.minimum_distance + s.lane_change_time_gap * ego.v_lon
-        ):
+        if not _clearance_holds(ego, front, self.manoeuvre_duration, self.start_clearance(ego.v_lon)):
             return "front-clearance"
         if not self.lon_safe(front):
             return "front-rss"
