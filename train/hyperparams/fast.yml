@@ -90,11 +90,12 @@ decision:
   # (HierarchicalAgent keep_budget; the DQN's training is unchanged; docs/paper-mapping.md, "A budget
   # for waiting": SUMO Krauss dense 57 -> 65 % over three seeds, highway-env's scenarios level).
   keep_budget: 5.0
-  # The bundle's executor aligns the ego in a chosen gap that fits the start rule and keeps that gap
-  # against a decision naming another one (docs/paper-mapping.md, "Aligning in the gap": dense 95.0
-  # -> 97.8 % on development seeds over the five training seeds). Like keep_budget, the DQN's training
-  # does not see them; the module stages never do.
-  bundle_env:
+  # The executor aligns the ego in a chosen gap that fits the start rule and keeps that gap against
+  # a decision naming another one (docs/paper-mapping.md, "Aligning in the gap": dense 95.0 -> 97.8 %
+  # on development seeds over five training seeds with the layers trained without them, "Training
+  # the decision layer with the alignment" for layers trained with them). The decision layer learns
+  # with them on, so the bundle runs with what it learned on; the module stages never see them.
+  env:
     gap_alignment: 1.5
     gap_commitment: true
   # 120,000 decisions: at 60,000 the greedy layers complete fewer lane changes (nominal 97.8 against
