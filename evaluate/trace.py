@@ -3,16 +3,20 @@
     python -m evaluate.trace --scenario dense --seed 3000005                      # the shipped hrl-v0
     python -m evaluate.trace --bundle models/seeds/hrl/seed-1 --scenario dense --seed 3000005 --every 5
     python -m evaluate.trace --scenario cut-in --seed 3000012 --csv runs/trace.csv
+    python -m evaluate.trace --agent hrl-now --scenario stalled-vehicle --seed 3000019
 
-Steps the hierarchical agent of a bundle (``HierarchicalAgent``, deterministic) through the episode
-reset with ``--seed`` on ``--scenario`` and prints, every ``--every`` control steps (default 10,
-one decision period), one row (:data:`COLUMNS`): the time, the executor's phase, the decision and
-the gap it holds, the ego's speed, the acceleration the module commanded and the one the ego
-applied after the safety layer (with whether the guard bound it), the ego's leader and the chosen
-gap's rear and front car (distance along the lane, centre to centre, and speed, from the safety
-layer's tracked scene), whether the ego is inside the gap and, while it adjusts, which part of the
-start rule refuses the lane change (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.start_refusal`;
-empty once it admits it). The last line gives the outcome. ``--csv`` writes every control step.
+Steps an agent of ``lane-change-v0`` (:data:`TRACE_AGENTS`: ``hrl`` by default, with the shipped
+bundle or ``--bundle``) through the episode reset with ``--seed`` on ``--scenario``, in exactly the
+env and with exactly the policy ``python -m evaluate`` gives it
+(:func:`evaluate.agents.build_agent`, the bundle's agent keys, the scenario's, then
+``--env-config``), and prints, every ``--every`` control steps (default 10, one decision period), one row
+(:data:`COLUMNS`): the time, the executor's phase, the decision and the gap it holds, the ego's
+speed, the acceleration the module commanded and the one the ego applied after the safety layer
+(with whether the guard bound it), the ego's leader and the chosen gap's rear and front car
+(distance along the lane, centre to centre, and speed, from the safety layer's tracked scene),
+whether the ego is inside the gap and, while it adjusts, which part of the start rule refuses the
+lane change (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.start_refusal`; empty once it admits
+it). The last line gives the outcome. ``--csv`` writes every control step.
 Use development seeds (3,000,000 + i), not the report's.
 """
 
@@ -29,12 +33,17 @@ from typing import Any
 
 import torch as th
 
-from evaluate.agents import merged_config
-from highway_lc_hrl.envs.scenarios import SCENARIOS, scenario_config
-from highway_lc_hrl.hierarchy import HierarchicalAgent
+from evaluate.agents import SIMULATOR_ENV_IDS, EvalAgent, ModelNotFoundError, build_agent
+from evaluate.core import ResetPolicyOnReset
+from highway_lc_hrl.envs.scenarios import SCENARIOS
+from highway_lc_hrl.hierarchy.bundle import BundleError
+from highway_lc_hrl.recording import as_action_function
 from highway_lc_hrl.safety.corridor import TrackedVehicle
 from highway_lc_hrl.safety.gaps import CANDIDATES
 from highway_lc_hrl.safety.settings import Phase
+
+#: The agents a trace can follow: those acting on ``lane-change-v0``, whose executor it reads.
+TRACE_AGENTS = ("hrl", "hrl-now", "td3", "gap-acceptance")
 
 #: Columns of a row (units in brackets): distances are centre to centre along the lane, from the ego.
 COLUMNS = (
@@ -101,32 +110,39 @@ def trace_row(env: Any, action: Any) -> dict[str, Any]:
 
 
 def trace_episode(
-    agent: HierarchicalAgent, scenario: str, seed: int, env_config: dict[str, Any] | None = None
+    agent: EvalAgent, scenario: str, seed: int, env_config: dict[str, Any] | None = None
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Every control step of one episode as rows of :data:`COLUMNS`, and its last ``info``.
 
-    :param agent: the agent (reset here).
+    :param agent: an agent of :data:`TRACE_AGENTS` (:func:`evaluate.agents.build_agent`); its env
+        and policy are the ones ``python -m evaluate`` runs.
     :param scenario: a scenario of :data:`~highway_lc_hrl.envs.scenarios.SCENARIOS`.
     :param seed: the episode's reset seed.
-    :param env_config: env keys over the scenario's.
-    :raises ValueError: for an unknown scenario.
+    :param env_config: env keys over the scenario's (the observation merged key by key).
+    :raises ValueError: for an unknown scenario, or an agent that does not act on ``lane-change-v0``.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose from {sorted(SCENARIOS)}")
-    # the bundle's config, the scenario's keys, then env_config's (observation merged key by key)
-    env = agent.make_env(merged_config(agent.env_config, scenario_config(scenario), env_config))
+    if agent.env_id != SIMULATOR_ENV_IDS["highway-env"]:
+        raise ValueError(
+            f"agent {agent.name!r} acts on {agent.env_id}; a trace reads lane-change-v0's executor "
+            f"(agents {', '.join(TRACE_AGENTS)})"
+        )
+    env = agent.make_env(scenario, overrides=env_config)
+    policy = agent.make_policy(env)
+    act = as_action_function(policy)
+    wrapped = ResetPolicyOnReset(env, policy)
     try:
-        obs, info = env.reset(seed=seed)
-        agent.reset()
+        obs, info = wrapped.reset(seed=seed)
         rows = []
         done = False
         while not done:
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
+            action = act(obs)
+            obs, _, terminated, truncated, info = wrapped.step(action)
             done = terminated or truncated
             rows.append(trace_row(env.unwrapped, action))
     finally:
-        env.close()
+        wrapped.close()
     return rows, info
 
 
@@ -142,7 +158,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--bundle", default=None, help="a hierarchical bundle (default the shipped hrl-v0)")
+    parser.add_argument("--agent", default="hrl", choices=TRACE_AGENTS, help="the agent (default hrl)")
+    parser.add_argument(
+        "--bundle", default=None, help="the agent's bundle (default the shipped one; none for gap-acceptance)"
+    )
     parser.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS))
     parser.add_argument(
         "--seed", type=int, default=3_000_000, help="the episode's reset seed (default 3000000)"
@@ -154,10 +173,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.every < 1:
         parser.error(f"--every must be >= 1, got {args.every}")
     th.set_num_threads(1)
-    agent = HierarchicalAgent.load(args.bundle) if args.bundle else HierarchicalAgent.pretrained()
-    rows, info = trace_episode(
-        agent, args.scenario, args.seed, json.loads(args.env_config) if args.env_config else None
-    )
+    try:
+        overrides = json.loads(args.env_config) if args.env_config else None
+        if overrides is not None and not isinstance(overrides, dict):
+            raise ValueError(f"--env-config must be a JSON object, got {args.env_config!r}")
+        rows, info = trace_episode(build_agent(args.agent, args.bundle), args.scenario, args.seed, overrides)
+    except (ModelNotFoundError, BundleError, ValueError, TypeError) as exc:
+        parser.error(str(exc))
     if args.csv:
         path = Path(args.csv)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -680,13 +680,23 @@ def test_trace_has_a_row_per_control_step_that_agrees_with_the_env(
 ) -> None:
     """``evaluate.trace``: one row per control step of the episode, its phases the env's, the
     refusal named exactly while adjusting (and one of the start rule's parts), the CSV the rows, the
-    printed table every ``--every`` steps; a bad ``--every`` and scenario are errors."""
+    printed table every ``--every`` steps; the traced episode is the evaluated one (same outcome and
+    length as ``run_episodes``, for ``hrl`` and ``hrl-now``); a bad ``--every``, scenario, agent or
+    ``--env-config`` is an error."""
     from evaluate import trace
-    from highway_lc_hrl.hierarchy import HierarchicalAgent
+    from evaluate.agents import build_agent
+    from evaluate.core import run_episodes
     from highway_lc_hrl.safety.rules import START_REFUSALS
 
-    agent = HierarchicalAgent.pretrained()
+    agent = build_agent("hrl")
     rows, info = trace.trace_episode(agent, "nominal", 3_000_001)
+    for name in ("hrl", "hrl-now"):
+        traced_rows, traced = trace.trace_episode(build_agent(name), "dense", 3_000_002)
+        (evaluated,) = run_episodes(build_agent(name), "dense", 1, seed=3_000_002)
+        assert len(traced_rows) == evaluated.control_steps
+        assert traced["time"] == pytest.approx(evaluated.episode_length)
+        assert traced["lane_change_completed"] == evaluated.lane_change_completed
+        assert traced["crashed"] == evaluated.collision
     assert [r["step"] for r in rows] == list(range(1, len(rows) + 1)) and len(rows) == info["control_step"]
     assert all(set(r) == set(trace.COLUMNS) for r in rows)
     phases = [r["phase"] for r in rows]
@@ -710,6 +720,12 @@ def test_trace_has_a_row_per_control_step_that_agrees_with_the_env(
         trace.main(["--every", "0"])
     with pytest.raises(ValueError, match="unknown scenario"):
         trace.trace_episode(agent, "rush-hour", 0)
+    with pytest.raises(ValueError, match="a trace reads lane-change-v0's executor"):
+        trace.trace_episode(build_agent("idm-mobil"), "nominal", 0)
+    with pytest.raises(SystemExit):
+        trace.main(["--agent", "flat-dqn"])
+    with pytest.raises(SystemExit):
+        trace.main(["--env-config", "[1]"])
 
 
 def test_every_executor_setting_of_a_bundle_reaches_the_evaluated_env() -> None:

@@ -304,18 +304,36 @@ def test_presets_reject_bad_sections(
         load_preset("fast")
 
 
-def test_bundle_env_is_the_agents_and_not_the_training_envs() -> None:
+def test_bundle_env_is_the_agents_and_not_the_training_envs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A decision stage's ``bundle_env`` goes into the bundle's env config only: the stage's (and
     every module stage's) training env config does not hold it; ``--set`` reaches it."""
+    data = load_preset("fast")
+    del data["decision"]["env"]["gap_alignment"]
+    data["decision"]["bundle_env"] = {"gap_alignment": 1.0}
+    (tmp_path / "fast.yml").write_text(yaml.safe_dump(data))
+    monkeypatch.setattr(presets, "HYPERPARAMS", tmp_path)
     decision = stage_settings("fast", "decision")
-    assert decision.bundle_env == {"gap_alignment": 1.5, "gap_commitment": True}
-    for key, value in decision.bundle_env.items():
-        assert decision.agent_env_config[key] == value and key not in decision.env_config
+    assert decision.bundle_env == {"gap_alignment": 1.0}
+    assert decision.agent_env_config["gap_alignment"] == 1.0 and "gap_alignment" not in decision.env_config
     for stage in ("car_following", "gap_adjustment"):
         assert stage_settings("fast", stage).bundle_env is None
-    changed = stage_settings("fast", "decision", overrides={"decision.bundle_env.gap_alignment": 1.0})
-    assert changed.agent_env_config["gap_alignment"] == 1.0
-    assert {**decision.agent_env_config, "gap_alignment": 1.0} == changed.agent_env_config
+    changed = stage_settings("fast", "decision", overrides={"decision.bundle_env.gap_alignment": 2.0})
+    assert changed.agent_env_config["gap_alignment"] == 2.0
+    assert {**decision.agent_env_config, "gap_alignment": 2.0} == changed.agent_env_config
+
+
+def test_the_fast_decision_layer_learns_with_the_alignment_and_the_modules_without() -> None:
+    """The fast preset's decision stage trains with gap alignment and commitment on, so its bundle
+    runs with what the layer learned on; the module stages (the gap module learns the command the
+    alignment replaces) never see them."""
+    decision = stage_settings("fast", "decision")
+    assert decision.env_config["gap_alignment"] == 1.5 and decision.env_config["gap_commitment"] is True
+    assert decision.agent_env_config == decision.env_config
+    for stage in ("car_following", "gap_adjustment"):
+        config = stage_settings("fast", stage).env_config
+        assert "gap_alignment" not in config and "gap_commitment" not in config
 
 
 def test_presets_hold_the_paper_values() -> None:
@@ -343,8 +361,9 @@ def test_pipeline_cli_writes_a_loadable_bundle_and_resumes(tmp_path: Path) -> No
     assert "python -m train.pipeline" in agent.metadata["command"]
     decision = stage_settings("fast", "decision")
     assert decision.keep_budget is not None and agent.keep_budget == decision.keep_budget
-    # the preset's bundle_env is the bundle's, over the decision stage's env config
-    assert decision.bundle_env and all(agent.env_config[k] == v for k, v in decision.bundle_env.items())
+    # the decision stage's env config (gap alignment and commitment among it) is the bundle's
+    assert all(agent.env_config[k] == v for k, v in decision.agent_env_config.items())
+    assert agent.env_config["gap_alignment"] == 1.5 and agent.env_config["gap_commitment"] is True
     assert (out / "bundle" / "logs" / "decision" / "episodes.csv").is_file()
     for stage in ("car_following", "gap_adjustment", "decision"):  # each stage's record travels too
         record = json.loads((out / "bundle" / "logs" / stage / "run.json").read_text())
