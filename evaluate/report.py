@@ -96,6 +96,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--hrl-stress-episodes", type=int, default=500, help="episodes of hrl on every other scenario (500)"
     )
+    p.add_argument(
+        "--cell-episodes",
+        nargs="+",
+        default=[],
+        metavar="AGENT[:SCENARIO]=N",
+        help="episodes of one agent's cells (every scenario, or one), over --episodes and the hrl "
+        "options: e.g. hrl-now=200 gap-acceptance:dense=200, so that a target's comparison has "
+        "its protocol's episodes on both sides",
+    )
     p.add_argument("--seed", type=int, default=EVAL_SEED, help=f"first seed (default {EVAL_SEED})")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--agents", nargs="+", default=list(AGENTS), choices=AGENTS)
@@ -199,6 +208,53 @@ def _seed_bundle_sets(values: Sequence[str] | None) -> tuple[dict[str, Path], di
     return directories, found
 
 
+def parse_cell_episodes(entries: Sequence[str]) -> dict[tuple[str, str | None], int]:
+    """``--cell-episodes``: ``AGENT=N`` (every scenario of the agent) or ``AGENT:SCENARIO=N``.
+
+    :return: (agent, scenario or None for every scenario) -> episodes.
+    :raises ValueError: for an entry without ``=``, an unknown agent or scenario, a count that is
+        not an int >= 1, or the same cell named twice.
+    """
+    parsed: dict[tuple[str, str | None], int] = {}
+    for entry in entries:
+        where, sep, count = entry.partition("=")
+        if not sep:
+            raise ValueError(f"--cell-episodes {entry!r}: expected AGENT=N or AGENT:SCENARIO=N")
+        agent, _, scenario = where.partition(":")
+        if agent not in AGENTS:
+            raise ValueError(
+                f"--cell-episodes {entry!r}: unknown agent {agent!r}; choose from {list(AGENTS)}"
+            )
+        if scenario and scenario not in SCENARIO_ORDER:
+            raise ValueError(
+                f"--cell-episodes {entry!r}: unknown scenario {scenario!r}; "
+                f"choose from {list(SCENARIO_ORDER)}"
+            )
+        if not count.isdigit() or int(count) < 1:
+            raise ValueError(f"--cell-episodes {entry!r}: episodes must be an int >= 1, got {count!r}")
+        key = (agent, scenario or None)
+        if key in parsed:
+            raise ValueError(f"--cell-episodes {entry!r}: {where!r} is given twice")
+        parsed[key] = int(count)
+    return parsed
+
+
+def cell_episodes(
+    agent: str,
+    scenario: str,
+    episodes: int,
+    hrl_nominal: int,
+    hrl_stress: int,
+    overrides: Mapping[tuple[str, str | None], int],
+) -> int:
+    """Episodes of one cell: ``--episodes``, the hrl options for ``hrl``, then ``--cell-episodes``
+    (an agent's scenario over the agent's every scenario)."""
+    count = episodes
+    if agent == "hrl":
+        count = hrl_nominal if scenario == "nominal" else hrl_stress
+    return overrides.get((agent, scenario), overrides.get((agent, None), count))
+
+
 def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, Any]]:
     """Run the report; returns (agent, scenario) -> metrics.json content."""
     p = parser()
@@ -206,6 +262,10 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     for name in ("episodes", "hrl_nominal_episodes", "hrl_stress_episodes", "workers", "seed_episodes"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
+    try:
+        overrides = parse_cell_episodes(args.cell_episodes)
+    except ValueError as exc:
+        p.error(str(exc))
     start = time.perf_counter()
     models: dict[str, str | None] = {
         "hrl": args.hrl_bundle,
@@ -235,9 +295,14 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
     jobs: list[Job] = []
     for agent in agents:
         for scenario in scenarios:
-            episodes = args.episodes
-            if agent == "hrl":
-                episodes = args.hrl_nominal_episodes if scenario == "nominal" else args.hrl_stress_episodes
+            episodes = cell_episodes(
+                agent,
+                scenario,
+                args.episodes,
+                args.hrl_nominal_episodes,
+                args.hrl_stress_episodes,
+                overrides,
+            )
             expected = expected_cell(built[agent], scenario, episodes, args.seed)
             out = cell_dir(cache, agent, scenario)
             cached = None if args.force else cached_cell(out, expected)
@@ -337,6 +402,7 @@ def main(argv: Sequence[str] | None = None) -> dict[tuple[str, str], dict[str, A
         "episodes": args.episodes,
         "hrl_nominal_episodes": args.hrl_nominal_episodes,
         "hrl_stress_episodes": args.hrl_stress_episodes,
+        "cell_episodes": list(args.cell_episodes),
         "notes": notes,
         "falsification": {f"{a}/{s}": falsified[(a, s)] for a, s in falsify_runs},
         "falsify_cache": args.falsify_cache,

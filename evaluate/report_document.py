@@ -124,8 +124,9 @@ def write_document(
         "## Setup",
         "",
         f"- Episodes per cell: {run['episodes']} ({run['hrl_nominal_episodes']} for `hrl` on `nominal`, "
-        f"{run.get('hrl_stress_episodes', run['episodes'])} on every other scenario); "
-        f"cells with {', '.join(map(str, counts))} episodes.",
+        f"{run.get('hrl_stress_episodes', run['episodes'])} on every other scenario"
+        + (f"; `--cell-episodes` {' '.join(run['cell_episodes'])}" if run.get("cell_episodes") else "")
+        + f"); cells with {', '.join(map(str, counts))} episodes.",
         f"- Seeds: episode i of every cell is reset with seed {seed} + i, so every agent meets the same "
         "initial scenes in every scenario (paired comparison). Training seeds are `1000 s + i` "
         "(training env i of a run with `--seed s`; `1000 s + 999` for its evaluation env), below "

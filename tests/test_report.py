@@ -287,3 +287,32 @@ def test_a_sweeps_finished_bundles_are_seed_bundles(tmp_path: Path) -> None:
         writer.writerows(rows)
     with pytest.raises(ValueError, match="holds 2 configurations"):
         report_seeds.seed_bundles(sweep)
+
+
+def test_cell_episodes_override_one_agents_cells() -> None:
+    """``--cell-episodes``: ``AGENT=N`` sets every cell of the agent, ``AGENT:SCENARIO=N`` one
+    (over the agent's every-scenario entry and the hrl options); bad entries name the problem."""
+    overrides = report.parse_cell_episodes(["hrl-now=200", "gap-acceptance:dense=300", "hrl:dense=50"])
+    assert overrides == {("hrl-now", None): 200, ("gap-acceptance", "dense"): 300, ("hrl", "dense"): 50}
+
+    def episodes(agent: str, scenario: str) -> int:
+        return report.cell_episodes(agent, scenario, 100, 500, 200, overrides)
+
+    assert episodes("hrl-now", "nominal") == episodes("hrl-now", "dense") == 200
+    assert episodes("gap-acceptance", "dense") == 300 and episodes("gap-acceptance", "nominal") == 100
+    assert episodes("hrl", "nominal") == 500 and episodes("hrl", "cut-in") == 200
+    assert episodes("hrl", "dense") == 50 and episodes("td3", "dense") == 100
+    assert report.cell_episodes("hrl-now", "dense", 100, 500, 200, {}) == 100
+    for entry, match in (
+        ("hrl-now", "expected AGENT=N"),
+        ("robot=5", "unknown agent 'robot'"),
+        ("hrl:rush-hour=5", "unknown scenario 'rush-hour'"),
+        ("hrl=0", "episodes must be an int >= 1, got '0'"),
+        ("hrl=1.5", "episodes must be an int >= 1"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            report.parse_cell_episodes([entry])
+    with pytest.raises(ValueError, match="given twice"):
+        report.parse_cell_episodes(["hrl-now=5", "hrl-now=6"])
+    with pytest.raises(SystemExit):
+        report.main(["--cell-episodes", "hrl-now=0"])
