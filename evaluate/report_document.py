@@ -182,6 +182,12 @@ def write_document(
             "at_fault_collision_rate",
             "rate",
         ),
+        (
+            "Episodes in which the traffic crashed among itself [%] (the ego not involved; the wreck "
+            "stays where it is and may block the lanes the ego needs), 95 % CI",
+            "traffic_collision_rate",
+            "rate",
+        ),
         ("Lane-change duration [s], mean [95 % CI]", "lane_change_duration", "mean"),
         ("Peak lateral acceleration [m/s^2], mean (max)", "peak_lateral_acceleration", "mean_max"),
         (

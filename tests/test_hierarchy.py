@@ -565,9 +565,10 @@ def test_amend_env_config_changes_an_executor_setting_and_says_so(models: tuple,
 
 
 def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> None:
-    # Trained from scratch with the fast preset as it stands (2026-12-24): the lateral envelope, the
-    # comfort floor, the command's rate limit, the guard's onset rate and the release of the
-    # emergency brake were all in its training env, so its manifest carries them and no amendment.
+    # Trained with the fast preset as it stands (modules 2026-12-24, the decision layer over them
+    # 2026-12-25): the lateral envelope, the comfort floor, the command's rate limit, the guard's
+    # onset rate and the release of the emergency brake were all in its training env, so its
+    # manifest carries them and no amendment.
     agent = HierarchicalAgent.pretrained()
     assert agent.env_config["lateral_acceleration_limit"] == 3.0
     assert agent.env_config["deceleration_limit"] == 2.5
@@ -577,18 +578,17 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     assert config["jerk_limit"] == config["guard_jerk_limit"] == 2.0
     assert config["emergency_release"] is True
     assert "decision_amendments" not in agent.metadata
-    env.close()
     # its keep budget is the fast preset's, written by the training itself
     from train.presets import stage_settings
 
     decision = stage_settings("fast", "decision")
     assert agent.keep_budget == decision.keep_budget == 5.0
-    # the one amendment: the preset's bundle_env (gap alignment and commitment), added after the
-    # training (2026-12-24, night) with exactly the values a new run of the preset writes
-    (amendment,) = agent.metadata["env_config_amendments"]
-    assert decision.bundle_env is not None and set(amendment["changes"]) == set(decision.bundle_env)
-    for key, value in decision.bundle_env.items():
-        assert amendment["changes"][key]["to"] == value == agent.env_config[key]
+    # its decision layer learned with the gap alignment and commitment on (the fast preset's
+    # decision env, 2026-12-25): they are the training's own keys, not an amendment
+    assert "env_config_amendments" not in agent.metadata
+    for key in ("gap_alignment", "gap_commitment"):
+        assert agent.env_config[key] == decision.env_config[key] == config[key]
+    env.close()
 
 
 def _keeping_dqn(dqn: DQN, observations: list[np.ndarray], shift: str) -> DQN:

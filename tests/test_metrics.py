@@ -788,3 +788,29 @@ def test_hard_braking_by_the_guard_is_demanded(record: bool) -> None:
     assert plain.peak_deceleration_2s == pytest.approx(m.peak_deceleration_2s, rel=1e-9)
     assert plain.peak_longitudinal_jerk == pytest.approx(m.peak_longitudinal_jerk, rel=1e-9)
     assert plain.hard_braking_2s_demanded
+
+
+def test_traffic_collision_is_a_crash_among_the_traffic_without_the_ego() -> None:
+    """``traffic_collision``: two traffic cars put on top of each other crash (highway-env stops
+    them), the ego drives on: counted; a clean episode and an ego crash are not."""
+    env = gym.make("highway_lc_hrl:car-following-v0", config=FREE_ROAD)
+    base = _base(env)
+    recorder = EpisodeRecorder(env)
+    obs, info = env.reset(seed=0)
+    recorder.reset(obs, info)
+    others = [v for v in base.road.vehicles if v is not base.vehicle]
+    assert len(others) >= 2 and not any(v.crashed for v in base.road.vehicles)
+    others[1].position = others[0].position + np.array([1.0, 0.0])
+    others[1].lane_index, others[1].lane = others[0].lane_index, others[0].lane
+    while not recorder.done:
+        recorder.step(*env.step(np.array([0.0], dtype=np.float32)))
+    m = recorder.metrics()
+    assert others[0].crashed and others[1].crashed and not base.vehicle.crashed
+    assert m.traffic_collision and not m.collision
+    assert not run_episode(
+        gym.make("highway_lc_hrl:car-following-v0", config=FREE_ROAD), _constant(0.0), seed=0
+    ).traffic_collision
+    crash = run_episode(gym.make("highway_lc_hrl:car-following-v0", config=CRASH), _constant(5.0), seed=0)
+    assert crash.collision and not crash.traffic_collision
+    assert "traffic_collision" in CSV_FIELDS
+    assert aggregate([m, crash])["metrics"]["traffic_collision_rate"]["estimate"] == 0.5

@@ -80,6 +80,11 @@ def _rate_specs(ttc_threshold: float) -> tuple[_RateSpec, ...]:
             lambda m: m.at_fault_collision,
             "all episodes (collisions the fault rule puts on the ego)",
         ),
+        _RateSpec(
+            "traffic_collision_rate",
+            lambda m: m.traffic_collision,
+            "all episodes (the traffic crashed among itself, the ego not involved)",
+        ),
         _RateSpec("lane_change_completion_rate", lambda m: m.lane_change_completed, "all episodes"),
         _RateSpec(
             "lane_change_success_rate",

@@ -63,6 +63,9 @@ class EpisodeMetrics:
     :param hard_braking_2s: ``peak_deceleration_2s`` > 3.5 m/s^2.
     :param hard_braking_2s_demanded: hard braking, and the safety layer (guard, RSS proper response,
         emergency brake) acted within every 2 s window above 3.5 m/s^2.
+    :param traffic_collision: vehicles of the traffic crashed among themselves and the ego did not
+        crash (highway-env stops a crashed vehicle where it is, so the wreck may block the lanes the
+        ego needs: a failure the scenario made, not the agent).
     """
 
     seed: int | None
@@ -99,6 +102,7 @@ class EpisodeMetrics:
     peak_deceleration_2s: float = math.nan
     hard_braking_2s: bool = False
     hard_braking_2s_demanded: bool = False
+    traffic_collision: bool = False
 
     def as_row(self) -> dict[str, Any]:
         """Flat dict in field order, for a CSV row (NaN and inf kept as floats)."""

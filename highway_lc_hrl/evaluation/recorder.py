@@ -402,6 +402,8 @@ class EpisodeRecorder:
             peak_deceleration_2s=comfort.peak_deceleration_2s,
             hard_braking_2s=comfort.peak_deceleration_2s > ISO_HARD_BRAKING_DECELERATION,
             hard_braking_2s_demanded=comfort.hard_braking_2s_demanded,
+            traffic_collision=not collision
+            and any(bool(v.crashed) for v in base.road.vehicles if v is not ego),
         )
 
 
