@@ -89,6 +89,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "gap_speed_match",
     "gap_alignment",
     "gap_commitment",
+    "pull_out_gap",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

@@ -591,3 +591,64 @@ def test_can_plan_agrees_with_the_planner_on_the_slip_angle() -> None:
         ego.start_lane_change(lane(1))
     ego.action = {"steering": 0.0, "acceleration": 0.0}
     assert executor.can_plan() and ego.start_lane_change(lane(1)) is ego.reference
+
+
+def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_leaves() -> None:
+    """``pull_out_gap``: while executing, towards a stopped car in the lane of origin, the IDM bound
+    gives way to the envelope that stops the ego ``g`` behind it: ``(v_max - v)`` below
+    ``v_max = sqrt(2 b (s - g))``, ``-v^2 / (2 (s - g))`` above, the box's floor inside ``g``; a
+    moving car, another phase, the target lane and the key off keep the IDM bound."""
+    from highway_lc_hrl.envs import LaneChangeEnv
+    from highway_lc_hrl.safety.settings import GuardParameters
+
+    road = _road()
+    ego = _ego(road, 2, speed=7.0)
+    stopped = _stopped(road, 2, 17.0)  # bumper gap 12 m ahead in the lane of origin
+    on = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
+    off = _executor(road, ego, far_lane_caution=False)
+    ego.start_lane_change(lane(1))
+    for executor in (on, off):
+        executor.phase = Phase.EXECUTING
+        executor.refresh(0.0)
+    idm = off.guard_bound()
+    assert idm < 0.0  # IDM brakes the slow ego 12 m behind a stopped car
+    b = GuardParameters().comfort_deceleration
+    assert on.guard_bound() == pytest.approx(math.sqrt(2 * b * 11.0) - 7.0)  # free to move on
+    ego.speed = 9.0  # faster than it could stop at g: the even deceleration that does
+    plain = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0, rss=None)
+    plain.phase = Phase.EXECUTING
+    for executor in (on, off, plain):
+        executor.refresh(0.1)
+    assert plain.guard_bound() == pytest.approx(-81.0 / 22.0)
+    assert on.guard_bound() == -5.0  # within RSS's safe distance: its proper response still acts
+    stopped.position = np.array([5.9, 2 * W])  # 0.9 m bumper gap: inside g, the box's floor
+    plain.refresh(0.2)
+    assert plain.guard_bound() == -5.0
+    stopped.position = np.array([17.0, 2 * W])
+    ego.speed = 7.0
+    stopped.speed = 10.0  # a moving car: the IDM bound
+    for executor in (on, off):
+        executor.refresh(0.3)
+        executor.proper_response = False  # as update() does at every control step
+    assert on.guard_bound() == pytest.approx(off.guard_bound())
+    stopped.speed = 0.0
+    for executor in (on, off):
+        executor.phase = Phase.ADJUSTING  # no manoeuvre yet: the IDM bound
+        executor.refresh(0.4)
+        executor.proper_response = False
+    assert on.guard_bound() == pytest.approx(off.guard_bound()) == pytest.approx(idm)
+    with pytest.raises((ValueError, TypeError), match="pull_out_gap"):
+        LaneChangeEnv(config={"pull_out_gap": 0.0})
+
+
+def test_pull_out_gap_only_for_the_lane_being_left() -> None:
+    road = _road()
+    ego = _ego(road, 2, speed=7.0)
+    _stopped(road, 1, 17.0)  # stopped in the target lane: the IDM bound still holds the ego back
+    on = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
+    off = _executor(road, ego, far_lane_caution=False)
+    ego.start_lane_change(lane(1))
+    for executor in (on, off):
+        executor.phase = Phase.EXECUTING
+        executor.refresh(0.0)
+    assert off.guard_bound() < 0.0 and on.guard_bound() == pytest.approx(off.guard_bound())

@@ -134,6 +134,7 @@ class LaneChangeConfig(TypedDict):
     lateral_acceleration_limit: float | None  # [m/s^2]
     lane_change_retime_tolerance: float | None  # [-]
     stationary_queue_gap: float | None  # [m]
+    pull_out_gap: float | None  # [m]
     gap_speed_match: float | None  # [m/s^2]
     gap_alignment: float | None  # [m/s^2]
     gap_commitment: bool

@@ -73,6 +73,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "gap_speed_match": None,
     "gap_alignment": None,
     "gap_commitment": False,
+    "pull_out_gap": None,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -257,6 +258,7 @@ AMENDABLE_KEYS = (
     "gap_speed_match",
     "gap_alignment",
     "gap_commitment",
+    "pull_out_gap",
 )
 
 

@@ -46,6 +46,7 @@ from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane, update_claims
 from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
+    PULL_OUT_SPEED_GAIN,
     QUEUE_RELEASE_SPEED,
     QUEUE_STOPPED_SPEED,
     ExecutorSettings,
@@ -456,6 +457,8 @@ class SafetyRules:
                 )
                 s_star = guard.minimum_gap + max(0.0, dynamic_gap)
                 a = low if gap <= 0 else idm_acceleration(v, None, gap, s_star, high, delta=0.0)
+                if self._pulls_out_from(lane, front):
+                    a = self.pull_out_bound(gap)
                 bound = min(bound, max(a, low))
             if p is None:
                 continue
@@ -480,6 +483,46 @@ class SafetyRules:
             rest = min(rest, -guard.emergency_deceleration)
             self.emergency_brakes += 1
         return bound, rest
+
+    def _pulls_out_from(self, lane: int, front: TrackedVehicle) -> bool:
+        """Whether ``pull_out_gap`` applies to ``front``, the nearest claimer ahead in ``lane`` that
+        holds the ego back: a lane change executes, ``lane`` is the lane of origin and ``front`` is
+        stopped (slower than :data:`QUEUE_STOPPED_SPEED`)."""
+        return (
+            self.settings.pull_out_gap is not None
+            and self.phase == Phase.EXECUTING
+            and lane == self.origin_number
+            and front.v_lon < QUEUE_STOPPED_SPEED
+        )
+
+    def pull_out_bound(self, gap: float) -> float:
+        """The guard's bound [m/s^2] towards a stopped car in the lane the ego leaves while its lane
+        change executes, with ``pull_out_gap`` ``g`` set, in place of the IDM bound.
+
+        IDM holds the ego at its comfortable gap ``s_0 + v T + ...`` and brakes it to rest early, and
+        an ego at rest does not move along its path: a lane change started slowly behind a stopped
+        car then stays half out of its lane, braked by that car, until the episode ends (traced in
+        ``docs/paper-mapping.md``, "Stopped cars"). This bound only keeps the ego able to stop ``g``
+        behind it at the guard's comfortable deceleration ``b``: with ``room = gap - g``,
+        ``v_max = sqrt(2 b room)``; below ``v_max`` the bound is :data:`PULL_OUT_SPEED_GAIN`
+        ``(v_max - v)`` (so the ego may move on, and set off from rest), above it ``-v^2 / (2 room)``
+        (the even deceleration that stops at ``g``); the action box's lower bound once ``room <= 0``;
+        never above the box's upper bound. The RSS checks, the emergency brake and the other lanes'
+        bounds still apply.
+
+        :param gap: the bumper-to-bumper gap [m] to the stopped car.
+        """
+        low, high = self.settings.acceleration_range
+        guard = self.settings.guard
+        assert guard is not None and self.settings.pull_out_gap is not None
+        room = gap - self.settings.pull_out_gap
+        if room <= 0.0:
+            return low
+        v = self.ego_state.v_lon
+        v_max = math.sqrt(2.0 * guard.comfort_deceleration * room)
+        if v <= v_max:
+            return min(high, PULL_OUT_SPEED_GAIN * (v_max - v))
+        return max(low, -(v * v) / (2.0 * room))
 
     def queue_bound(self) -> float:
         """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a

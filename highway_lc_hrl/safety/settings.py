@@ -43,6 +43,10 @@ QUEUE_STOPPED_SPEED = 1.0
 #: Ego speed [m/s] below which the ``stationary_queue_gap`` bound lets go (the modules and the IDM
 #: bound take the ego the rest of the way, so that it can still pull up to a queue or set off).
 QUEUE_RELEASE_SPEED = 5.0
+
+#: Gain [1/s] of :meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_bound` below its
+#: stopping envelope: the bound is this times the speed [m/s] the ego may still gain.
+PULL_OUT_SPEED_GAIN = 1.0
 #: Time [s] in which ``gap_speed_match`` would close the ego's speed deficit to its gap.
 SPEED_MATCH_TIME = 2.0
 #: Gains of ``gap_alignment``'s law ``a = K_P e + K_V (v_gap - v)``: position [1/s^2] and speed [1/s]
@@ -107,6 +111,11 @@ class ExecutorSettings:
     :param gap_commitment: while the ego adjusts inside a chosen gap that :meth:`gap_fit
         <highway_lc_hrl.safety.executor.LaneChangeExecutor.gap_fit>` finds long enough, a decision
         naming a gap keeps that gap (a decision to keep the lane still leaves it).
+    :param pull_out_gap: while a lane change executes, towards a stopped claimer (slower than
+        :data:`QUEUE_STOPPED_SPEED`) ahead in the lane the ego is leaving, the guard's IDM bound is
+        replaced by the speed envelope that stops the ego this bumper gap [m] behind it
+        (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_bound`), so that the ego keeps
+        moving, and steering out, instead of being held at IDM's comfortable gap; ``None``: off.
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
@@ -131,6 +140,7 @@ class ExecutorSettings:
     gap_speed_match: float | None = None
     gap_alignment: float | None = None
     gap_commitment: bool = False
+    pull_out_gap: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -185,4 +195,5 @@ class ExecutorSettings:
             gap_speed_match=(None if config["gap_speed_match"] is None else float(config["gap_speed_match"])),
             gap_alignment=(None if config["gap_alignment"] is None else float(config["gap_alignment"])),
             gap_commitment=bool(config["gap_commitment"]),
+            pull_out_gap=(None if config["pull_out_gap"] is None else float(config["pull_out_gap"])),
         )
