@@ -593,6 +593,23 @@ def test_can_plan_agrees_with_the_planner_on_the_slip_angle() -> None:
     assert executor.can_plan() and ego.start_lane_change(lane(1)) is ego.reference
 
 
+def _pulling_out(
+    stopped_lane: int,
+) -> tuple[PurePursuitEgo, IDMVehicle, LaneChangeExecutor, LaneChangeExecutor]:
+    """An ego at 7 m/s executing its lane change from lane 2 to lane 1, a car stopped 12 m (bumper)
+    ahead in ``stopped_lane``, and two executors on the scene: ``pull_out_gap`` 1 m, and off."""
+    road = _road()
+    ego = _ego(road, 2, speed=7.0)
+    stopped = _stopped(road, stopped_lane, 17.0)
+    on = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
+    off = _executor(road, ego, far_lane_caution=False)
+    ego.start_lane_change(lane(1))
+    for executor in (on, off):
+        executor.phase = Phase.EXECUTING
+        executor.refresh(0.0)
+    return ego, stopped, on, off
+
+
 def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_leaves() -> None:
     """``pull_out_gap``: while executing, towards a stopped car in the lane of origin, the IDM bound
     gives way to the envelope that stops the ego ``g`` behind it: ``(v_max - v)`` below
@@ -601,15 +618,8 @@ def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_lea
     from highway_lc_hrl.envs import LaneChangeEnv
     from highway_lc_hrl.safety.settings import GuardParameters
 
-    road = _road()
-    ego = _ego(road, 2, speed=7.0)
-    stopped = _stopped(road, 2, 17.0)  # bumper gap 12 m ahead in the lane of origin
-    on = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
-    off = _executor(road, ego, far_lane_caution=False)
-    ego.start_lane_change(lane(1))
-    for executor in (on, off):
-        executor.phase = Phase.EXECUTING
-        executor.refresh(0.0)
+    ego, stopped, on, off = _pulling_out(2)  # stopped 12 m (bumper) ahead in the lane of origin
+    road = ego.road
     idm = off.guard_bound()
     assert idm < 0.0  # IDM brakes the slow ego 12 m behind a stopped car
     b = GuardParameters().comfort_deceleration
@@ -642,13 +652,5 @@ def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_lea
 
 
 def test_pull_out_gap_only_for_the_lane_being_left() -> None:
-    road = _road()
-    ego = _ego(road, 2, speed=7.0)
-    _stopped(road, 1, 17.0)  # stopped in the target lane: the IDM bound still holds the ego back
-    on = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
-    off = _executor(road, ego, far_lane_caution=False)
-    ego.start_lane_change(lane(1))
-    for executor in (on, off):
-        executor.phase = Phase.EXECUTING
-        executor.refresh(0.0)
+    _, _, on, off = _pulling_out(1)  # stopped in the target lane: the IDM bound still holds the ego back
     assert off.guard_bound() < 0.0 and on.guard_bound() == pytest.approx(off.guard_bound())
