@@ -649,6 +649,9 @@ def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_lea
     assert on.guard_bound() == pytest.approx(off.guard_bound()) == pytest.approx(idm)
     with pytest.raises((ValueError, TypeError), match="pull_out_gap"):
         LaneChangeEnv(config={"pull_out_gap": 0.0})
+    for bad in (0.0, -1.0, math.inf):
+        with pytest.raises(ValueError, match="pull_out_gap must be > 0 m or None"):
+            ExecutorSettings(pull_out_gap=bad)
 
 
 def test_pull_out_gap_only_for_the_lane_being_left() -> None:

@@ -52,7 +52,7 @@ from highway_lc_hrl.safety.settings import (
     ExecutorSettings,
     Phase,
 )
-from highway_lc_hrl.vehicle.laws import idm_acceleration, idm_desired_gap
+from highway_lc_hrl.vehicle.laws import even_stopping_acceleration, idm_acceleration, idm_desired_gap
 
 
 def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
@@ -522,7 +522,7 @@ class SafetyRules:
         v_max = math.sqrt(2.0 * guard.comfort_deceleration * room)
         if v <= v_max:
             return min(high, PULL_OUT_SPEED_GAIN * (v_max - v))
-        return max(low, -(v * v) / (2.0 * room))
+        return max(low, even_stopping_acceleration(v, room))
 
     def queue_bound(self) -> float:
         """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a
@@ -557,7 +557,7 @@ class SafetyRules:
         room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
         if room <= 0.0:
             return low
-        return min(high, max(low, -(ego.v_lon**2) / (2.0 * room)))
+        return min(high, max(low, even_stopping_acceleration(ego.v_lon, room)))
 
     def lateral_envelope_bound(self) -> float:
         """Upper bound [m/s^2] on the acceleration that keeps the running manoeuvre's lateral

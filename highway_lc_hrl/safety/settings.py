@@ -152,6 +152,7 @@ class ExecutorSettings:
         for name, unit in (
             ("lateral_acceleration_limit", "m/s^2"),
             ("stationary_queue_gap", "m"),
+            ("pull_out_gap", "m"),
             ("guard_jerk_limit", "m/s^3"),
             ("gap_speed_match", "m/s^2"),
             ("gap_alignment", "m/s^2"),

@@ -136,6 +136,16 @@ def bicycle_step(
     return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt, vx, vy, yaw_rate
 
 
+def even_stopping_acceleration(speed: float, distance: float) -> float:
+    """The constant acceleration [m/s^2] that brings a vehicle at ``speed`` [m/s] to rest within
+    ``distance`` [m]: ``-v^2 / (2 d)``.
+
+    :param speed: the speed [m/s].
+    :param distance: the distance to stop in [m], > 0.
+    """
+    return -(speed**2) / (2.0 * distance)
+
+
 def stopping_acceleration(acceleration: float, speed: float, dt: float) -> float:
     """A braking command limited so that one Euler step of ``dt`` stops at 0 and never reverses.
 
