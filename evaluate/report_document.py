@@ -37,7 +37,7 @@ SCENARIO_NOTES = {
     "leader-hard-brake": "the leader brakes hard once, at a random time",
     "gap-closing": "the target follower accelerates while the ego executes its lane change",
     "cut-in": "three lanes, the ego on either side of the target lane; a vehicle from the far lane cuts "
-    "into the target gap at a random time",
+    "into the target gap at a random time, once its merge is clear of the target lane's other cars",
     "cut-in-front": "a target-lane vehicle cuts into the ego's lane 10-30 m ahead of it",
     "aggressive-follower": "the target follower accelerates to deny the gap once the ego adjusts",
     "leader-brake-during-lane-change": "the leader brakes at 6 m/s^2 0-2 s after the ego starts executing",

@@ -585,9 +585,14 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     assert agent.keep_budget == decision.keep_budget == 5.0
     # its decision layer learned with the gap alignment and commitment on (the fast preset's
     # decision env, 2026-12-25): they are the training's own keys, not an amendment
-    assert "env_config_amendments" not in agent.metadata
     for key in ("gap_alignment", "gap_commitment"):
         assert agent.env_config[key] == decision.env_config[key] == config[key]
+    # its one amendment: pull_out_gap, the package default since after its training (2026-12-25,
+    # ninth session), which acts only past a stopped car, which its training envs do not script
+    amendments = agent.metadata["env_config_amendments"]
+    assert [record["changes"] for record in amendments] == [{"pull_out_gap": {"from": None, "to": 1.0}}]
+    assert "stalled-vehicle" in amendments[0]["reason"]
+    assert config["pull_out_gap"] == 1.0
     env.close()
 
 

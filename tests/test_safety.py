@@ -657,3 +657,144 @@ def test_pull_out_gap_keeps_the_ego_moving_past_a_stopped_car_in_the_lane_it_lea
 def test_pull_out_gap_only_for_the_lane_being_left() -> None:
     _, _, on, off = _pulling_out(1)  # stopped in the target lane: the IDM bound still holds the ego back
     assert off.guard_bound() < 0.0 and on.guard_bound() == pytest.approx(off.guard_bound())
+
+
+def _slow_start_behind_a_stopped_car(**kw: object) -> tuple[PurePursuitEgo, LaneChangeExecutor]:
+    """An ego at 1.5 m/s, adjusting in lane 2, 15 m (bumper) behind a car stopped in its lane, the
+    target lane 1 empty: the start of a lane change that has to pull out past the stopped car."""
+    road = _road()
+    ego = _ego(road, 2, speed=1.5)
+    _stopped(road, 2, 20.0)
+    executor = _executor(road, ego, far_lane_caution=False, **kw)
+    executor.refresh(0.0)
+    return ego, executor
+
+
+def test_a_lane_change_pulling_out_past_a_stopped_car_follows_a_path_that_clears_it() -> None:
+    """With ``pull_out_gap`` g, a lane change started behind a stopped car in the lane of origin
+    follows the quintic fixed in x of length ``(gap - g) / tau_d`` (capped by the comfort plan or
+    the design floor), which has moved the ego the two half widths plus the margin beside the car
+    before its bumper reaches the car less g; re-timed only to a slower speed (compressed in x, never
+    stretched); without the key, or with the stopped
+    car in the target lane, the comfort policy's re-timed plan."""
+    from highway_lc_hrl.control.quintic import rest_to_rest_progress_time
+    from highway_lc_hrl.safety.settings import PULL_OUT_LATERAL_MARGIN
+
+    ego, on = _slow_start_behind_a_stopped_car(pull_out_gap=1.0)
+    needed = 2.0 + PULL_OUT_LATERAL_MARGIN  # two half widths of 2 m wide cars, side by side now
+    length = on.pull_out_path_length()
+    x_clear = 15.0 - 1.0  # the ego's centre travel when its bumper is g behind the car
+    assert length == pytest.approx(x_clear / rest_to_rest_progress_time(needed / W))
+    assert ego.fixed_path_speed(lane(1), length) > 1.5 and on.start_refusal() is None
+    on.update(0)
+    assert on.phase == Phase.EXECUTING and ego.path_fixed
+    reference = ego.reference
+    assert reference is not None and reference.end_x - reference.start_x == pytest.approx(length)
+    assert abs(reference.y_at_x(ego.position[0] + x_clear) - 2 * W) == pytest.approx(needed, abs=1e-6)
+    assert on.pull_out_floor() == pytest.approx(0.5)  # creeping on at 1.5 m/s: at least 0.5 m/s^2
+    ego.speed = 1.8
+    on.refresh(0.1)
+    assert on.pull_out_floor() == pytest.approx(0.2)
+    ego.speed = 2.5
+    on.refresh(0.2)
+    assert on.pull_out_floor() is None
+    ego.speed = 3.0  # speeding up does not re-time a fixed path
+    assert not ego.retime_reference() and ego.reference is reference
+    ego.speed = 1.2  # slowing down does: the rest of the path, compressed in x, still fixed
+    assert ego.retime_reference() and ego.path_fixed
+    slower = ego.reference
+    assert slower is not None and slower.end_x < reference.end_x
+    assert slower.y_at_x(ego.position[0] + 0.5 * x_clear) <= reference.y_at_x(ego.position[0] + 0.5 * x_clear)
+    ego, off = _slow_start_behind_a_stopped_car()
+    assert off.pull_out_path_length() is None
+    off.update(0)
+    assert off.phase == Phase.EXECUTING and not ego.path_fixed and off.pull_out_floor() is None
+    assert ego.manoeuvre_duration == pytest.approx(10.0)  # the design floor's long slow start
+    road = _road()
+    ego = _ego(road, 2, speed=1.5)
+    _stopped(road, 1, 20.0)  # stopped in the target lane: not one to pull out past
+    elsewhere = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
+    elsewhere.refresh(0.0)
+    assert elsewhere.pull_out_path_length() is None
+
+
+def test_the_start_waits_while_the_ego_is_too_fast_for_the_path_past_a_stopped_car() -> None:
+    """``stopped-car``: the start rule refuses while the path that clears the stopped car is too
+    short for the ego's speed (``fixed_path_speed``), and admits it once the ego is slower; within
+    ``g`` of the car the path has no room (the leader rule refuses first there)."""
+    road = _road()
+    ego = _ego(road, 2, speed=30.0)
+    stopped = _stopped(road, 2, 80.0)  # 75 m (bumper) ahead: a path too short for 30 m/s
+    executor = _executor(road, ego, far_lane_caution=False, pull_out_gap=1.0)
+    executor.refresh(0.0)
+    length = executor.pull_out_path_length()
+    assert length is not None and ego.fixed_path_speed(lane(1), length) < 30.0
+    assert executor.start_refusal() == "stopped-car"
+    executor.update(0)
+    assert executor.phase == Phase.ADJUSTING
+    ego.speed = 10.0
+    executor.refresh(0.1)
+    slower = executor.pull_out_path_length()
+    assert slower is not None and ego.fixed_path_speed(lane(1), slower) > 10.0
+    assert executor.start_refusal() is None
+    stopped.position = np.array([5.8, 2 * W])  # 0.8 m bumper gap: within g
+    executor.refresh(0.2)
+    assert executor.pull_out_path_length() == 0.0 and executor.start_refusal() is not None
+
+
+def test_fixed_path_and_progress_time_check_their_input() -> None:
+    from highway_lc_hrl.control.quintic import rest_to_rest_progress_time
+
+    assert rest_to_rest_progress_time(0.5) == pytest.approx(0.5)
+    tau = rest_to_rest_progress_time(0.2)
+    assert tau**3 * (10 - 15 * tau + 6 * tau**2) == pytest.approx(0.2)
+    for bad in (-0.1, 1.1, math.nan):
+        with pytest.raises(ValueError, match="fraction must be in"):
+            rest_to_rest_progress_time(bad)
+    ego = _ego(_road(), 2, speed=5.0)
+    for bad in (0.0, -3.0, math.inf):
+        with pytest.raises(ValueError, match="path_length"):
+            ego.start_lane_change(lane(1), path_length=bad)
+    assert ego.lane_change_state == "idle" and not ego.path_fixed
+
+
+@pytest.mark.parametrize("fixed_path", [True, False])
+def test_a_slow_start_behind_a_stopped_car_completes_on_the_path_that_clears_it(
+    fixed_path: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Driven with a module-like +2 m/s^2 command, the slow start 15 m behind a stopped car clears it
+    and completes within 10 s on the fixed path (in 6.0 s); on the comfort policy's plan (the floor's
+    10 s, re-timed as the ego speeds up) the ego reaches the car half out of its lane, the pull-out
+    bound holds it there, and it creeps on at walking pace (26 s, longer than most episodes have)."""
+    if not fixed_path:
+        monkeypatch.setattr(LaneChangeExecutor, "pull_out_path_length", lambda self: None)
+    ego, executor = _slow_start_behind_a_stopped_car(pull_out_gap=1.0)
+    road = ego.road
+    for step in range(1, 101):
+        _step(road, executor, step, acceleration=2.0)
+        if executor.phase == Phase.COMPLETED or ego.crashed:
+            break
+    assert not ego.crashed
+    assert (executor.phase == Phase.COMPLETED) is fixed_path
+
+
+@pytest.mark.parametrize("floor", [True, False])
+def test_a_module_braking_for_the_stopped_car_does_not_stop_the_ego_on_its_path(
+    floor: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On the path past a stopped car the executor's command floor (``pull_out_floor``, applied as
+    the env applies ``command_floor``) keeps the ego creeping on when its module brakes (-3 m/s^2
+    once the lane change runs): it completes; without the floor it comes to rest beside the car,
+    half out of its lane, and stays there."""
+    if not floor:
+        monkeypatch.setattr(LaneChangeExecutor, "pull_out_floor", lambda self: None)
+    ego, executor = _slow_start_behind_a_stopped_car(pull_out_gap=1.0)
+    road = ego.road
+    for step in range(1, 301):
+        command = 2.0 if executor.phase == Phase.ADJUSTING else -3.0
+        lowest = executor.command_floor()
+        _step(road, executor, step, acceleration=command if lowest is None else max(command, lowest))
+        if executor.phase == Phase.COMPLETED or ego.crashed:
+            break
+    assert not ego.crashed
+    assert (executor.phase == Phase.COMPLETED) is floor

@@ -118,6 +118,42 @@ def test_cut_in_vehicle_moves_into_the_target_lane() -> None:
     assert intruder.lane_index == env.target_lane_index
 
 
+def test_cut_in_waits_until_its_merge_is_clear_of_the_target_lane() -> None:
+    """The cut-in car merges only between target-lane cars it keeps the scripted merge headway to
+    (0.5 s, plus 2 s of closing speed, ahead and behind); beside the target leader it waits."""
+    from highway_lc_hrl.envs.events import merge_gap_is_clear
+    from highway_lc_hrl.safety.corridor import TrackedVehicle
+
+    def state(s: float, v: float = 20.0) -> TrackedVehicle:
+        return TrackedVehicle(object(), s, 0.0, v, 0.0, 5.0, 2.0, frozenset({1}), False)
+
+    candidate = state(0.0)
+    assert merge_gap_is_clear(candidate, [])
+    assert merge_gap_is_clear(candidate, [state(15.0), state(-15.0)])  # 10 m bumper gaps = 0.5 s
+    assert not merge_gap_is_clear(candidate, [state(14.9)])
+    assert not merge_gap_is_clear(candidate, [state(-14.9)])
+    assert not merge_gap_is_clear(candidate, [state(2.0)])  # alongside
+    assert not merge_gap_is_clear(state(0.0, 25.0), [state(25.0)])  # closing at 5 m/s: 22.5 m needed
+    assert merge_gap_is_clear(state(0.0, 25.0), [state(27.5)])
+    assert not merge_gap_is_clear(candidate, [state(-25.0, 25.0)])  # the car behind closes in
+
+    # in the env, the cut-in car beside the target leader: it has not moved after its time
+    gap = 40.0
+    config = {
+        **scenario_config("cut-in"),
+        "cut_in": {"time_range": [1.0, 1.0], "offset_range": [gap / 2, gap / 2]},
+    }
+    config["initial_condition"] = {"gap_length": gap}
+    env = LaneChangeEnv(config=config)
+    env.reset(seed=0)
+    intruder = env.roles[CUT_IN]
+    far_lane = intruder.lane_index
+    for _ in range(15):
+        env.step(_act(0))
+    assert env.events.state["cut_in"]["state"] == "pending"
+    assert intruder.target_lane_index == far_lane
+
+
 def test_sensor_noise_is_seeded_and_only_in_the_observation() -> None:
     def run(seed: int) -> tuple[np.ndarray, float]:
         env = LaneChangeEnv(config=scenario_config("sensor-noise"))

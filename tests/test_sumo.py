@@ -237,12 +237,12 @@ def test_stress_events_script_sumo_vehicles() -> None:
         u = env.unwrapped
         cut_in = u.roles["cut_in"]
         lanes = set()
-        for _ in range(120):
+        for _ in range(250):  # the cut-in waits for a clear merge: at 16 s in this episode
             _, _, terminated, truncated, info = env.step(
                 {"decision": 0, "acceleration": np.array([0.0], dtype=np.float32)}
             )
             lanes.add(int(cut_in.lane_index[2]))
-            if terminated or truncated:
+            if terminated or truncated or len(lanes) == 2:
                 break
         assert info["events"]["cut_in"] == "done"
         assert int(u.target_lane_index[2]) in lanes and len(lanes) == 2  # it moved into the target lane

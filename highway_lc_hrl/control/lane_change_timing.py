@@ -134,8 +134,16 @@ class LaneChangeTiming:
         )
         if self.design_speed is not None and longitudinal_speed > 0.0:
             # The path y(x) is tracked whatever the speed: a lane change started slowly must stay
-            # gentle if the ego speeds up. The quintic's peak y''(x) is 5.77 W / L^2 over a length L.
-            width = abs(target_y - start[0])
-            length = self.design_speed * math.sqrt(QUINTIC_PEAK * width / self.design_lateral_acceleration)
+            # gentle if the ego speeds up.
+            length = self.floor_length(abs(target_y - start[0]))
             duration = min(max(duration, length / longitudinal_speed), self.max_lane_change_duration)
         return duration
+
+    def floor_length(self, width: float) -> float:
+        """The shortest lane-change path [m] in x that ``design_speed`` asks for over ``width`` [m]:
+        the length whose peak lateral acceleration at ``design_speed`` is
+        ``design_lateral_acceleration`` (the quintic's peak ``y''(x)`` is ``5.77 W / L^2``); 0
+        without ``design_speed``."""
+        if self.design_speed is None:
+            return 0.0
+        return self.design_speed * math.sqrt(QUINTIC_PEAK * abs(width) / self.design_lateral_acceleration)

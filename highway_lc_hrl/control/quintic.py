@@ -483,3 +483,23 @@ def path_speed_limit(planned_speed: float, planned_lateral_acceleration: float, 
     if planned_lateral_acceleration <= 1e-12:
         return math.inf
     return planned_speed * max(1.0, math.sqrt(limit / planned_lateral_acceleration))
+
+
+def rest_to_rest_progress_time(fraction: float) -> float:
+    """The normalised time ``tau`` in [0, 1] at which the rest-to-rest quintic
+    ``10 tau^3 - 15 tau^4 + 6 tau^5`` (eq. (16) from rest to rest) has covered ``fraction`` of its
+    width; over a path of length ``L`` in x that is the point ``tau L`` (bisection to 1e-12).
+
+    :param fraction: the covered part of the width, in [0, 1].
+    :raises ValueError: for a fraction outside [0, 1] (or NaN).
+    """
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"fraction must be in [0, 1], got {fraction!r}")
+    low, high = 0.0, 1.0
+    while high - low > 1e-12:
+        tau = 0.5 * (low + high)
+        if tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau) < fraction:
+            low = tau
+        else:
+            high = tau
+    return 0.5 * (low + high)

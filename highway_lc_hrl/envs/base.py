@@ -377,7 +377,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             aligned = executor.alignment_command()
             if aligned is not None:
                 requested = aligned
-            floor = executor.speed_match_floor()
+            floor = executor.command_floor()
             if floor is not None:
                 requested = max(requested, floor)
             requested = self.rate_limited(requested)

@@ -107,8 +107,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # departs from its planned speed by more than this fraction (None: keep the path of the start)
     "stationary_queue_gap": 40.0,  # [m] before its lane change, the guard brings the ego to rest at
     # least this far behind a stopped vehicle in its lane, braking evenly from afar (None: off)
-    "pull_out_gap": None,  # [m] while executing, towards a stopped car in the lane the ego leaves,
-    # the guard stops the ego this far behind it instead of holding IDM's gap (None: off, IDM)
+    "pull_out_gap": 1.0,  # [m] past a stopped car in the lane the ego leaves: its lane change follows
+    # a path that clears the car this far ahead of it, and the guard stops the ego this far behind
+    # it instead of holding IDM's gap (None: off: IDM's gap and the comfort policy's plan)
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's IDM bound may lower the applied a_E;
     # its other bounds (lateral envelope, queue, RSS proper response, emergency brake) at once (None: at once)

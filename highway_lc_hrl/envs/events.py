@@ -15,7 +15,10 @@ due. The presets of :mod:`highway_lc_hrl.envs.scenarios` combine them.
   denies the gap, with no politeness.
 - ``cut_in`` ``{time_range, offset_range}``: the vehicle beside the gap in the lane beyond the
   target lane (placed by the scenario sampler) moves into the target lane at a time drawn in
-  ``time_range`` [s].
+  ``time_range`` [s], or the first time after it that its merge is clear of the target lane's
+  other vehicles (:func:`merge_gap_is_clear`; the ego is not one of them: the cut-in is meant for
+  it). It used to move at that time whatever was beside it and, faster than the target lane,
+  crashed into a target-lane car in 5.5 % of the report's ``cut-in`` episodes (2026-12-25).
 - ``cut_in_front`` ``{time_range, distance_range}``: from a time drawn in ``time_range`` [s], the
   first time a target-lane vehicle is ahead of the ego by a centre distance within
   ``distance_range`` [m] while the ego keeps its lane of origin, and its merge is clear (no other
@@ -121,7 +124,7 @@ class StressEvents:
             self._brake(entry, cfg, leader, t, due="time" in entry and t >= entry["time"])
         if "cut_in" in self.state:
             entry = self.state["cut_in"]
-            if entry["state"] == "pending" and t >= entry["time"]:
+            if entry["state"] == "pending" and t >= entry["time"] and self._cut_in_is_clear():
                 env.roles[CUT_IN].target_lane_index = env.target_lane_index
                 entry["state"] = "done"
         if "cut_in_front" in self.state:
@@ -159,6 +162,17 @@ class StressEvents:
         ):
             leader.acceleration_override = None
             entry["state"] = "done"
+
+    def _cut_in_is_clear(self) -> bool:
+        """Whether the ``cut_in`` vehicle's merge into the target lane is clear of that lane's other
+        vehicles (the ego aside), in the executor's lane frame."""
+        env = self.env
+        executor = env.executor
+        assert executor is not None
+        vehicle = env.roles[CUT_IN]
+        candidate = executor.corridor.track(vehicle)
+        lane = [v for v in executor.tracked if executor.target_number in v.lanes and v.vehicle is not vehicle]
+        return merge_gap_is_clear(candidate, lane)
 
     def _cut_in_front(self, t: float) -> None:
         env = self.env
@@ -215,9 +229,29 @@ def merge_is_clear(candidate: TrackedVehicle, origin: list[TrackedVehicle], ego_
             return False
         if other.s > candidate.s and (ahead is None or other.s < ahead.s):
             ahead = other
-    if ahead is None:
-        return True
-    gap = longitudinal_gap(candidate.s, candidate.length, ahead.s, ahead.length)
-    speed = max(candidate.v_lon, 0.0)
-    closing = max(speed - ahead.v_lon, 0.0)
+    return ahead is None or keeps_merge_headway(candidate, ahead)
+
+
+def keeps_merge_headway(rear: TrackedVehicle, front: TrackedVehicle) -> bool:
+    """Whether ``rear`` is behind ``front`` by a bumper gap of at least
+    ``CUT_IN_FRONT_HEADWAY * v_rear + CUT_IN_FRONT_CLOSING_TIME * max(v_rear - v_front, 0)``: the
+    short but safe gap a scripted merge leaves to the vehicles of the lane it enters."""
+    gap = longitudinal_gap(rear.s, rear.length, front.s, front.length)
+    speed = max(rear.v_lon, 0.0)
+    closing = max(speed - front.v_lon, 0.0)
     return gap >= CUT_IN_FRONT_HEADWAY * speed + CUT_IN_FRONT_CLOSING_TIME * closing
+
+
+def merge_gap_is_clear(candidate: TrackedVehicle, lane: list[TrackedVehicle]) -> bool:
+    """Whether ``candidate`` can merge into a lane between its vehicles ``lane`` without hitting
+    one: it keeps :func:`keeps_merge_headway` to the nearest one ahead of it, and the nearest one
+    behind it (at or behind its centre) keeps it to the candidate.
+
+    :param candidate: the merging vehicle, in the executor's lane frame.
+    :param lane: the vehicles claiming the lane it enters (itself excluded).
+    """
+    ahead = min((v for v in lane if v.s > candidate.s), key=lambda v: v.s, default=None)
+    behind = max((v for v in lane if v.s <= candidate.s), key=lambda v: v.s, default=None)
+    if ahead is not None and not keeps_merge_headway(candidate, ahead):
+        return False
+    return behind is None or keeps_merge_headway(behind, candidate)

@@ -50,6 +50,9 @@ from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
     GAP_SELECTIONS,
     PHASES,
+    PULL_OUT_CREEP_ACCELERATION,
+    PULL_OUT_CREEP_SPEED,
+    PULL_OUT_SPEED_GAIN,
     SPEED_MATCH_TIME,
     ExecutorSettings,
     GuardParameters,
@@ -220,6 +223,34 @@ class LaneChangeExecutor(SafetyRules):
             return None
         return min(limit, deficit / SPEED_MATCH_TIME)
 
+    def command_floor(self) -> float | None:
+        """Lower bound [m/s^2] the executor puts on the command before the rate limit and the guard
+        (the env applies it to the module's command): the larger of :meth:`speed_match_floor` and
+        :meth:`pull_out_floor`, or ``None`` when neither applies."""
+        floors = [f for f in (self.speed_match_floor(), self.pull_out_floor()) if f is not None]
+        return max(floors) if floors else None
+
+    def pull_out_floor(self) -> float | None:
+        """Lower bound [m/s^2] on the commanded acceleration while the lane change pulls out past a
+        stopped car (``pull_out_gap``: executing on the path fixed in x of
+        :meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_path_length`), or ``None``.
+
+        Below :data:`~highway_lc_hrl.safety.settings.PULL_OUT_CREEP_SPEED` it is
+        ``min(PULL_OUT_CREEP_ACCELERATION, PULL_OUT_SPEED_GAIN (PULL_OUT_CREEP_SPEED - v))``: the
+        ego moves on along its path at walking pace even when its module brakes for the car in
+        front, since at rest it does not move sideways and its side never clears the car, nor
+        reaches the target lane once clear of it (traced with ``td3`` and ``gap-acceptance``,
+        ``docs/paper-mapping.md``, "Stopped cars"). It acts before the rate limit and the guard, so
+        the pull-out bound still stops the ego ``g`` behind the car, and the guard's other bounds
+        and RSS still act.
+        """
+        if self.phase != Phase.EXECUTING or not getattr(self.ego, "path_fixed", False):
+            return None
+        v = self.ego_state.v_lon
+        if v >= PULL_OUT_CREEP_SPEED:
+            return None
+        return min(PULL_OUT_CREEP_ACCELERATION, PULL_OUT_SPEED_GAIN * (PULL_OUT_CREEP_SPEED - v))
+
     def alignment_command(self) -> float | None:
         """The command [m/s^2] that aligns the ego in its chosen gap (config ``gap_alignment``), or
         ``None`` when none applies.
@@ -348,7 +379,11 @@ class LaneChangeExecutor(SafetyRules):
             return
         state = ego.lane_change_state
         if self.phase == Phase.ADJUSTING and self.can_plan() and self.in_chosen_gap() and self.gap_is_safe():
-            ego.start_lane_change(self.target)
+            length = self.pull_out_path_length()
+            if length is None:
+                ego.start_lane_change(self.target)
+            else:  # the start rule admitted it: the path clears the stopped car ahead (pull_out_gap)
+                ego.start_lane_change(self.target, path_length=length)
             self.phase = Phase.EXECUTING
             if not self.lane_change_started:
                 self.lane_change_start_step = control_step

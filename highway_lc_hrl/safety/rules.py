@@ -41,11 +41,12 @@ from typing import Any
 
 from highway_env.road.road import LaneIndex, Road
 
-from highway_lc_hrl.control.quintic import path_speed_limit
+from highway_lc_hrl.control.quintic import path_speed_limit, rest_to_rest_progress_time
 from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane, update_claims
 from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
+    PULL_OUT_LATERAL_MARGIN,
     PULL_OUT_SPEED_GAIN,
     QUEUE_RELEASE_SPEED,
     QUEUE_STOPPED_SPEED,
@@ -72,6 +73,7 @@ START_REFUSALS = (
     "rear-rss",
     "leader",
     "far-lane",
+    "stopped-car",
 )
 
 
@@ -275,7 +277,9 @@ class SafetyRules:
         over the manoeuvre, is below ``d_0 + tau_g v_rear``; ``rear-rss``: it is not at the RSS
         longitudinal distance; ``leader``: the clearance to the leader in the lane being left,
         over half the manoeuvre, is below ``d_0``; ``far-lane``: a car claiming the lane beyond the
-        target lane is not at the RSS distance (``far_lane_caution``).
+        target lane is not at the RSS distance (``far_lane_caution``); ``stopped-car``: the path
+        that clears a stopped car ahead (:meth:`pull_out_path_length`, ``pull_out_gap``) has no room
+        or is too short for the ego's speed (``fixed_path_speed``); the ego slows down first.
         """
         s = self.settings
         ego = self.ego_state
@@ -299,6 +303,11 @@ class SafetyRules:
             for other in self.tracked:
                 if self.far_number in other.lanes and not self.lon_safe(other):
                     return "far-lane"
+        length = self.pull_out_path_length()
+        if length is not None and (
+            length <= 0.0 or ego.v_lon > self.ego.fixed_path_speed(self.target, length)
+        ):
+            return "stopped-car"
         return None
 
     def front_is_clear(self, front: TrackedVehicle) -> bool:
@@ -524,6 +533,67 @@ class SafetyRules:
             return min(high, PULL_OUT_SPEED_GAIN * (v_max - v))
         return max(low, even_stopping_acceleration(v, room))
 
+    def stopped_ahead(self) -> TrackedVehicle | None:
+        """The nearest perceived claimer ahead in the lane of origin that holds the ego back
+        (:meth:`holding_back`) and is slower than :data:`QUEUE_STOPPED_SPEED`, or ``None``.
+
+        It need not be the nearest claimer: a moving car astride the lane line, passing a stopped
+        one, would otherwise hide it until it has gone, as a wreck astride the line once hid a
+        stopped car from the RSS check.
+        """
+        front = next(
+            (t for t in self.holding_back(self.origin_number) if t.v_lon < QUEUE_STOPPED_SPEED), None
+        )
+        return self._perceived(front)
+
+    def pull_out_path_length(self) -> float | None:
+        """The length [m] in x of a lane-change path that clears the stopped car ahead
+        (:meth:`stopped_ahead`) with ``pull_out_gap`` ``g`` set, or ``None`` (no key, no stopped car,
+        the ego already laterally clear of it, or a car no lane change can clear).
+
+        The path is the rest-to-rest quintic (eq. (16)) fixed in x
+        (``PurePursuitEgo.start_lane_change(..., path_length)``): the ego's centre has moved the
+        lateral distance ``d = (w_ego + w_car) / 2 +`` :data:`PULL_OUT_LATERAL_MARGIN` ``- sep``
+        (``sep`` how far it already is beside the car) out of the lane width ``W`` at the point
+        ``tau_d L`` (``rest_to_rest_progress_time(d / W)``), which must come before the bumper gap
+        less ``g``: ``L = (gap - g) / tau_d``, at most the path the comfort policy plans at this
+        speed or ``design_speed``'s length floor (``LaneChangeTiming.floor_length``), whichever is
+        longer. On the path :meth:`~highway_lc_hrl.safety.executor.LaneChangeExecutor.pull_out_floor`
+        keeps the ego creeping on towards that point, where the guard lets go of the car.
+        A path re-timed in time instead
+        reaches the car before clearing it when the ego speeds up on it (traced in
+        ``docs/paper-mapping.md``, "Stopped cars"). ``0`` when the gap is within ``g``.
+        """
+        g = self.settings.pull_out_gap
+        if g is None:
+            return None
+        front = self.stopped_ahead()
+        if front is None:
+            return None
+        ego = self.ego_state
+        target_y = self.corridor.centres[self.target_number]
+        width = abs(target_y - ego.y)
+        side = 1.0 if target_y > ego.y else -1.0
+        needed = 0.5 * (ego.width + front.width) + PULL_OUT_LATERAL_MARGIN - side * (ego.y - front.y)
+        if needed <= 0.0 or needed >= width:
+            return None
+        room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - g
+        if room <= 0.0:
+            return 0.0
+        longest = max(
+            float(self.ego.planned_lane_change_duration(self.target)) * max(ego.v_lon, 0.0),
+            float(self.ego.timing.floor_length(width)),
+        )
+        return min(room / rest_to_rest_progress_time(needed / width), longest)
+
+    def fixed_path_limit(self) -> float:
+        """The lateral acceleration [m/s^2] the lateral envelope keeps on a path fixed in x (pulling
+        out past a stopped car): ``lateral_acceleration_limit``, at most the ego's
+        ``design_lateral_acceleration`` (the ego's alone without the key)."""
+        design = float(self.ego.timing.design_lateral_acceleration)
+        limit = self.settings.lateral_acceleration_limit
+        return design if limit is None else min(limit, design)
+
     def queue_bound(self) -> float:
         """Upper bound [m/s^2] that brings the ego to rest ``stationary_queue_gap`` ``g_q`` behind a
         stopped vehicle ahead in its lane while no manoeuvre runs (``following``, ``adjusting``).
@@ -535,11 +605,8 @@ class SafetyRules:
         speed: the constant deceleration that stops at ``g_q``, ``-v^2 / (2 (s - g_q))`` (the box's
         lower bound once ``s <= g_q``), never below the action box's lower bound; it lets go below
         :data:`QUEUE_RELEASE_SPEED` (the IDM bound and the modules take the ego the rest of the way,
-        so it can still pull up or set off). The box's upper bound otherwise.
-
-        That claimer need not be the nearest one (:meth:`holding_back`): a moving car astride the
-        lane line, passing a stopped one, would otherwise hide it until it has gone, as a wreck
-        astride the line once hid a stopped car from the RSS check.
+        so it can still pull up or set off). The box's upper bound otherwise. The stopped claimer
+        is :meth:`stopped_ahead`'s.
         """
         low, high = self.settings.acceleration_range
         queue_gap = self.settings.stationary_queue_gap
@@ -548,10 +615,7 @@ class SafetyRules:
             return high
         if ego.v_lon <= QUEUE_RELEASE_SPEED:
             return high
-        front = next(
-            (t for t in self.holding_back(self.origin_number) if t.v_lon < QUEUE_STOPPED_SPEED), None
-        )
-        front = self._perceived(front)
+        front = self.stopped_ahead()
         if front is None:
             return high
         room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
@@ -569,11 +633,15 @@ class SafetyRules:
         the acceleration from which the ego can still ease off to 0 at the jerk
         :data:`ENVELOPE_JERK` ``J`` before reaching ``v_max``: ``sqrt(2 J (v_max - v))`` (negative,
         mirrored, above ``v_max``), never below the action box's lower bound. The box's upper bound
-        when no manoeuvre runs or no limit is set.
+        when no manoeuvre runs or no limit is set. On a path fixed in x (``path_fixed``: pulling out
+        past a stopped car) the limit is at most the ego's ``design_lateral_acceleration``, set or
+        not: that path is never stretched by a re-timing, so only the speed keeps it gentle.
         """
         low, high = self.settings.acceleration_range
         limit = self.settings.lateral_acceleration_limit
         reference = getattr(self.ego, "reference", None)
+        if getattr(self.ego, "path_fixed", False):
+            limit = self.fixed_path_limit()
         if limit is None or reference is None or self.phase not in (Phase.EXECUTING, Phase.ABORTING):
             return high
         planned_speed = max(float(reference.planned_speed), 0.0)

@@ -47,6 +47,17 @@ QUEUE_RELEASE_SPEED = 5.0
 #: Gain [1/s] of :meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_bound` below its
 #: stopping envelope: the bound is this times the speed [m/s] the ego may still gain.
 PULL_OUT_SPEED_GAIN = 1.0
+#: Lateral clearance [m] beyond the two half widths that a path pulling out past a stopped car
+#: reaches before the car (``SafetyRules.pull_out_path_length``): more than the RSS lateral safe
+#: distance of an ego moving away from a stopped car (``mu`` = 0.2 m), so that the guard lets go
+#: of the car (``passed_beside``) before the ego reaches it.
+PULL_OUT_LATERAL_MARGIN = 0.5
+#: On a path pulling out past a stopped car, the command is at least ``min(PULL_OUT_CREEP_ACCELERATION,
+#: PULL_OUT_SPEED_GAIN (PULL_OUT_CREEP_SPEED - v))`` [m/s^2] below ``PULL_OUT_CREEP_SPEED`` [m/s]
+#: (``LaneChangeExecutor.pull_out_floor``): a module that brakes for the car in front does not stop
+#: the ego before its side is clear of it.
+PULL_OUT_CREEP_SPEED = 2.0
+PULL_OUT_CREEP_ACCELERATION = 0.5
 #: Time [s] in which ``gap_speed_match`` would close the ego's speed deficit to its gap.
 SPEED_MATCH_TIME = 2.0
 #: Gains of ``gap_alignment``'s law ``a = K_P e + K_V (v_gap - v)``: position [1/s^2] and speed [1/s]

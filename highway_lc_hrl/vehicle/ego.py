@@ -190,6 +190,9 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         self._reference: QuinticTrajectory | None = None
         #: Duration [s] of the running manoeuvre as planned when it started (kept by re-timing).
         self.manoeuvre_duration: float | None = None
+        #: Whether the running lane change follows a path fixed in x (``start_lane_change``'s
+        #: ``path_length``): never stretched by a re-timing (see :meth:`retime_reference`).
+        self.path_fixed = False
         #: Number of re-timings of manoeuvres since construction (``retime_tolerance``).
         self.retimes = 0
         self.acceleration_command = 0.0
@@ -332,6 +335,22 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         )
         return self._lane_change_path(duration, x, vx, (y, vy, ay), target_y)
 
+    def _fixed_path(self, target_y: float, path_length: float) -> QuinticTrajectory:
+        """The quintic to ``target_y`` over ``path_length`` [m] in x (see :meth:`start_lane_change`),
+        its time parameterised at the planned speed ``path_length / duration``."""
+        length = positive("path_length", path_length)
+        x, y, vx, vy, ay = self._current_lateral_state()
+        if not vx >= self.min_lane_change_speed:
+            raise ValueError(
+                f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
+                f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
+            )
+        comfort = self.timing.duration((y, vy, ay), target_y, abort=False)
+        duration = min(max(length / vx, comfort), self.timing.max_lane_change_duration)
+        planned = length / duration
+        scale = planned / vx  # the lateral state in time at the planned speed: the same y'(x), y''(x)
+        return self._lane_change_path(duration, x, planned, (y, vy * scale, ay * scale * scale), target_y)
+
     def planned_lane_change_duration(self, target_lane_index: LaneIndex) -> float:
         """Duration [s] a lane change to ``target_lane_index`` started now would be planned with.
 
@@ -343,22 +362,50 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             (y, vy, ay), self.lanes.centre_y(target_lane_index), abort=False, longitudinal_speed=vx
         )
 
-    def start_lane_change(self, target_lane_index: LaneIndex) -> QuinticTrajectory:
+    def fixed_path_speed(self, target_lane_index: LaneIndex, path_length: float) -> float:
+        """The highest longitudinal speed [m/s] at which a lane change to ``target_lane_index``
+        over a path fixed at ``path_length`` [m] in x keeps the comfort policy's bounds now: the
+        length over the comfort policy's duration without ``design_speed``'s floor.
+
+        :raises ValueError: for a path length that is not a finite number > 0.
+        """
+        length = positive("path_length", path_length)
+        _, y, _, vy, ay = self._current_lateral_state()
+        target_y = self.lanes.centre_y(target_lane_index)
+        return length / self.timing.duration((y, vy, ay), target_y, abort=False)
+
+    def start_lane_change(
+        self, target_lane_index: LaneIndex, path_length: float | None = None
+    ) -> QuinticTrajectory:
         """Plan a quintic from the current state to the centre of ``target_lane_index`` and track it.
+
+        With ``path_length`` the path ends ``path_length`` [m] further in x and keeps that shape
+        (:attr:`path_fixed`: a re-timing may compress it, never stretch it), so that it reaches its
+        lateral offsets no later than at known points: the executor pulls out past a stopped car
+        that way (config ``pull_out_gap``). Its duration is the time at the current speed (at least
+        the comfort policy's duration without ``design_speed``'s floor, at most
+        ``max_lane_change_duration``), and the lateral envelope bounds the speed on it.
 
         :param target_lane_index: the lane to change to (any lane of the network, straight along +x,
             other than the current ``target_lane_index``).
+        :param path_length: the path's length in x [m], or ``None`` (the default) for the comfort
+            policy's plan, re-timed as the speed changes.
         :return: the planned reference (also :attr:`reference`).
         :raises RuntimeError: if a lane change or abort is already running.
-        :raises ValueError: for an unknown lane, the current lane, or a speed below
-            ``min_lane_change_speed``.
+        :raises ValueError: for an unknown lane, the current lane, a speed below
+            ``min_lane_change_speed``, or a path length that is not a finite number > 0.
         """
         if self.lane_change_active:
             raise RuntimeError(f"a manoeuvre is already running (state {self._state!r})")
         target_lane_index = tuple(target_lane_index)
         if target_lane_index == self.target_lane_index:
             raise ValueError(f"the ego already keeps lane {target_lane_index!r}")
-        reference = self._plan(self.lanes.centre_y(target_lane_index), abort=False)
+        target_y = self.lanes.centre_y(target_lane_index)
+        if path_length is None:
+            reference = self._plan(target_y, abort=False)
+        else:
+            reference = self._fixed_path(target_y, path_length)
+        self.path_fixed = path_length is not None
         self.begin_manoeuvre(self.target_lane_index, target_lane_index)
         self.target_lane_index = target_lane_index
         self._reference = reference
@@ -377,6 +424,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         if self._state != LaneChangeState.ACTIVE or self.origin_lane_index is None:
             raise RuntimeError(f"no active lane change to abort (state {self._state!r})")
         reference = self._plan(self.lanes.centre_y(self.origin_lane_index), abort=True, emergency=emergency)
+        self.path_fixed = False
         self.target_lane_index = self.origin_lane_index
         self._reference = reference
         self.manoeuvre_duration = reference.duration
@@ -394,7 +442,10 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         sooner, with the planned lateral acceleration. A lane change (not an abort) may also be
         shortened to the duration the comfort policy gives from that state at the current speed,
         never lengthened: one planned long for a slow start (``design_speed``) ends sooner once the
-        ego is faster.
+        ego is faster. A path fixed in x (:attr:`path_fixed`) is re-timed only to a lower speed:
+        that compresses it in x, so it still reaches every lateral offset no later in x, and keeps the
+        lateral profile in time while the ego slows (a path kept in x would move sideways only as
+        fast as the ego moves on). It stays fixed, never stretched again.
 
         :return: whether the reference was replaced.
         """
@@ -406,6 +457,8 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         vx = self.longitudinal_speed
         if abs(vx - planned) <= tolerance * planned or vx < self.min_lane_change_speed:
             return False
+        if self.path_fixed and vx > planned:
+            return False  # a fixed path is never stretched in x: it must reach its offsets where planned
         x = float(self.position[0])
         tau = min(max(ref.time_at_x(x), ref.t_i), ref.t_t)
         remaining = ref.t_t - tau
@@ -436,6 +489,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             self.settle_manoeuvre()
             self._reference = None
             self.manoeuvre_duration = None
+            self.path_fixed = False
 
     def reference_point(self) -> tuple[float, float]:
         """The point of the tracked path at the centre's longitudinal position.
