@@ -87,7 +87,9 @@ class SafetyRules:
     :param road: the road.
     :param ego: a vehicle with :class:`~highway_lc_hrl.vehicle.ego.PurePursuitEgo`'s manoeuvre API
         (``start_lane_change``, ``abort_lane_change``, ``lane_change_state``, ``reference``,
-        ``planned_lane_change_duration``, ``longitudinal_speed``, ``min_lane_change_speed``, ``time``).
+        ``planned_lane_change_duration``, ``longitudinal_speed``, ``min_lane_change_speed``, ``time``;
+        with ``pull_out_gap`` also ``start_lane_change``'s ``path_length``, ``path_fixed``,
+        ``fixed_path_speed`` and ``timing``).
     :param origin: the ego's lane of origin.
     :param target: the target lane.
     :param settings: the rules' parameters.

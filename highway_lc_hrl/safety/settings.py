@@ -126,7 +126,12 @@ class ExecutorSettings:
         :data:`QUEUE_STOPPED_SPEED`) ahead in the lane the ego is leaving, the guard's IDM bound is
         replaced by the speed envelope that stops the ego this bumper gap [m] behind it
         (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_bound`), so that the ego keeps
-        moving, and steering out, instead of being held at IDM's comfortable gap; ``None``: off.
+        moving, and steering out, instead of being held at IDM's comfortable gap; and a lane change
+        started behind such a car follows the path fixed in x that is clear of it this gap before
+        it (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_path_length`, the start rule's
+        ``stopped-car`` refusal, the creep floor
+        :meth:`~highway_lc_hrl.safety.executor.LaneChangeExecutor.pull_out_floor`); ``None``: off
+        (the env config's default is 1.0).
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
