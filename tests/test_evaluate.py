@@ -742,3 +742,19 @@ def test_every_executor_setting_of_a_bundle_reaches_the_evaluated_env() -> None:
     for key in AMENDABLE_KEYS:
         assert config[key] == bundle[key], key
     assert config["gap_alignment"] == 1.5 and config["gap_commitment"] is True
+
+
+def test_the_shipped_agent_pulls_out_past_the_stalled_car_of_the_traced_episode() -> None:
+    """Development seed 3,000,004 of ``stalled-vehicle`` (traced in ``docs/paper-mapping.md``,
+    "Stopped cars"): the shipped agent, run as ``python -m evaluate`` runs it (its manifest amended to
+    ``pull_out_gap`` 1.0), completes its lane change past the stalled car without a collision; with
+    the key off it stops half out of its lane behind the car and the episode ends without it."""
+    from evaluate.agents import build_agent
+    from evaluate.core import run_episodes
+
+    (on,) = run_episodes(build_agent("hrl"), "stalled-vehicle", 1, seed=3_000_004)
+    (off,) = run_episodes(
+        build_agent("hrl"), "stalled-vehicle", 1, seed=3_000_004, overrides={"pull_out_gap": None}
+    )
+    assert on.lane_change_success and not on.collision
+    assert off.lane_change_started and not off.lane_change_completed and not off.collision
