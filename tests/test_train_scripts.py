@@ -517,3 +517,19 @@ def test_set_overrides_preset_keys_and_names_bad_ones(tmp_path: Path) -> None:
     assert run["hyperparameters"]["learning_starts"] == 10 and run["env_config"]["vehicles_count"] == 4
     bad = subprocess.run([*command, "--set", "nokey"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "expected KEY=VALUE" in bad.stderr
+
+
+def test_a_bundle_path_inside_the_checkout_is_recorded_relative_to_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--modules-from`` given as an absolute path inside the working directory goes into the
+    manifest's command and provenance relative to it (manifests trained here once read
+    ``/work/main/models/...``); a path outside it, or a relative one, is kept as given."""
+    from train.pipeline import portable_path
+
+    (tmp_path / "models" / "seed-2").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    assert portable_path(tmp_path / "models" / "seed-2") == str(Path("models") / "seed-2")
+    assert portable_path(Path("models/seed-2")) == str(Path("models") / "seed-2")
+    outside = tmp_path.parent / "elsewhere"
+    assert portable_path(outside) == str(outside)

@@ -84,6 +84,15 @@ def finished_stage(
     return (model, round(float(run.get("seconds", 0.0)), 1)) if same else None
 
 
+def portable_path(path: Path) -> str:
+    """``path`` as a manifest records it: relative to the working directory when it lies inside it
+    (so that a bundle's command and provenance read the same on another checkout), else as given."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[str, Path], dict[str, Any]]:
     """The two modules of an existing bundle, for a pipeline that trains only the decision layer.
 
@@ -111,7 +120,7 @@ def bundle_modules(bundle: Path, args: TrainArgs, algorithm: str) -> tuple[dict[
     parts = manifest["parts"]
     paths = {stage: part_file(bundle, manifest, stage) for stage in MODULE_STAGES}
     provenance = {
-        "bundle": str(bundle),
+        "bundle": portable_path(bundle),
         "command": metadata.get("command"),
         "sha256": {stage: parts[stage]["sha256"] for stage in MODULE_STAGES},
         "training_steps": {stage: metadata.get("training_steps", {}).get(stage) for stage in MODULE_STAGES},
@@ -239,7 +248,7 @@ def run_pipeline(
             + "".join(
                 f" --set {shlex.quote(f'{key}={json.dumps(value)}')}" for key, value in args.overrides.items()
             )
-            + (f" --modules-from {shlex.quote(str(modules_from))}" if modules_from else ""),
+            + (f" --modules-from {shlex.quote(portable_path(Path(modules_from)))}" if modules_from else ""),
             "module_algorithm": module_algorithm,
             "seed": args.seed,
             "preset": args.preset,
