@@ -582,11 +582,12 @@ class SafetyRules:
         room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - g
         if room <= 0.0:
             return 0.0
-        longest = max(
-            float(self.ego.planned_lane_change_duration(self.target)) * max(ego.v_lon, 0.0),
-            float(self.ego.timing.floor_length(width)),
-        )
-        return min(room / rest_to_rest_progress_time(needed / width), longest)
+        clear = room / rest_to_rest_progress_time(needed / width)
+        floor = float(self.ego.timing.floor_length(width))
+        if clear <= floor:
+            return clear  # min(clear, max(floor, the comfort plan)) without planning the comfort plan
+        planned = float(self.ego.planned_lane_change_duration(self.target)) * max(ego.v_lon, 0.0)
+        return min(clear, max(floor, planned))
 
     def fixed_path_limit(self) -> float:
         """The lateral acceleration [m/s^2] the lateral envelope keeps on a path fixed in x (pulling

@@ -323,13 +323,22 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
             t0, t0 + duration, (x, vx, 0.0), (x + vx * duration, vx, 0.0), lateral, (target_y, 0.0, 0.0)
         )
 
-    def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
-        x, y, vx, vy, ay = self._current_lateral_state()
+    def _planning_state(self) -> tuple[float, float, float, float, float]:
+        """:meth:`_current_lateral_state`, checked fast enough to plan a manoeuvre from.
+
+        :raises ValueError: for a longitudinal speed below ``min_lane_change_speed``.
+        """
+        state = self._current_lateral_state()
+        vx = state[2]
         if not vx >= self.min_lane_change_speed:
             raise ValueError(
                 f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
                 f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
             )
+        return state
+
+    def _plan(self, target_y: float, *, abort: bool, emergency: bool = False) -> QuinticTrajectory:
+        x, y, vx, vy, ay = self._planning_state()
         duration = self.timing.duration(
             (y, vy, ay), target_y, abort=abort, emergency=emergency, longitudinal_speed=vx
         )
@@ -339,12 +348,7 @@ class PurePursuitEgo(ManoeuvreState, Vehicle):
         """The quintic to ``target_y`` over ``path_length`` [m] in x (see :meth:`start_lane_change`),
         its time parameterised at the planned speed ``path_length / duration``."""
         length = positive("path_length", path_length)
-        x, y, vx, vy, ay = self._current_lateral_state()
-        if not vx >= self.min_lane_change_speed:
-            raise ValueError(
-                f"cannot plan a lane change at longitudinal speed {vx:.3f} m/s "
-                f"(min_lane_change_speed = {self.min_lane_change_speed} m/s)"
-            )
+        x, y, vx, vy, ay = self._planning_state()
         comfort = self.timing.duration((y, vy, ay), target_y, abort=False)
         duration = min(max(length / vx, comfort), self.timing.max_lane_change_duration)
         planned = length / duration
