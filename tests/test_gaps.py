@@ -541,6 +541,52 @@ def test_start_refusal_names_the_part_of_the_start_rule_that_refuses() -> None:
     assert refusal([(0.0, 20.0), (-60.0, 20.0)]) == "front-alongside"  # level with the ego
 
 
+def test_the_start_rule_predicts_a_braking_ego_as_easing_off_no_faster_than_the_jerk_limit() -> None:
+    """``start_braking_jerk``: an ego braking at 4.6 m/s^2 with a faster car 25 m behind in the
+    target lane passes the constant-speed prediction (25 - 2 t >= 5 + 0.5 * 12 over t ~ 4.5 s) but
+    not the one where its brake eases off at 2 m/s^3 (it travels about 20 m less); an ego that does
+    not brake passes both; through the env the key maps to the actuator's ``jerk_limit``."""
+    from highway_lc_hrl.vehicle.laws import recovery_travel
+
+    def refusal(applied: float, jerk: float | None) -> str | None:
+        road = _road(2)
+        ego = PurePursuitEgo(road, [0.0, 1 * W], speed=10.0, target_lane_index=("0", "1", 1))
+        road.vehicles.append(ego)
+        _car(road, 0, 100.0, 10.0)
+        _car(road, 0, -30.0, 12.0)
+        executor = LaneChangeExecutor(
+            road, ego, ("0", "1", 1), ("0", "1", 0), ExecutorSettings(start_braking_jerk=jerk)
+        )
+        executor.apply_decision(2)
+        ego.acceleration_command = applied
+        t = executor.manoeuvre_duration
+        assert 3.0 < t < 6.0
+        travel = executor.ego_travel(t)
+        if jerk is None:
+            assert travel is None
+        else:
+            assert travel == pytest.approx(recovery_travel(10.0, applied, jerk, t))
+        return executor.start_refusal()
+
+    assert refusal(-4.6, None) is None
+    assert refusal(-4.6, 2.0) == "rear-clearance"
+    assert refusal(0.5, 2.0) is None and refusal(-0.2, 2.0) is None
+
+    def jerk_of(**config: object) -> float | None:
+        env = LaneChangeEnv(config=config)
+        env.reset(seed=0)
+        assert env.executor is not None
+        return env.executor.settings.start_braking_jerk
+
+    assert jerk_of() is None  # off by default (measured, not adopted)
+    assert jerk_of(start_braking_prediction=True) == 2.0  # the default jerk_limit, 2 m/s^3
+    assert jerk_of(start_braking_prediction=True, jerk_limit=1.5) == 1.5
+    # an actuator that lets go at once: constant speed
+    assert jerk_of(start_braking_prediction=True, jerk_limit=None) is None
+    with pytest.raises((ValueError, TypeError), match="start_braking_prediction"):
+        LaneChangeEnv(config={"start_braking_prediction": "yes"})
+
+
 def test_gap_alignment_steers_to_where_both_clearances_hold_and_only_there() -> None:
     """``gap_alignment``: inside the chosen gap, long enough for both required clearances, the
     command is ``K_P e + K_V (v_gap - v)`` (bounded), towards equal margins; outside the gap, in a gap

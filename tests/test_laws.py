@@ -18,6 +18,7 @@ from highway_lc_hrl.vehicle.laws import (
     bicycle_step,
     idm_acceleration,
     idm_desired_gap,
+    recovery_travel,
     stopping_acceleration,
 )
 
@@ -92,3 +93,38 @@ def test_stopping_acceleration_stops_at_zero_and_never_reverses() -> None:
     assert stopping_acceleration(-8.0, 5.0, 0.1) == -8.0  # far from a stop: unchanged
     assert stopping_acceleration(-8.0, -0.1, 0.1) == 0.0  # a negative speed counts as 0
     assert stopping_acceleration(1.5, 0.0, 0.1) == 1.5  # never touches a positive command
+
+
+def _integrated_travel(speed: float, acceleration: float, jerk: float, horizon: float, dt: float = 1e-4) -> float:
+    """The travel of ``recovery_travel``'s motion, integrated step by step (trapezoids, speed >= 0)."""
+    travel, v = 0.0, speed
+    for i in range(round(horizon / dt)):
+        a = min(0.0, acceleration + jerk * (i + 0.5) * dt)
+        v_next = max(0.0, v + a * dt)
+        travel += 0.5 * (v + v_next) * dt
+        v = v_next
+    return travel
+
+
+def test_recovery_travel_worked_by_hand() -> None:
+    # 3 m/s braking at 3 m/s^2, easing off at 2 m/s^3: 0 at t1 = 1.5 s at 3 - 9/4 = 0.75 m/s, so
+    # 3 (1.5) - 3 (1.5)^2 / 2 + 2 (1.5)^3 / 6 = 2.25 m, then 0.75 m/s for 2.5 s: 4.125 m in 4 s
+    assert recovery_travel(3.0, -3.0, 2.0, 4.0) == pytest.approx(4.125)
+    assert recovery_travel(3.0, -3.0, 2.0, 1.5) == pytest.approx(2.25)
+    # not braking, or an instant recovery: constant speed
+    assert recovery_travel(10.0, 1.0, 2.0, 3.0) == 30.0
+    assert recovery_travel(10.0, -3.0, None, 3.0) == 30.0
+    assert recovery_travel(-1.0, 1.0, 2.0, 3.0) == 0.0  # a negative speed counts as 0
+    assert recovery_travel(5.0, -4.0, 2.0, 0.0) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("speed", "acceleration", "jerk", "horizon"),
+    [(6.36, -4.6, 2.0, 4.5), (1.0, -4.0, 2.0, 3.0), (20.0, -2.0, 2.0, 0.5), (0.5, -8.0, 2.5, 6.0)],
+)
+def test_recovery_travel_is_the_integrated_motion(speed: float, acceleration: float, jerk: float, horizon: float) -> None:
+    """Closed form against the motion integrated in 0.1 ms steps, the ones that come to rest
+    (1 m/s at -4 m/s^2, 0.5 m/s at -8 m/s^2) included; less than at constant speed."""
+    travel = recovery_travel(speed, acceleration, jerk, horizon)
+    assert travel == pytest.approx(_integrated_travel(speed, acceleration, jerk, horizon), abs=1e-6)
+    assert 0.0 <= travel < speed * horizon

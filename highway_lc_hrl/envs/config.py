@@ -110,6 +110,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "pull_out_gap": 1.0,  # [m] past a stopped car in the lane the ego leaves: its lane change follows
     # a path that clears the car this far ahead of it, and the guard stops the ego this far behind
     # it instead of holding IDM's gap (None: off: IDM's gap and the comfort policy's plan)
+    "start_braking_prediction": False,  # the start rule predicts a braking ego as easing off its
+    # brake no faster than jerk_limit, not at constant speed, towards the car behind in the target
+    # lane (off: measured, not adopted; docs/paper-mapping.md, "Starting while braking")
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's IDM bound may lower the applied a_E;
     # its other bounds (lateral envelope, queue, RSS proper response, emergency brake) at once (None: at once)

@@ -135,6 +135,7 @@ class LaneChangeConfig(TypedDict):
     lane_change_retime_tolerance: float | None  # [-]
     stationary_queue_gap: float | None  # [m]
     pull_out_gap: float | None  # [m]
+    start_braking_prediction: bool
     gap_speed_match: float | None  # [m/s^2]
     gap_alignment: float | None  # [m/s^2]
     gap_commitment: bool

@@ -74,6 +74,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "gap_alignment": None,
     "gap_commitment": False,
     "pull_out_gap": None,
+    "start_braking_prediction": False,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -259,6 +260,7 @@ AMENDABLE_KEYS = (
     "gap_alignment",
     "gap_commitment",
     "pull_out_gap",
+    "start_braking_prediction",
 )
 
 

@@ -12,6 +12,8 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
 - **start** (:meth:`SafetyRules.gap_is_safe`): the paper's eq. (5)-(6) clearance rule
   towards the T-front, the T-rear and the leader, and, with ``rss`` set, the RSS longitudinal safe
   distance towards the T-front and the T-rear (:func:`~highway_lc_hrl.safety.rss.longitudinal_safe_distance`);
+  with ``start_braking_jerk`` set, an ego that brakes now is predicted as braking on until its
+  command can have risen back to 0 (:meth:`SafetyRules.ego_travel`) in the T-rear's clearance;
 - **continue or abort** (:meth:`SafetyRules.continue_is_safe`,
   :meth:`SafetyRules.return_is_safe`): while executing, continuing is unsafe when the
   clearance to the T-front or T-rear is predicted below ``d_0`` over the remaining manoeuvre (the
@@ -53,14 +55,29 @@ from highway_lc_hrl.safety.settings import (
     ExecutorSettings,
     Phase,
 )
-from highway_lc_hrl.vehicle.laws import even_stopping_acceleration, idm_acceleration, idm_desired_gap
+from highway_lc_hrl.vehicle.laws import (
+    even_stopping_acceleration,
+    idm_acceleration,
+    idm_desired_gap,
+    recovery_travel,
+)
 
 
-def _clearance_holds(rear: TrackedVehicle, front: TrackedVehicle, horizon: float, required: float) -> bool:
-    """Whether the bumper-to-bumper clearance of a rear-front pair, now and predicted at constant
-    speeds ``horizon`` [s] ahead, is at least ``required`` [m] (the eq. (5) clearance test)."""
+def _clearance_holds(
+    rear: TrackedVehicle,
+    front: TrackedVehicle,
+    horizon: float,
+    required: float,
+    front_travel: float | None = None,
+) -> bool:
+    """Whether the bumper-to-bumper clearance of a rear-front pair, now and predicted ``horizon``
+    [s] ahead, is at least ``required`` [m] (the eq. (5) clearance test). The rear car is predicted
+    at constant speed; the front car too, or over ``front_travel`` [m] when given (a braking ego,
+    :func:`~highway_lc_hrl.vehicle.laws.recovery_travel`: the clearance is then concave in time, so
+    its two ends bound it)."""
     c = front.s - rear.s - 0.5 * (rear.length + front.length)
-    return min(c, c + (front.v_lon - rear.v_lon) * horizon) >= required
+    travel = front.v_lon * horizon if front_travel is None else front_travel
+    return min(c, c + travel - rear.v_lon * horizon) >= required
 
 
 #: What :meth:`SafetyRules.start_refusal` can name, in the order the start rule tests them.
@@ -89,7 +106,8 @@ class SafetyRules:
         (``start_lane_change``, ``abort_lane_change``, ``lane_change_state``, ``reference``,
         ``planned_lane_change_duration``, ``longitudinal_speed``, ``min_lane_change_speed``, ``time``;
         with ``pull_out_gap`` also ``start_lane_change``'s ``path_length``, ``path_fixed``,
-        ``fixed_path_speed`` and ``timing``).
+        ``fixed_path_speed`` and ``timing``; with ``start_braking_jerk`` also
+        ``acceleration_command``).
     :param origin: the ego's lane of origin.
     :param target: the target lane.
     :param settings: the rules' parameters.
@@ -276,7 +294,8 @@ class SafetyRules:
 
         ``front-*`` concern the T-front (:meth:`front_refusal`); ``rear-alongside``: the T-rear is
         not behind the ego's centre; ``rear-clearance``: its clearance to the ego, now or predicted
-        over the manoeuvre, is below ``d_0 + tau_g v_rear``; ``rear-rss``: it is not at the RSS
+        over the manoeuvre, is below ``d_0 + tau_g v_rear`` (with ``start_braking_jerk``, the ego
+        predicted as still braking, :meth:`ego_travel`); ``rear-rss``: it is not at the RSS
         longitudinal distance; ``leader``: the clearance to the leader in the lane being left,
         over half the manoeuvre, is below ``d_0``; ``far-lane``: a car claiming the lane beyond the
         target lane is not at the RSS distance (``far_lane_caution``); ``stopped-car``: the path
@@ -295,7 +314,7 @@ class SafetyRules:
         if rear is not None:
             if ego.s - rear.s <= 0:
                 return "rear-alongside"
-            if not _clearance_holds(rear, ego, t, self.start_clearance(rear.v_lon)):
+            if not _clearance_holds(rear, ego, t, self.start_clearance(rear.v_lon), self.ego_travel(t)):
                 return "rear-clearance"
             if not self.lon_safe(rear):
                 return "rear-rss"
@@ -311,6 +330,19 @@ class SafetyRules:
         ):
             return "stopped-car"
         return None
+
+    def ego_travel(self, horizon: float) -> float | None:
+        """The start rule's prediction of the ego's travel [m] over ``horizon`` [s] with
+        ``start_braking_jerk`` J set: its applied command now (``acceleration_command``), when
+        braking, rising back to 0 no faster than J (the actuator's rate limit,
+        :func:`~highway_lc_hrl.vehicle.laws.recovery_travel`), so that a car behind in the target
+        lane is judged against an ego that is still slowing down; ``None`` (constant speed) when
+        J is unset."""
+        jerk = self.settings.start_braking_jerk
+        if jerk is None:
+            return None
+        applied = float(self.ego.acceleration_command)
+        return recovery_travel(self.ego_state.v_lon, applied, jerk, horizon)
 
     def front_is_clear(self, front: TrackedVehicle) -> bool:
         """The start rule's half towards the T-front ``front`` (see :meth:`gap_is_safe`): ahead of the

@@ -135,6 +135,11 @@ class ExecutorSettings:
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
+    :param start_braking_jerk: the start rule predicts the ego's travel, in the T-rear's clearance,
+        with its applied command, while braking, rising back to 0 at this rate [m/s^3] (the env's
+        ``jerk_limit``, the fastest the actuator lets go of a brake;
+        :meth:`~highway_lc_hrl.safety.rules.SafetyRules.ego_travel`); ``None``: at constant speed
+        (the paper's prediction).
     """
 
     minimum_distance: float = 5.0
@@ -157,6 +162,7 @@ class ExecutorSettings:
     gap_alignment: float | None = None
     gap_commitment: bool = False
     pull_out_gap: float | None = None
+    start_braking_jerk: float | None = None
 
     def __post_init__(self) -> None:
         if self.decision_space not in DECISION_SPACES:
@@ -172,6 +178,7 @@ class ExecutorSettings:
             ("guard_jerk_limit", "m/s^3"),
             ("gap_speed_match", "m/s^2"),
             ("gap_alignment", "m/s^2"),
+            ("start_braking_jerk", "m/s^3"),
         ):
             value = getattr(self, name)
             valid = isinstance(value, int | float) and math.isfinite(value) and value > 0
@@ -213,4 +220,9 @@ class ExecutorSettings:
             gap_alignment=(None if config["gap_alignment"] is None else float(config["gap_alignment"])),
             gap_commitment=bool(config["gap_commitment"]),
             pull_out_gap=(None if config["pull_out_gap"] is None else float(config["pull_out_gap"])),
+            start_braking_jerk=(
+                float(config["jerk_limit"])
+                if config["start_braking_prediction"] and config["jerk_limit"] is not None
+                else None
+            ),
         )

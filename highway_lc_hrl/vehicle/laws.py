@@ -8,6 +8,9 @@ change to a law is a change in one place:
   default longitudinal policies (:mod:`highway_lc_hrl.envs.policies`) and the lane-keeping traffic
   that :class:`~highway_lc_hrl.road.fast_road.FastRoad` acts itself. The callers differ only in
   what they feed in (highway-env's ``not_zero`` on the gap, a floor on ``s*``), never in the law.
+- **Braking recovery**: :func:`recovery_travel`, the distance a vehicle braking now covers when
+  its acceleration rises back to 0 no faster than a jerk limit (the start rule's prediction of a
+  braking ego, :mod:`highway_lc_hrl.safety.rules`).
 - **Kinematic bicycle** of highway-env's ``Vehicle.step`` (about the centre, ``l_f = l_r =
   LENGTH / 2``): :func:`bicycle_rates` and :func:`bicycle_step`; :func:`stopping_acceleration`
   keeps a braking step from driving the speed below 0 (highway-env's ``clip_actions`` corrects a
@@ -26,6 +29,7 @@ __all__ = [
     "bicycle_step",
     "idm_acceleration",
     "idm_desired_gap",
+    "recovery_travel",
     "stopping_acceleration",
 ]
 
@@ -80,6 +84,42 @@ def idm_acceleration(
     if gap is not None:
         acceleration -= max_acceleration * math.pow(desired_gap / gap, 2)
     return acceleration
+
+
+# ============================================================================ braking recovery
+
+
+def recovery_travel(speed: float, acceleration: float, jerk: float | None, horizon: float) -> float:
+    """Distance [m] covered in ``horizon`` by a vehicle at ``speed`` whose acceleration, now
+    ``acceleration``, rises back to 0 at most at ``jerk``: the most it can travel when it is braking.
+
+    The acceleration is ``min(0, a_0 + J t)``: below zero it recovers at the jerk J, and it is not
+    raised beyond 0 (``a_0 >= 0`` or ``J = None``, an instant recovery, gives ``v horizon``). The
+    speed stays at least 0 (a vehicle that comes to rest stays there). Before it reaches 0 at
+    ``t_1 = -a_0 / J``, the speed is ``v + a_0 t + J t^2 / 2`` and the travel
+    ``v t + a_0 t^2 / 2 + J t^3 / 6``; after, the speed ``v - a_0^2 / (2 J)`` holds. The travel is
+    concave in ``horizon``.
+
+    :param speed: the speed now [m/s] (a negative one counts as 0).
+    :param acceleration: the acceleration now, a_0 [m/s^2].
+    :param jerk: the largest rate J [m/s^3] at which the acceleration rises, > 0; ``None``: at once.
+    :param horizon: the time ahead [s], >= 0.
+    :return: the travel [m], in ``[0, max(v, 0) horizon]``.
+    """
+    v = max(speed, 0.0)
+    if acceleration >= 0.0 or jerk is None:
+        return v * horizon
+    a0 = acceleration
+    t1 = -a0 / jerk
+    v_min = v - a0 * a0 / (2.0 * jerk)
+    if v_min < 0.0:
+        # at rest at the first root of v + a0 t + J t^2 / 2, before t1
+        stop = (-a0 - math.sqrt(a0 * a0 - 2.0 * jerk * v)) / jerk
+        t = min(horizon, stop)
+        return v * t + a0 * t * t / 2.0 + jerk * t**3 / 6.0
+    t = min(horizon, t1)
+    travel = v * t + a0 * t * t / 2.0 + jerk * t**3 / 6.0
+    return travel + v_min * max(0.0, horizon - t1)
 
 
 # ============================================================================ kinematic bicycle
