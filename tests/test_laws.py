@@ -95,7 +95,9 @@ def test_stopping_acceleration_stops_at_zero_and_never_reverses() -> None:
     assert stopping_acceleration(1.5, 0.0, 0.1) == 1.5  # never touches a positive command
 
 
-def _integrated_travel(speed: float, acceleration: float, jerk: float, horizon: float, dt: float = 1e-4) -> float:
+def _integrated_travel(
+    speed: float, acceleration: float, jerk: float, horizon: float, dt: float = 1e-4
+) -> float:
     """The travel of ``recovery_travel``'s motion, integrated step by step (trapezoids, speed >= 0)."""
     travel, v = 0.0, speed
     for i in range(round(horizon / dt)):
@@ -122,7 +124,9 @@ def test_recovery_travel_worked_by_hand() -> None:
     ("speed", "acceleration", "jerk", "horizon"),
     [(6.36, -4.6, 2.0, 4.5), (1.0, -4.0, 2.0, 3.0), (20.0, -2.0, 2.0, 0.5), (0.5, -8.0, 2.5, 6.0)],
 )
-def test_recovery_travel_is_the_integrated_motion(speed: float, acceleration: float, jerk: float, horizon: float) -> None:
+def test_recovery_travel_is_the_integrated_motion(
+    speed: float, acceleration: float, jerk: float, horizon: float
+) -> None:
     """Closed form against the motion integrated in 0.1 ms steps, the ones that come to rest
     (1 m/s at -4 m/s^2, 0.5 m/s at -8 m/s^2) included; less than at constant speed."""
     travel = recovery_travel(speed, acceleration, jerk, horizon)
