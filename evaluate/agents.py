@@ -90,6 +90,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "gap_alignment",
     "gap_commitment",
     "pull_out_gap",
+    "start_braking_prediction",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

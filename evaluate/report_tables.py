@@ -22,6 +22,8 @@ SCENARIO_ORDER = (
     "stalled-vehicle",
     "mixed",
     "sensor-noise",
+    "slow-traffic",
+    "lane-changing-traffic",
 )
 
 

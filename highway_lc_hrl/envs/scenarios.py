@@ -20,6 +20,11 @@ and unforeseen behaviours" of the paper's introduction:
 - ``mixed``: the layout of ``cut-in``; each episode draws one or two of the five events above.
 - ``sensor-noise``: Gaussian noise of 2 % of each feature's scale on the observation (6 m on the
   distances, 0.8 m/s on the speeds); the env's safety rules still see the true state.
+- ``slow-traffic``: every vehicle starts at (and wants) 8-16 m/s (29-58 km/h), below the paper's
+  75-136 km/h that every module and decision layer was trained on.
+- ``lane-changing-traffic``: the traffic is highway-env's own ``IDMVehicle``, which changes lane
+  by MOBIL whenever it pays, into the gap, out of it or in front of the ego, unscripted (the
+  lane-keeping traffic of the other scenarios never does).
 
 The events are described in :mod:`highway_lc_hrl.envs.events`.
 
@@ -63,6 +68,8 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "stress_mix": {"count_range": [1, 2]},
     },
     "sensor-noise": {"observation": {"noise_std": 0.02}},
+    "slow-traffic": {"initial_speed_range": [8.0, 16.0]},
+    "lane-changing-traffic": {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"},
 }
 
 
