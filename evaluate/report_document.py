@@ -45,7 +45,8 @@ SCENARIO_NOTES = {
     "mixed": "the layout of cut-in; each episode draws one or two of the five events above",
     "sensor-noise": "Gaussian noise on every observed feature (the env's rules see the true state)",
     "slow-traffic": "every vehicle at 8-16 m/s, below the 21-38 m/s every learned layer was trained on",
-    "lane-changing-traffic": "highway-env's IDMVehicle traffic, changing lanes by MOBIL on its own (unscripted)",
+    "lane-changing-traffic": "highway-env's IDMVehicle traffic, changing lanes by MOBIL on its own "
+    "(unscripted)",
 }
 README_START = "<!-- results-headline:start -->"
 README_END = "<!-- results-headline:end -->"
