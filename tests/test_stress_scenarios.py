@@ -363,3 +363,37 @@ def test_mixed_draws_one_or_two_events_per_episode() -> None:
     first = tuple(sorted(env.events.state))
     env.reset(seed=3)
     assert tuple(sorted(env.events.state)) == first  # seeded
+
+
+def _traffic_lane_changes(config: dict, seeds: int = 3, steps: int = 150) -> int:
+    """How many times a traffic vehicle's lane changed over ``steps`` control steps of ``seeds``
+    episodes, the ego keeping its lane."""
+    env = LaneChangeEnv(config=config)
+    changes = 0
+    for seed in range(seeds):
+        env.reset(seed=seed)
+        lanes = {id(v): v.lane_index[2] for v in env.road.vehicles if v is not env.vehicle}
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(_act(0))
+            for v in env.road.vehicles:
+                if id(v) in lanes and v.lane_index[2] != lanes[id(v)]:
+                    changes += 1
+                    lanes[id(v)] = v.lane_index[2]
+            if terminated or truncated:
+                break
+    return changes
+
+
+def test_lane_changing_traffic_changes_lanes_and_the_key_needs_a_class_that_can() -> None:
+    """``lane-changing-traffic``: highway-env's IDMVehicle with ``traffic_lane_changes`` moves
+    between lanes by MOBIL; the same class
+    without the key keeps its lane, as every vehicle of the other scenarios; a lane-keeping class
+    with the key, or a key that is not a bool, is refused naming it."""
+    config = scenario_config("lane-changing-traffic")
+    assert config["traffic_lane_changes"] is True
+    assert _traffic_lane_changes(config) > 0
+    assert _traffic_lane_changes({**config, "traffic_lane_changes": False}) == 0
+    with pytest.raises(ValueError, match="traffic_lane_changes"):
+        LaneChangeEnv(config={"traffic_lane_changes": True})  # LaneKeepingIDMVehicle, the default
+    with pytest.raises((ValueError, TypeError), match="traffic_lane_changes"):
+        LaneChangeEnv(config={**config, "traffic_lane_changes": "yes"})

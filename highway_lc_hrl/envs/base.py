@@ -253,7 +253,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
                 self.roles.setdefault(spec.role, vehicle)
                 continue
             else:
-                vehicle = self._make_traffic(traffic_class, spec)
+                vehicle = self._make_traffic(traffic_class, spec, self.config["traffic_lane_changes"])
             self.road.vehicles.append(vehicle)
             if spec.role != EGO:
                 self.roles.setdefault(spec.role, vehicle)
@@ -298,7 +298,12 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             telemetry=self.config["record_trajectory"],
         )
 
-    def _make_traffic(self, traffic_class: type[IDMVehicle], spec: VehicleSpec) -> IDMVehicle:
+    def _make_traffic(
+        self, traffic_class: type[IDMVehicle], spec: VehicleSpec, lane_changes: bool = False
+    ) -> IDMVehicle:
+        """One traffic vehicle of ``traffic_class`` as ``spec`` places it, IDM's desired speed its
+        initial one; with ``lane_changes`` highway-env's MOBIL may move it (config
+        ``traffic_lane_changes``)."""
         position, heading = self.spawn_pose(spec)
         vehicle = traffic_class(
             self.road,
@@ -307,7 +312,7 @@ class LaneChangeBaseEnv(FrameCallbacks, ExecutorView, AbstractEnv):
             speed=spec.speed,
             target_lane_index=self.lane_index(spec.lane),
             target_speed=spec.speed,
-            enable_lane_change=False,
+            enable_lane_change=lane_changes,
         )
         if spec.time_headway is not None:
             vehicle.TIME_WANTED = spec.time_headway  # this driver only (config traffic_time_headway_range)

@@ -33,6 +33,8 @@ HIGHWAY_ENV_KEYS: dict[str, Any] = {
     "simulation_frequency": 10,
     "policy_frequency": 10,
     "other_vehicles_type": "highway_lc_hrl.vehicle.traffic.LaneKeepingIDMVehicle",
+    "traffic_lane_changes": False,  # the traffic changes lanes by its own rule (highway-env's MOBIL);
+    # needs an other_vehicles_type that can, e.g. highway_env.vehicle.behavior.IDMVehicle
     "screen_width": 900,
     "screen_height": 180,
     "centering_position": [0.35, 0.5],

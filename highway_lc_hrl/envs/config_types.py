@@ -78,6 +78,7 @@ class LaneChangeConfig(TypedDict):
     simulation_frequency: int  # [Hz]
     policy_frequency: int  # [Hz]
     other_vehicles_type: str
+    traffic_lane_changes: bool
     screen_width: int  # [px]
     screen_height: int  # [px]
     centering_position: Sequence[float]

@@ -69,7 +69,10 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     },
     "sensor-noise": {"observation": {"noise_std": 0.02}},
     "slow-traffic": {"initial_speed_range": [8.0, 16.0]},
-    "lane-changing-traffic": {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"},
+    "lane-changing-traffic": {
+        "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle",
+        "traffic_lane_changes": True,
+    },
 }
 
 

@@ -125,7 +125,8 @@ def _check_bounds(config: Mapping[str, Any]) -> None:
 
 def _validate_traffic_class(config: Mapping[str, Any]) -> None:
     """``other_vehicles_type``: the dotted path of an importable ``IDMVehicle`` subclass (a
-    ``LaneKeepingIDMVehicle`` one when a stress event scripts the traffic)."""
+    ``LaneKeepingIDMVehicle`` one when a stress event scripts the traffic, not one with
+    ``traffic_lane_changes``, since it keeps its lane whatever it is told)."""
     import importlib
 
     from highway_env.vehicle.behavior import IDMVehicle
@@ -151,6 +152,12 @@ def _validate_traffic_class(config: Mapping[str, Any]) -> None:
     scripted = [
         e for e in ("leader_brake", "execution_brake", "gap_closing", "aggressive_follower") if config.get(e)
     ]
+    _boolean(config, "traffic_lane_changes")
+    if config["traffic_lane_changes"] and issubclass(cls, LaneKeepingIDMVehicle):
+        raise ValueError(
+            "config 'traffic_lane_changes' needs an 'other_vehicles_type' that changes lanes, such as "
+            f"'highway_env.vehicle.behavior.IDMVehicle'; {path!r} keeps its lane"
+        )
     if scripted and not issubclass(cls, LaneKeepingIDMVehicle):
         raise ValueError(
             f"config {scripted[0]!r} scripts the traffic and needs 'other_vehicles_type' to be a "

@@ -152,7 +152,7 @@ class SumoLaneChangeEnv(LaneChangeEnv):
             self._files, lanes, width, start, end, UNLIMITED_SPEED if limit is None else float(limit)
         )
 
-    def _make_traffic(self, traffic_class: type, spec: VehicleSpec) -> Any:
+    def _make_traffic(self, traffic_class: type, spec: VehicleSpec, lane_changes: bool = False) -> Any:
         position, heading = self.spawn_pose(spec)
         vehicle = SumoVehicle(self.road, position, heading, spec.speed, f"{spec.role}-{self._sumo_ids}")
         self._sumo_ids += 1
