@@ -116,6 +116,7 @@ def test_traffic_changes_lane_and_the_reward_is_highway_envs() -> None:
         ({"initial_lane_id": 3}, r"initial_lane_id' must be None or a lane in \[0, 3\)"),
         ({"decision_space": "paper"}, "decision_space' must be 'gaps'"),
         ({"vehicles_density": 0.0}, "vehicles_density' must be a finite number > 0"),
+        ({"traffic_lane_changes": False}, "traffic_lane_changes' must be True in highway-lane-change-v0"),
         (
             {"cut_in": {"time_range": [1.0, 2.0], "offset_range": [0.0, 1.0]}},
             "events and sampler do not apply",

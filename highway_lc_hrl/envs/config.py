@@ -33,8 +33,6 @@ HIGHWAY_ENV_KEYS: dict[str, Any] = {
     "simulation_frequency": 10,
     "policy_frequency": 10,
     "other_vehicles_type": "highway_lc_hrl.vehicle.traffic.LaneKeepingIDMVehicle",
-    "traffic_lane_changes": False,  # the traffic changes lanes by its own rule (highway-env's MOBIL);
-    # needs an other_vehicles_type that can, e.g. highway_env.vehicle.behavior.IDMVehicle
     "screen_width": 900,
     "screen_height": 180,
     "centering_position": [0.35, 0.5],
@@ -63,6 +61,8 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "gap_length_range": [40.0, 120.0],  # [m] target follower to target leader, centre to centre
     "gap_offset_range": [-30.0, 30.0],  # [m] centre of the target gap relative to the ego
     "traffic_headway_range": [1.5, 4.0],  # [s] time headway between other traffic vehicles
+    "traffic_lane_changes": False,  # the traffic changes lanes by its own rule (highway-env's MOBIL);
+    # needs an other_vehicles_type that can, e.g. highway_env.vehicle.behavior.IDMVehicle
     "traffic_time_headway_range": None,  # [s] per-vehicle IDM desired time headway T ~ U (None: the class's)
     "feasibility_deceleration": 4.0,  # [m/s^2] initial gaps admit braking to the leader's speed
     "initial_condition": None,  # optional dict fixing parts of the initial state (see presets)

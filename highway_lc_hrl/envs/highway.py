@@ -85,6 +85,8 @@ HIGHWAY_OVERRIDES: dict[str, Any] = {
     "duration": 30.0,
     "speed_limit": 30.0,
     "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle",
+    # create_random's traffic changes lanes by MOBIL (refused otherwise: validate_highway_config)
+    "traffic_lane_changes": True,
     "collision_reward": -1.0,
     "lane_change_reward": 0.0,
     "terminate_on_lane_change": False,
@@ -120,6 +122,11 @@ def validate_highway_config(config: Mapping[str, Any]) -> None:
             raise ValueError(f"config {key!r} must be a finite number > 0, got {value!r}")
         return float(value)
 
+    if config["traffic_lane_changes"] is not True:
+        raise ValueError(
+            "config 'traffic_lane_changes' must be True in highway-lane-change-v0: highway-env's "
+            f"traffic (create_random) changes lanes by MOBIL, got {config['traffic_lane_changes']!r}"
+        )
     positive("vehicles_density")
     positive("ego_spacing")
     positive("ego_speed")
