@@ -271,8 +271,20 @@ def write_document(
         if kept is not None:
             out += [kept]
     doc.parent.mkdir(parents=True, exist_ok=True)
-    doc.write_text("\n".join(out).rstrip() + "\n")
+    doc.write_text(checkout_relative("\n".join(out).rstrip() + "\n"))
     return headline
+
+
+def checkout_relative(text: str, root: Path | None = None) -> str:
+    """``text`` with the absolute paths inside ``root`` (default the working directory, the
+    checkout the report runs from) written relative to it, so that the document reads the same
+    whichever clone or worktree made it.
+
+    :param text: the document.
+    :param root: the directory whose absolute prefix is dropped.
+    """
+    prefix = str((root or Path.cwd()).resolve()) + os.sep
+    return text.replace(prefix, "")
 
 
 def update_readme(readme: Path, headline: str, doc: Path) -> bool:

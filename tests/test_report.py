@@ -316,3 +316,20 @@ def test_cell_episodes_override_one_agents_cells() -> None:
         report.parse_cell_episodes(["hrl-now=5", "hrl-now=6"])
     with pytest.raises(SystemExit):
         report.main(["--cell-episodes", "hrl-now=0"])
+
+
+def test_the_document_names_paths_inside_the_checkout_relative_to_it(tmp_path: Path) -> None:
+    """``checkout_relative``: a model path under the checkout reads the same from any clone; a path
+    elsewhere, and a prefix that only looks alike, are kept."""
+    from evaluate.report_document import checkout_relative
+
+    root = tmp_path / "clone"
+    root.mkdir()
+    text = (
+        f"- `hrl`: `{root}/highway_lc_hrl/pretrained/hrl-v0`; logs under '{root}/runs/x'; "
+        f"`/opt/models/a.zip`; `{root}-other/b.zip`"
+    )
+    assert checkout_relative(text, root) == (
+        "- `hrl`: `highway_lc_hrl/pretrained/hrl-v0`; logs under 'runs/x'; `/opt/models/a.zip`; "
+        f"`{root}-other/b.zip`"
+    )
