@@ -34,6 +34,8 @@ DEFAULT_SCENARIOS = (
     "stalled-vehicle",
     "aggressive-follower",
     "sensor-noise",
+    "slow-traffic",
+    "lane-changing-traffic",
 )
 
 
