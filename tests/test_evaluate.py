@@ -661,6 +661,28 @@ def test_episode_hashes_repeat_and_see_a_change_of_behaviour() -> None:
         episode_hashes(agent, ["nominal"], episodes=0, seed=500)
 
 
+def test_every_named_scenario_changes_what_happens(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A scenario must change the episodes: over the same four seeds, the shipped agent's episodes
+    on every named scenario hash otherwise than on ``nominal``. A scenario whose keys change
+    nothing hashes the same: ``IDMVehicle`` traffic with its lane changes off, which is what
+    ``lane-changing-traffic`` was before ``traffic_lane_changes``."""
+    from evaluate.episode_hashes import episode_hashes
+    from highway_lc_hrl.envs.scenarios import SCENARIOS
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+
+    th.set_num_threads(1)
+    agent = HierarchicalAgent.pretrained()
+    monkeypatch.setitem(
+        SCENARIOS, "lane-keeping-idm", {"other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"}
+    )
+    hashes = episode_hashes(agent, sorted(SCENARIOS), episodes=4, seed=500)
+    assert hashes["lane-keeping-idm"] == hashes["nominal"]
+    same = [
+        s for s in SCENARIOS if s not in ("nominal", "lane-keeping-idm") and hashes[s] == hashes["nominal"]
+    ]
+    assert not same, f"scenarios that change nothing over these seeds: {same}"
+
+
 @pytest.mark.parametrize("agent", ["hrl", "hrl-now", "td3", "flat-dqn"])
 def test_make_commands_name_the_seed_and_learner_of_the_shipped_models(agent: str) -> None:
     """The command printed for a missing model makes the model that ships: its training seed, its
