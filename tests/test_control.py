@@ -419,13 +419,13 @@ def test_quintic_end_lateral_position_and_planned_speed():
 
 
 def test_lane_change_timing_by_hand_and_its_checks() -> None:
-    from highway_lc_hrl.control.lane_change_timing import QUINTIC_PEAK, LaneChangeTiming
+    from highway_lc_hrl.control.lane_change_timing import LaneChangeTiming
 
     timing = LaneChangeTiming()
     # rest to rest over 3.75 m: 10/sqrt(3) W / T^2 <= 1.5 and 60 W / T^3 <= 2.5 first hold at 4.5 s
     assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=False) == pytest.approx(4.5)
-    # a slow start: the path is at least design_speed * sqrt(QUINTIC_PEAK W / a) long in x
-    length = 15.0 * math.sqrt(QUINTIC_PEAK * 3.75 / 1.5)
+    # a slow start: the path is at least design_speed * sqrt(10/sqrt(3) W / a) long in x
+    length = 15.0 * math.sqrt(REST_TO_REST_PEAK_ACCELERATION * 3.75 / 1.5)
     assert timing.duration((0.0, 0.0, 0.0), 3.75, abort=False, longitudinal_speed=8.0) == pytest.approx(
         length / 8.0
     )

@@ -8,12 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from highway_lc_hrl.control.quintic import comfortable_duration
+from highway_lc_hrl.control.quintic import REST_TO_REST_PEAK_ACCELERATION, comfortable_duration
 
-__all__ = ["QUINTIC_PEAK", "LaneChangeTiming", "positive"]
-
-#: Peak ``|d2y/ds2|`` of a rest-to-rest quintic of unit width over a unit length: ``10 / sqrt(3)``.
-QUINTIC_PEAK = 10.0 / math.sqrt(3.0)
+__all__ = ["LaneChangeTiming", "positive"]
 
 
 def positive(name: str, value: float) -> float:
@@ -146,4 +143,5 @@ class LaneChangeTiming:
         without ``design_speed``."""
         if self.design_speed is None:
             return 0.0
-        return self.design_speed * math.sqrt(QUINTIC_PEAK * abs(width) / self.design_lateral_acceleration)
+        peak = REST_TO_REST_PEAK_ACCELERATION
+        return self.design_speed * math.sqrt(peak * abs(width) / self.design_lateral_acceleration)
