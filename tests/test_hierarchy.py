@@ -16,6 +16,7 @@ from stable_baselines3.common.utils import set_random_seed
 
 import highway_lc_hrl  # noqa: F401
 from highway_lc_hrl import QuadraticQ
+from highway_lc_hrl.algos.quadratic_q.policies import b_head_plan
 from highway_lc_hrl.hierarchy import (
     HierarchicalAgent,
     LaneChangeDecisionEnv,
@@ -517,7 +518,8 @@ def test_module_fast_path_gives_exactly_the_models_predictions(models: tuple) ->
         for p in other.policy.q_net.b_net.parameters():
             p.uniform_(-0.5, 0.5)
     module = LongitudinalModule(other)
-    assert module._plan is None and LongitudinalModule(cf)._plan is not None
+    assert b_head_plan(other.policy.q_net, other.observation_space) is None
+    assert b_head_plan(cf.policy.q_net, cf.observation_space) is not None
     for obs in rng.uniform(-1, 1, (20, cf.observation_space.shape[0])).astype(np.float32):
         assert module(obs) == float(other.predict(obs, deterministic=True)[0][0])
     # the plan reads the weights in place: a module trained on after it was wrapped is followed

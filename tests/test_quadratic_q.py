@@ -34,6 +34,7 @@ from _quadratic_q_lqr_env import ScalarLQREnv, solve_discounted_lqr
 
 from highway_lc_hrl import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q import QuadraticQPolicy
+from highway_lc_hrl.algos.quadratic_q.policies import b_head_plan
 from highway_lc_hrl.algos.quadratic_q.quadratic_q import polyak
 
 th.set_num_threads(1)
@@ -307,6 +308,51 @@ def test_batched_prediction_equals_single_predictions() -> None:
     # Equal up to float32 round-off (batched and single matrix products accumulate differently).
     np.testing.assert_allclose(single, batched, atol=1e-5)
     assert np.ptp(batched, axis=0).min() > 1e-3  # the actions do depend on the observation
+
+
+def test_greedy_action_is_predict_bit_for_bit() -> None:
+    """The greedy fast path (the B head's layers called directly) gives ``predict``'s numbers for a
+    batch, bit for bit, and falls back to ``predict`` for a layout it does not cover."""
+    model = QuadraticQ("MlpPolicy", "Pendulum-v1", seed=3)
+    with th.no_grad():  # a B head that is not zero, so that the two paths have something to differ on
+        for p in model.policy.q_net.b_net.parameters():
+            p.uniform_(-0.5, 0.5)
+    assert b_head_plan(model.policy.q_net, model.observation_space) is not None
+    obs = np.random.default_rng(0).uniform(-2.0, 2.0, (64, 3)).astype(np.float32)
+    expected, _ = model.policy.predict(obs, deterministic=True)
+    greedy = model.policy.greedy_action(obs)
+    assert greedy.dtype == expected.dtype and greedy.shape == expected.shape == (64, 1)
+    assert np.array_equal(greedy, expected) and np.ptp(greedy) > 0.1
+    env = _BoxEnv()  # a multi-dimensional action box, and an activation the plan does not cover
+    env.observation_space.seed(0)
+    other = QuadraticQ("MlpPolicy", env, policy_kwargs={"activation_fn": nn.LeakyReLU}, seed=0)
+    with th.no_grad():
+        for p in other.policy.q_net.b_net.parameters():
+            p.add_(th.randn_like(p))
+    assert b_head_plan(other.policy.q_net, other.observation_space) is None
+    batch = np.stack([env.observation_space.sample() for _ in range(5)])
+    expected, _ = other.policy.predict(batch, deterministic=True)
+    assert np.array_equal(other.policy.greedy_action(batch), expected)
+
+
+def test_the_greedy_fast_path_learns_the_weights_predict_learns(monkeypatch: pytest.MonkeyPatch) -> None:
+    """SB3's loop asks for the greedy action at every env step; taking it from the fast path
+    (:meth:`QuadraticQPolicy.greedy_action`) instead of ``predict`` changes nothing that is learned."""
+
+    def weights(fast: bool) -> dict[str, th.Tensor]:
+        kwargs = {**TINY, "learning_starts": 50}
+        model = QuadraticQ("MlpPolicy", "Pendulum-v1", exploration_steps=200, seed=5, **kwargs)
+        assert b_head_plan(model.policy.q_net, model.observation_space) is not None
+        if not fast:
+            monkeypatch.setattr(model.policy, "_greedy_plan", lambda: None)  # predict() every step
+        model.learn(300)
+        return {k: v.clone() for k, v in model.policy.state_dict().items()}
+
+    fast, slow = weights(True), weights(False)
+    assert fast.keys() == slow.keys()
+    assert all(th.equal(fast[k], slow[k]) for k in fast)
+    untrained = QuadraticQ("MlpPolicy", "Pendulum-v1", seed=5, **TINY).policy.state_dict()
+    assert not th.equal(fast["q_net.b_net.4.weight"], untrained["q_net.b_net.4.weight"])  # it learned
 
 
 def test_wrong_observation_shape_is_rejected() -> None:

@@ -60,7 +60,7 @@ def train_highway(args: TrainArgs, bundle: Path, command: str = "") -> Path:
         decision,
         car_following,
         gap_adjustment,
-        env_config={**record["env_config"], **(settings.bundle_env or {})},
+        env_config=settings.agent_env_config,  # the stage's env config with its bundle_env over it
         keep_budget=settings.keep_budget,
         metadata={
             "command": command,

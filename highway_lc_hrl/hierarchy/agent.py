@@ -36,10 +36,8 @@ from typing import Any
 
 import numpy as np
 import torch as th
-import torch.nn.functional as F
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.dqn.policies import DQNPolicy
-from torch import nn
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
@@ -105,22 +103,18 @@ class LongitudinalModule:
         #: How many leading features of an observation the model reads (eq. (1)'s).
         self.features = int(shape[0]) if shape else 0
         self._greedy: QuadraticQPolicy | None = None
-        self._plan: list[tuple[th.Tensor, th.Tensor] | Any] | None = None
         if isinstance(model, QuadraticQ) and isinstance(model.policy, QuadraticQPolicy):
-            # The frozen module is asked once per control step: skip SB3's per-call set-up
-            # (training-mode switch, observation checks and reshapes) and run only the B head.
+            # The frozen module is asked once per control step: the policy's greedy path skips
+            # SB3's per-call set-up (training-mode switch, observation checks and reshapes).
             model.policy.set_training_mode(False)
             self._greedy = model.policy
-            self._plan = _b_head_plan(model.policy)
-            space = model.policy.action_space
-            self._low = np.asarray(space.low, dtype=np.float32).reshape(1, -1)
-            self._high = np.asarray(space.high, dtype=np.float32).reshape(1, -1)
 
     def __call__(self, observation: np.ndarray) -> float:
         """The module's deterministic acceleration [m/s^2] for one observation.
 
-        For a QuadraticQ module the same numbers as ``model.predict(obs, deterministic=True)`` (the
-        B head and the same unscaling), computed without SB3's per-call overhead.
+        For a QuadraticQ module the same numbers as ``model.predict(obs, deterministic=True)``
+        (:meth:`~highway_lc_hrl.algos.quadratic_q.policies.QuadraticQPolicy.greedy_action`),
+        computed without SB3's per-call overhead.
 
         :raises ValueError: for a NaN or infinite observation (as ``QuadraticQ.predict``).
         """
@@ -132,56 +126,7 @@ class LongitudinalModule:
             raise ValueError(f"QuadraticQ.predict needs a finite observation, got {observation!r}")
         if self._greedy.training:
             self._greedy.set_training_mode(False)
-        plan = self._plan
-        if plan is not None:
-            # The B head's layers called directly (the kernels nn.Linear / nn.ReLU call, on weights
-            # that need no gradient), then SB3's unscaling in float32: the same bits, 2.5x cheaper.
-            x = th.from_numpy(np.ascontiguousarray(obs).reshape(1, -1))
-            for step in plan:
-                x = F.linear(x, step[0], step[1]) if isinstance(step, tuple) else step(x)
-            scaled = th.tanh(x).numpy()
-            low, high = self._low, self._high
-            return float((low + (0.5 * (scaled + 1.0) * (high - low)))[0, 0])
-        with th.no_grad():
-            scaled = self._greedy.q_net(th.as_tensor(obs.reshape(1, -1)))
-        action = self._greedy.unscale_action(scaled.numpy().reshape(1, -1))
-        return float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
-
-
-#: Element-wise activations the B-head fast path calls directly (``LongitudinalModule``).
-_ACTIVATIONS: dict[type[nn.Module], Any] = {nn.ReLU: F.relu, nn.Tanh: th.tanh}
-
-
-def _b_head_plan(policy: QuadraticQPolicy) -> list[tuple[th.Tensor, th.Tensor] | Any] | None:
-    """The greedy B head of ``policy`` as a list of (weight, bias) pairs and activation functions.
-
-    ``None`` (the caller keeps ``q_net(obs)``) unless the features extractor is SB3's
-    ``FlattenExtractor`` on a 1-D ``Box`` and the B net is ``nn.Linear`` layers with biases and the
-    activations of :data:`_ACTIVATIONS`, the layouts whose direct calls are the
-    very kernels the modules' own ``forward`` runs. The weights are ``detach()``-ed views: training
-    the model further (in place, as SB3's optimisers do) is seen.
-    """
-    from gymnasium import spaces
-    from stable_baselines3.common.torch_layers import FlattenExtractor
-
-    q_net = policy.q_net
-    if policy.device.type != "cpu":
-        return None
-    if type(q_net.features_extractor) is not FlattenExtractor or not isinstance(
-        policy.observation_space, spaces.Box
-    ):
-        return None
-    if len(policy.observation_space.shape) != 1:
-        return None
-    plan: list[tuple[th.Tensor, th.Tensor] | Any] = []
-    for layer in q_net.b_net:
-        if type(layer) is nn.Linear and layer.bias is not None:
-            plan.append((layer.weight.detach(), layer.bias.detach()))
-        elif type(layer) in _ACTIVATIONS:
-            plan.append(_ACTIVATIONS[type(layer)])
-        else:
-            return None
-    return plan
+        return float(self._greedy.greedy_action(obs.reshape(1, -1))[0, 0])
 
 
 def _box_text(space: Any, features: int | None = None) -> str:

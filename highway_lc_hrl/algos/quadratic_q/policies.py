@@ -253,6 +253,43 @@ class QuadraticQNetwork(BasePolicy):
         return data
 
 
+#: Element-wise activations the greedy fast path calls directly (:meth:`QuadraticQPolicy.greedy_action`).
+_ACTIVATIONS: dict[type[nn.Module], Any] = {nn.ReLU: F.relu, nn.Tanh: th.tanh}
+
+#: One step of the B head called directly: a Linear layer's (weight, bias), or an activation.
+PlanStep = tuple[th.Tensor, th.Tensor] | Any
+
+
+def b_head_plan(net: QuadraticQNetwork, observation_space: spaces.Space) -> list[PlanStep] | None:
+    """The greedy B head of ``net`` as a list of (weight, bias) pairs and activation functions.
+
+    ``None`` (the caller keeps ``net(obs)``) unless the features extractor is SB3's
+    ``FlattenExtractor`` on a 1-D ``Box``, the network is on the CPU and the B net is ``nn.Linear``
+    layers with biases and the activations of :data:`_ACTIVATIONS`: the layouts whose direct calls
+    are the very kernels the modules' own ``forward`` runs, with no state that the training mode
+    changes. The weights are ``detach()``-ed views: training further (in place, as SB3's optimisers
+    do) and ``load_state_dict`` are seen.
+
+    :param net: the network (online or target).
+    :param observation_space: its observation space.
+    """
+    if next(net.parameters()).device.type != "cpu":
+        return None
+    if type(net.features_extractor) is not FlattenExtractor or not isinstance(observation_space, spaces.Box):
+        return None
+    if len(observation_space.shape) != 1:
+        return None
+    plan: list[PlanStep] = []
+    for layer in net.b_net:
+        if type(layer) is nn.Linear and layer.bias is not None:
+            plan.append((layer.weight.detach(), layer.bias.detach()))
+        elif type(layer) in _ACTIVATIONS:
+            plan.append(_ACTIVATIONS[type(layer)])
+        else:
+            return None
+    return plan
+
+
 #: Optimizers whose ``foreach`` (multi-tensor) update :class:`QuadraticQPolicy` turns on by default.
 FOREACH_OPTIMIZERS: tuple[type[th.optim.Optimizer], ...] = (th.optim.Adam, th.optim.AdamW)
 
@@ -426,6 +463,39 @@ class QuadraticQPolicy(BasePolicy):
 
     def _predict(self, obs: PyTorchObs, deterministic: bool = True) -> th.Tensor:
         return self.q_net._predict(obs, deterministic=deterministic)
+
+    def greedy_action(self, observation: np.ndarray) -> np.ndarray:
+        """``B(s)`` in the env's action units for a batch of observations: the numbers of
+        ``predict(observation, deterministic=True)`` for a batch, bit for bit, without its per-call
+        set-up (training-mode switch, observation checks, module calls).
+
+        Where the layout allows (:func:`b_head_plan`) the B head's layers are called directly, then
+        SB3's ``unscale_action`` in float32; elsewhere ``predict`` runs. SB3 calls ``predict`` at
+        every env step of the training loop and the decision env calls its frozen modules at every
+        control step, so this is the path both take.
+
+        :param observation: shape ``(n, *observation_shape)`` [the env's observation units].
+        :return: shape ``(n, *action_shape)``, float32, in ``[low, high]``.
+        """
+        plan = self._greedy_plan()
+        obs = np.asarray(observation)
+        if plan is None or obs.ndim != 2:
+            actions, _ = self.predict(obs, deterministic=True)
+            return np.asarray(actions).reshape((-1, *self.action_space.shape))
+        x = th.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+        with th.no_grad():
+            for step in plan:
+                x = F.linear(x, step[0], step[1]) if isinstance(step, tuple) else step(x)
+            scaled = th.tanh(x).numpy().reshape((-1, *self.action_space.shape))
+        return self.unscale_action(scaled)
+
+    def _greedy_plan(self) -> list[PlanStep] | None:
+        """:func:`b_head_plan` of the online network, built once per network object."""
+        cached = self.__dict__.get("_plan_cache")
+        if cached is None or cached[0] is not self.q_net:
+            cached = (self.q_net, b_head_plan(self.q_net, self.observation_space))
+            self.__dict__["_plan_cache"] = cached
+        return cached[1]
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
