@@ -57,16 +57,16 @@ def measure(n_envs: int, decisions: int, seed: int = 0) -> tuple[float, float]:
         env.reset()
         rng = np.random.default_rng(seed)
         n_actions = int(env.action_space.n)  # type: ignore[attr-defined]
+        rounds = max(1, decisions // n_envs)
         inside = 0.0
         start = time.perf_counter()
-        for _ in range(max(1, decisions // n_envs)):
+        for _ in range(rounds):
             _, _, _, infos = env.step(rng.integers(0, n_actions, size=n_envs))
             inside += sum(float(info["step_seconds"]) for info in infos)
         wall = time.perf_counter() - start
     finally:
         env.close()
-    steps = max(1, decisions // n_envs) * n_envs
-    return steps / wall, inside / (n_envs * wall)
+    return rounds * n_envs / wall, inside / (n_envs * wall)
 
 
 def main() -> None:

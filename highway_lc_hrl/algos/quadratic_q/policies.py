@@ -464,25 +464,26 @@ class QuadraticQPolicy(BasePolicy):
     def _predict(self, obs: PyTorchObs, deterministic: bool = True) -> th.Tensor:
         return self.q_net._predict(obs, deterministic=deterministic)
 
-    def greedy_action(self, observation: np.ndarray) -> np.ndarray:
+    def greedy_action(self, observation: np.ndarray | dict[str, np.ndarray]) -> np.ndarray:
         """``B(s)`` in the env's action units for a batch of observations: the numbers of
         ``predict(observation, deterministic=True)`` for a batch, bit for bit, without its per-call
         set-up (training-mode switch, observation checks, module calls).
 
         Where the layout allows (:func:`b_head_plan`) the B head's layers are called directly, then
-        SB3's ``unscale_action`` in float32; elsewhere ``predict`` runs. SB3 calls ``predict`` at
+        SB3's ``unscale_action`` in float32; elsewhere (another layout, a dict observation, an
+        array that is not a batch of 1-D observations) ``predict`` runs. SB3 calls ``predict`` at
         every env step of the training loop and the decision env calls its frozen modules at every
         control step, so this is the path both take.
 
-        :param observation: shape ``(n, *observation_shape)`` [the env's observation units].
+        :param observation: a batch, shape ``(n, *observation_shape)`` [the env's observation
+            units], or a dict of such batches.
         :return: shape ``(n, *action_shape)``, float32, in ``[low, high]``.
         """
         plan = self._greedy_plan()
-        obs = np.asarray(observation)
-        if plan is None or obs.ndim != 2:
-            actions, _ = self.predict(obs, deterministic=True)
+        if plan is None or not isinstance(observation, np.ndarray) or observation.ndim != 2:
+            actions, _ = self.predict(observation, deterministic=True)
             return np.asarray(actions).reshape((-1, *self.action_space.shape))
-        x = th.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+        x = th.from_numpy(np.ascontiguousarray(observation, dtype=np.float32))
         with th.no_grad():
             for step in plan:
                 x = F.linear(x, step[0], step[1]) if isinstance(step, tuple) else step(x)

@@ -445,11 +445,8 @@ class QuadraticQ(OffPolicyAlgorithm):
             scaled = self._random_scaled_actions(n_envs)
         else:
             assert self._last_obs is not None, "self._last_obs was not set"
-            if isinstance(self._last_obs, np.ndarray):
-                # predict()'s numbers for the VecEnv's batch, without its per-step set-up
-                greedy = self.policy.greedy_action(self._last_obs)
-            else:
-                greedy, _ = self.policy.predict(self._last_obs, deterministic=True)
+            # predict()'s numbers for the VecEnv's batch, without its per-step set-up
+            greedy = self.policy.greedy_action(self._last_obs)
             scaled = self.policy.scale_action(greedy)
             if action_noise is not None:
                 scaled = np.clip(scaled + action_noise(), -1.0, 1.0)
