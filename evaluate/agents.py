@@ -6,9 +6,10 @@
   layer replaced by "1: change lane now" at every step (what the learned decision adds).
 - ``td3``: the same hierarchy with SB3 TD3 modules in place of QuadraticQ; bundle
   ``highway_lc_hrl/pretrained/td3-v0``; env ``lane-change-v0``.
-- ``gap-acceptance``: a critical-gap rule (when), IDM / gap-seeking rules (longitudinal), our
-  executor (how), :class:`highway_lc_hrl.baselines.GapAcceptancePolicy`; env ``lane-change-v0``
-  observing the target follower's speed.
+- ``gap-acceptance``: a critical-gap rule (when and which gap), IDM and its adjustment law
+  (longitudinal), our executor (how), :class:`highway_lc_hrl.baselines.GapAcceptancePolicy`; env
+  ``lane-change-v0`` observing the target follower's speed, with the learned agents' comfort floor
+  (:data:`GAP_ACCEPTANCE_CONFIG`).
 - ``idm-mobil``: highway-env's IDM + MOBIL ego routed to the target lane, highway-env's lateral
   controller; env ``idm-mobil-lane-change-v0``.
 - ``flat-dqn``: SB3 DQN end to end on highway-env's meta-actions; model
@@ -39,6 +40,7 @@ import highway_lc_hrl  # noqa: F401  (registers the envs)
 from evaluate.make_commands import MAKE_COMMANDS
 from highway_lc_hrl.baselines import FlatLaneChangeEnv, GapAcceptancePolicy, IDMMobilLaneChangeEnv
 from highway_lc_hrl.envs.config import default_config, merge_config
+from highway_lc_hrl.envs.gap_acceptance import POSITION_GAIN, SPEED_GAIN
 from highway_lc_hrl.envs.scenarios import scenario_config
 from highway_lc_hrl.files import pretrained_dir, sha256
 
@@ -59,8 +61,8 @@ DESCRIPTIONS: dict[str, str] = {
     "hrl-now": "ablation: the hrl bundle's modules and executor, the decision fixed at "
     '"the gap beside, now"',
     "td3": "the same hierarchy with SB3 TD3 modules in place of QuadraticQ (same training pipeline)",
-    "gap-acceptance": "critical lead/lag gap rule decides when, IDM / gap-seeking rules the acceleration, "
-    "our executor the lane change",
+    "gap-acceptance": "critical lead/lag gap rule decides when and which gap, IDM and the rule's "
+    "adjustment law the acceleration, our executor the lane change",
     "idm-mobil": "highway-env's IDM + MOBIL ego routed to the target lane, highway-env's lateral controller",
     "flat-dqn": "SB3 DQN end to end on highway-env's meta-actions (one per second), highway-env's "
     "controllers",
@@ -313,10 +315,24 @@ class _AlwaysNowEvalAgent(_HierarchicalEvalAgent):
         return _AlwaysNow(self.agent)
 
 
+#: The ``gap-acceptance`` agent's env keys: its rule needs the target follower's speed, and its
+#: commands are floored at the learned agents' comfort floor (``deceleration_limit`` 2.5 m/s^2, the
+#: fast preset's ``env`` section that every shipped bundle runs with; the safety layer's braking is
+#: not floored), so that both drive the same actuator (docs/paper-mapping.md, "The gap-acceptance
+#: baseline's adjustment").
+GAP_ACCEPTANCE_CONFIG: dict[str, Any] = {
+    "observation": {"observe_follower_speed": True},
+    "deceleration_limit": 2.5,
+}
+
+
 class _GapAcceptanceEvalAgent(EvalAgent):
     def __init__(self) -> None:
-        config = merged_config(default_config(), {"observation": {"observe_follower_speed": True}})
-        info = {"rule": "GapAcceptancePolicy(lead_time_gap=1.0, lag_time_gap=1.5, min_gap=2.0, b=4.0)"}
+        config = merged_config(default_config(), GAP_ACCEPTANCE_CONFIG)
+        info = {
+            "rule": "GapAcceptancePolicy(lead_time_gap=1.0, lag_time_gap=1.5, min_gap=2.0, b=4.0, "
+            f"position_gain={POSITION_GAIN}, speed_gain={SPEED_GAIN})"
+        }
         super().__init__("gap-acceptance", "highway_lc_hrl:lane-change-v0", config, info)
 
     def make_policy(self, env: gym.Env) -> Any:

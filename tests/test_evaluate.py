@@ -780,3 +780,31 @@ def test_the_shipped_agent_pulls_out_past_the_stalled_car_of_the_traced_episode(
     )
     assert on.lane_change_success and not on.collision
     assert off.lane_change_started and not off.lane_change_completed and not off.collision
+
+
+def test_gap_acceptance_runs_with_the_learned_agents_comfort_floor() -> None:
+    """The baseline's commands are floored where the shipped bundles' are (the fast preset's
+    ``env.deceleration_limit``), so that both drive the same actuator."""
+    from evaluate.agents import GAP_ACCEPTANCE_CONFIG, build_agent
+    from highway_lc_hrl import HierarchicalAgent
+    from train.presets import load_preset
+
+    floor = load_preset("fast")["env"]["deceleration_limit"]
+    assert GAP_ACCEPTANCE_CONFIG["deceleration_limit"] == floor
+    assert HierarchicalAgent.pretrained().env_config["deceleration_limit"] == floor
+    config = build_agent("gap-acceptance").env_config("dense")
+    assert config["deceleration_limit"] == floor and config["observation"]["observe_follower_speed"]
+
+
+@pytest.mark.parametrize("seed", [3_000_033, 3_000_017])
+def test_gap_acceptance_changes_lane_in_the_episodes_the_old_rule_lost(seed: int) -> None:
+    """Development seeds of ``nominal`` traced in ``docs/paper-mapping.md`` ("The gap-acceptance
+    baseline's adjustment"): the old rule stood still beside an empty lane from 16 s on (3,000,033,
+    mean speed 6.2 m/s) or adjusted to a gap ahead of its own leader's reach to the time limit
+    (3,000,017); the rule now changes lane in both, at traffic speed."""
+    from evaluate.agents import build_agent
+    from evaluate.core import run_episodes
+
+    (episode,) = run_episodes(build_agent("gap-acceptance"), "nominal", 1, seed=seed)
+    assert episode.lane_change_success and not episode.collision
+    assert episode.mean_speed > 15.0 and episode.time_to_complete < 20.0

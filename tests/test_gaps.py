@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import gymnasium as gym
@@ -409,7 +410,7 @@ def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:
     env = LaneChangeEnv(config={**FREE, "observation": {"observe_follower_speed": True}})
     env.reset(seed=0)
     policy = GapAcceptancePolicy(env)
-    base = {"v_ego": 25.0}
+    base = {"v_ego": 25.0, "dx_leader": 300.0, "dv_leader": 0.0}  # no leader perceived (P = 300 m)
     absent = {
         f"{c}_{k}": 0.0
         for c in ("behind", "beside", "ahead")
@@ -425,6 +426,81 @@ def test_gap_acceptance_picks_the_nearest_passing_gap() -> None:
     )  # its centre (49 m behind) is nearer than the one ahead (74 m)
     roomy = {**short_beside, "beside_dx_front": 60.0, "beside_dx_rear": 60.0}
     assert policy.choose({**base, **roomy}) == 2
+    # long enough (90 m between the centres: 66.5 m needed), the ego not yet where it fits (its lead
+    # gap 15 m < 27 m): still the gap beside, nearer than the one ahead, for the adjustment law
+    misplaced = {**long_ahead, "beside_dx_front": 20.0, "beside_dx_rear": 80.0}
+    assert policy.choose({**base, **misplaced}) == 2
+    env.close()
+
+
+def test_gap_acceptance_skips_a_gap_ahead_it_cannot_reach() -> None:
+    """The gap ahead is taken only when the car-following law lets the ego get there: its lag place
+    (rear car 8 m ahead + L 5 m + critical lag gap 39.5 m = 52.5 m) behind the distance the law
+    keeps to the ego's own leader (eq. (6) at 25 m/s: 92.5 m), and its rear car below the speed
+    limit (40 m/s)."""
+    env = LaneChangeEnv(config={**FREE, "observation": {"observe_follower_speed": True}})
+    env.reset(seed=0)
+    policy = GapAcceptancePolicy(env)
+    absent = {
+        f"{c}_{k}": 0.0
+        for c in ("behind", "beside", "ahead")
+        for k in ("exists", "dx_front", "dx_rear", "dv_front", "dv_rear")
+    }
+    gaps = {**absent, "beside_exists": 1.0, "beside_dx_front": 8.0, "beside_dx_rear": 8.0}
+    gaps.update({"ahead_exists": 1.0, "ahead_dx_rear": -8.0, "ahead_dx_front": 140.0})
+    free = {"v_ego": 25.0, "dx_leader": 300.0, "dv_leader": 0.0, **gaps}
+    assert policy.reachable_ahead(free) and policy.choose(free) == 3
+    far_leader = {**free, "dx_leader": 52.5 + 92.5 + 1e-6}
+    assert policy.reachable_ahead(far_leader)
+    near_leader = {**free, "dx_leader": 52.5 + 92.5 - 1e-3}
+    assert not policy.reachable_ahead(near_leader) and policy.choose(near_leader) == 0
+    at_the_limit = {**free, "ahead_dv_rear": 25.0 - 40.0}  # its rear car at 40 m/s
+    assert not policy.reachable_ahead(at_the_limit) and policy.choose(at_the_limit) == 0
+    env.close()
+
+
+def test_gap_acceptance_adjustment_law_bounds_the_car_following_law() -> None:
+    """``adjustment``: the car-following IDM held between the virtual cars at the ends of the
+    acceptable interval (k_p = 0.3, k_v = 0.9, margin s0 = 2 m; v = 20 m/s, L = 5 m)."""
+    env = LaneChangeEnv(config={**FREE, "observation": {"observe_follower_speed": True}})
+    env.reset(seed=0)
+    policy = GapAcceptancePolicy(env)
+    far = 300.0
+    nobody = {"v_ego": 20.0, "dx_leader": far, "dv_leader": 0.0, "dx_target": far, "dv_target": 0.0}
+    nobody |= {"dx_follow": far, "dv_follow": 0.0, "a_ego": 0.0}
+    follow = policy.following.follow(nobody)
+    assert follow > 0.0
+    # no car of the target lane perceived: the car-following law, not a "middle" of 300 m
+    assert policy.adjustment(nobody) == pytest.approx(follow)
+    # at rest beside an empty lane the ego drives off (the old law held it at 0 m/s)
+    assert policy.adjustment({**nobody, "v_ego": 0.0}) > 1.0
+    # a front car 20 m ahead at the ego's speed: high = 20 - 5 - (2 + 20) = -7 m, a = 0.3 (-7 - 2)
+    close_front = {**nobody, "dx_target": 20.0}
+    assert policy.acceptable_interval(close_front) == (-math.inf, pytest.approx(-7.0))
+    assert policy.adjustment(close_front) == pytest.approx(-2.7)
+    # a rear car 10 m behind at 21 m/s: low = 5 + (2 + 31.5 + 1 / 8) - 10 = 28.625 m; the lower bound
+    # 0.3 (28.625 + 2) + 0.9 * 1 = 10.09 is cut at a_max = 2, then at the car-following law
+    close_rear = {**nobody, "dx_follow": 10.0, "dv_follow": -1.0}
+    low, high = policy.acceptable_interval(close_rear)
+    assert low == pytest.approx(28.625) and high == math.inf
+    assert policy.adjustment(close_rear) == pytest.approx(min(2.0, follow))
+    # a rear car far behind and slower sets no binding bound: the car-following law again
+    assert policy.adjustment({**nobody, "dx_follow": 150.0, "dv_follow": 5.0}) == pytest.approx(follow)
+    # both, the gap too short for the two critical gaps
+    # (low = 5 + 32 - 25 = 12 m above high = -7 m): the middle of the two bounds, 0.75 m/s^2
+    short = {**close_front, "dx_follow": 25.0, "dv_follow": 0.0}
+    assert policy.adjustment(short) == pytest.approx(0.5 * (0.3 * (12.0 + 2.0) + 0.3 * (-7.0 - 2.0)))
+    # the ego's own leader bounds the interval too, and its IDM caps the command
+    behind_leader = {**nobody, "dx_leader": 20.0}
+    assert policy.acceptable_interval(behind_leader)[1] == pytest.approx(-7.0)
+    assert policy.adjustment(behind_leader) == pytest.approx(
+        max(-5.0, min(policy.following.follow(behind_leader), 2.0))
+    )
+    with pytest.raises(ValueError, match="position_gain"):
+        GapAcceptancePolicy(env, position_gain=0.0)
+    with pytest.raises(ValueError, match="speed_gain"):
+        GapAcceptancePolicy(env, speed_gain=float("nan"))
+    env.close()
 
 
 def test_gap_speed_match_floors_the_command_inside_the_chosen_gap_only() -> None:

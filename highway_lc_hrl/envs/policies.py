@@ -11,11 +11,15 @@ their command at the action bounds (a physical actuator limit, documented here, 
 - :class:`GapSeekingPolicy` (a gap decision): a proportional-derivative law towards the target of
   eq. (11)-(12) (midway between the target follower and the closer of the two leaders, at speed
   ``min(v_leader, v_target)``), never exceeding the IDM acceleration towards the leader it still
-  follows.
+  follows. It reads an unperceived vehicle as the observation encodes it (at the perception
+  distance, at the ego's speed), as eq. (11)-(12)'s reward does; the ``gap-acceptance`` baseline
+  has its own adjustment law, which does not
+  (:meth:`~highway_lc_hrl.envs.gap_acceptance.GapAcceptancePolicy.adjustment`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from highway_lc_hrl.envs.rewards import desired_following_distance
@@ -34,12 +38,17 @@ class _EnvPolicy:
     def __init__(self, env: LaneChangeBaseEnv) -> None:
         self.env = env
 
-    def _saturate(self, a: float) -> float:
+    def saturate(self, a: float) -> float:
+        """``a`` [m/s^2] within the env's ``acceleration_range`` (the actuator's bounds)."""
         low, high = self.env.config["acceleration_range"]
         return min(max(a, float(low)), float(high))
 
-    def _follow(self, f: dict[str, float]) -> float:
-        """IDM towards the leader with eq. (6)'s desired distance as equilibrium gap."""
+    def follow(self, f: Mapping[str, float]) -> float:
+        """IDM towards the leader with eq. (6)'s desired distance as equilibrium gap [m/s^2],
+        unsaturated.
+
+        :param f: :meth:`LaneChangeObservation.decode` output (SI units).
+        """
         c = self.env.config
         v = f["v_ego"]
         length = float(self.env.vehicle.LENGTH)
@@ -66,7 +75,7 @@ class IDMFollowingPolicy(_EnvPolicy):
 
     def __call__(self, observation: Any) -> float:
         f = self.env.observation_type.decode(observation)
-        return self._saturate(self._follow(f))
+        return self.saturate(self.follow(f))
 
 
 class GapSeekingPolicy(_EnvPolicy):
@@ -91,4 +100,4 @@ class GapSeekingPolicy(_EnvPolicy):
         v_target = f["v_ego"] + f["dv_target"]
         error = (min(f["dx_leader"], f["dx_target"]) - f["dx_follow"]) / 2.0
         a = self.position_gain * error + self.speed_gain * (min(v_leader, v_target) - f["v_ego"])
-        return self._saturate(min(a, self._follow(f)))
+        return self.saturate(min(a, self.follow(f)))
