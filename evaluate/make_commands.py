@@ -11,7 +11,7 @@ from __future__ import annotations
 #: Agent -> the command that makes its shipped model.
 MAKE_COMMANDS: dict[str, str] = {
     "hrl": "python -m train.pipeline --seed 2 --preset fast --install",
-    "td3": "python -m train.pipeline --seed 2 --preset fast --module-algorithm TD3 --install",
+    "td3": "python -m train.pipeline --seed 1 --preset fast --module-algorithm TD3 --install",
     "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
 }
 MAKE_COMMANDS["hrl-now"] = MAKE_COMMANDS["hrl"]  # the ablation runs the hrl bundle
