@@ -3,7 +3,7 @@
 A cell is one (agent, scenario) evaluation, or one (agent, training seed, scenario) one; its
 ``metrics.json`` and ``episodes.csv`` live in :func:`cell_dir` / :func:`seed_cell_dir` under the
 report's cache and are reused when :func:`cached_cell` finds them made with what
-:func:`expected_cell` requires (episodes, seeds, model, env config, source checksum).
+:func:`expected_cell` requires (episodes, seeds, model checksum, env config, source checksum).
 """
 
 from __future__ import annotations
@@ -28,8 +28,18 @@ def cell_dir(cache: Path, agent: str, scenario: str) -> Path:
     return cache / agent / scenario
 
 
+def _cell_identity(key: str, value: Any) -> Any:
+    """``value`` of a cell's ``key`` as the cache compares it: an ``agent_info`` that names its model
+    by checksum (``sha256``) is compared without the model's path, so that a cell made from another
+    checkout or clone of the same model and code is reused."""
+    if key == "agent_info" and isinstance(value, Mapping) and "sha256" in value:
+        return {k: v for k, v in value.items() if k != "model"}
+    return value
+
+
 def cached_cell(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The cached metrics.json if it matches ``expected`` (episodes, seeds, model, env config)."""
+    """The cached metrics.json if it matches ``expected`` (episodes, seeds, model checksum, env
+    config, source checksum; the model's path only where no checksum names it)."""
     file = path / "metrics.json"
     if not file.is_file() or not (path / "episodes.csv").is_file():
         return None
@@ -38,7 +48,7 @@ def cached_cell(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | Non
     except json.JSONDecodeError:
         return None
     for key, value in expected.items():
-        if data.get(key) != value:
+        if _cell_identity(key, data.get(key)) != _cell_identity(key, value):
             return None
     return data
 

@@ -333,3 +333,42 @@ def test_the_document_names_paths_inside_the_checkout_relative_to_it(tmp_path: P
         "- `hrl`: `highway_lc_hrl/pretrained/hrl-v0`; logs under 'runs/x'; `/opt/models/a.zip`; "
         f"`{root}-other/b.zip`"
     )
+
+
+def test_a_cached_cell_is_reused_from_another_checkout_of_the_same_model(tmp_path: Path) -> None:
+    """The cache names a model by its checksum: the same cell made from another path (a clone, a
+    worktree) is reused; another checksum, another env config or a model named only by its path
+    is not."""
+    from evaluate.report_cells import cached_cell
+
+    made = {
+        "agent": "hrl",
+        "env_config": {"duration": 40.0},
+        "agent_info": {
+            "model": "/work/a/highway_lc_hrl/pretrained/hrl-v0",
+            "sha256": "abc",
+            "keep_budget": 5.0,
+        },
+        "source_sha256": "src",
+    }
+    (tmp_path / "metrics.json").write_text(json.dumps(made))
+    (tmp_path / "episodes.csv").write_text("seed\n")
+    elsewhere = {
+        **made,
+        "agent_info": {**made["agent_info"], "model": "/tmp/ci/highway_lc_hrl/pretrained/hrl-v0"},
+    }
+    assert cached_cell(tmp_path, elsewhere) == made
+    assert (
+        cached_cell(tmp_path, {**elsewhere, "agent_info": {**elsewhere["agent_info"], "sha256": "abd"}})
+        is None
+    )
+    assert (
+        cached_cell(tmp_path, {**elsewhere, "agent_info": {**elsewhere["agent_info"], "keep_budget": None}})
+        is None
+    )
+    assert cached_cell(tmp_path, {**elsewhere, "env_config": {"duration": 30.0}}) is None
+    assert cached_cell(tmp_path, {**elsewhere, "source_sha256": "other"}) is None
+    unnamed = {**made, "agent_info": {"model": "/work/a/model.zip"}}
+    (tmp_path / "metrics.json").write_text(json.dumps(unnamed))
+    assert cached_cell(tmp_path, unnamed) == unnamed
+    assert cached_cell(tmp_path, {**unnamed, "agent_info": {"model": "/work/b/model.zip"}}) is None
