@@ -39,7 +39,8 @@ def _cell_identity(key: str, value: Any) -> Any:
 
 def cached_cell(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | None:
     """The cached metrics.json if it matches ``expected`` (episodes, seeds, model checksum, env
-    config, source checksum; the model's path only where no checksum names it)."""
+    config, source checksum; the model's path only where no checksum names it), with ``expected``'s
+    ``agent_info`` (this checkout's model path)."""
     file = path / "metrics.json"
     if not file.is_file() or not (path / "episodes.csv").is_file():
         return None
@@ -50,6 +51,8 @@ def cached_cell(path: Path, expected: Mapping[str, Any]) -> dict[str, Any] | Non
     for key, value in expected.items():
         if _cell_identity(key, data.get(key)) != _cell_identity(key, value):
             return None
+    if "agent_info" in expected:  # the model's path of this checkout, for the document
+        data["agent_info"] = expected["agent_info"]
     return data
 
 

@@ -357,7 +357,7 @@ def test_a_cached_cell_is_reused_from_another_checkout_of_the_same_model(tmp_pat
         **made,
         "agent_info": {**made["agent_info"], "model": "/tmp/ci/highway_lc_hrl/pretrained/hrl-v0"},
     }
-    assert cached_cell(tmp_path, elsewhere) == made
+    assert cached_cell(tmp_path, elsewhere) == elsewhere  # reused, with this checkout's path
     assert (
         cached_cell(tmp_path, {**elsewhere, "agent_info": {**elsewhere["agent_info"], "sha256": "abd"}})
         is None
