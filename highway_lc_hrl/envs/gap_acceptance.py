@@ -25,7 +25,6 @@ from highway_lc_hrl.envs.policies import (
     IDM_MAX_ACCELERATION,
     IDMFollowingPolicy,
 )
-from highway_lc_hrl.envs.rewards import desired_following_distance
 from highway_lc_hrl.safety.gaps import CANDIDATES
 from highway_lc_hrl.safety.settings import Phase
 
@@ -237,7 +236,7 @@ class GapAcceptancePolicy:
 
         An absent (unperceived) car sets no bound: with neither, this is the car-following law, so
         an ego beside an open gap drives on instead of aiming at the middle of 300 m of "gap" (the
-        old law, before 2026-12-26, read an absent rear car as one at the perception distance and
+        old law, before 2026-12-25, read an absent rear car as one at the perception distance and
         an absent leader as one at the ego's speed, and could stop dead beside an empty lane:
         ``python -m evaluate.trace --agent gap-acceptance --scenario nominal --seed 3000033``).
         ``b``, ``a_max``: IDM's comfortable deceleration and maximum acceleration of the default
@@ -298,11 +297,12 @@ class GapAcceptancePolicy:
     def reachable_ahead(self, features: Mapping[str, float]) -> bool:
         """Whether the car-following law lets the ego reach the gap ahead: the place where its lag
         gap holds (its rear car's centre plus the ego's length plus :func:`critical_lag_gap`) lies
-        behind the distance that law keeps to the ego's own leader (eq. (6)'s ``d_ego`` at the
-        leader's speed, :meth:`IDMFollowingPolicy.follow`), and its rear car is slower than the lane's
-        ``speed_limit``. Always, without a perceived leader, for the distance.
+        behind the distance that law keeps to the ego's own leader in equilibrium (eq. (6)'s
+        ``d_ego`` at the leader's speed, :meth:`IDMFollowingPolicy.desired_distance`), and its rear
+        car is slower than the lane's ``speed_limit``. Always, without a perceived leader, for the
+        distance.
 
-        The old rule (before 2026-12-26) chose gaps ahead that the ego could not get to; it then
+        The old rule (before 2026-12-25) chose gaps ahead that the ego could not get to; it then
         followed its leader, adjusting to the unreachable gap, to the time limit (traced:
         ``python -m evaluate.trace --agent gap-acceptance --scenario nominal --seed 3000017``).
 
@@ -318,13 +318,7 @@ class GapAcceptancePolicy:
             return True
         lag = critical_lag_gap(v, v_rear, self.lag_time_gap, self.min_gap, self.safe_deceleration)
         place = -features["ahead_dx_rear"] + length + lag
-        v_leader = v + features["dv_leader"]
-        keep = desired_following_distance(
-            v_leader,
-            float(c["reaction_time"]),
-            float(c["braking_deceleration"]),
-            float(c["safety_threshold"]),
-        )
+        keep = self.following.desired_distance(v + features["dv_leader"])
         return place <= features["dx_leader"] - keep
 
     def choose(self, features: Mapping[str, float]) -> int:
@@ -365,7 +359,7 @@ class GapAcceptancePolicy:
         else:
             decision = 1 if committed or self.accepts(features) else 0
         if decision == 0:
-            acceleration = self.following(observation)
+            acceleration = self.following.command(features)
         else:
             acceleration = self.adjustment(features)
         return {"decision": decision, "acceleration": np.array([acceleration], dtype=np.float32)}

@@ -43,6 +43,14 @@ class _EnvPolicy:
         low, high = self.env.config["acceleration_range"]
         return min(max(a, float(low)), float(high))
 
+    def desired_distance(self, v: float) -> float:
+        """Eq. (6)'s desired distance ``d_ego`` [m] at speed ``v`` [m/s], with the env's ``tau``,
+        ``a`` and ``d_t``: the equilibrium gap of :meth:`follow`."""
+        c = self.env.config
+        return desired_following_distance(
+            v, float(c["reaction_time"]), float(c["braking_deceleration"]), float(c["safety_threshold"])
+        )
+
     def follow(self, f: Mapping[str, float]) -> float:
         """IDM towards the leader with eq. (6)'s desired distance as equilibrium gap [m/s^2],
         unsaturated.
@@ -52,9 +60,7 @@ class _EnvPolicy:
         c = self.env.config
         v = f["v_ego"]
         length = float(self.env.vehicle.LENGTH)
-        d_ego = desired_following_distance(
-            v, float(c["reaction_time"]), float(c["braking_deceleration"]), float(c["safety_threshold"])
-        )
+        d_ego = self.desired_distance(v)
         desired_speed = float(c["speed_limit"] or 40.0)
         perception = float(c["observation"]["perception_distance"])
         if f["dx_leader"] >= perception:
@@ -74,7 +80,13 @@ class IDMFollowingPolicy(_EnvPolicy):
     """
 
     def __call__(self, observation: Any) -> float:
-        f = self.env.observation_type.decode(observation)
+        return self.command(self.env.observation_type.decode(observation))
+
+    def command(self, f: Mapping[str, float]) -> float:
+        """The policy's command [m/s^2] for decoded features: :meth:`follow`, saturated.
+
+        :param f: :meth:`LaneChangeObservation.decode` output (SI units).
+        """
         return self.saturate(self.follow(f))
 
 
