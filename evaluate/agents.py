@@ -93,6 +93,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "gap_commitment",
     "pull_out_gap",
     "start_braking_prediction",
+    "guard_braking_onset",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",
@@ -261,12 +262,13 @@ class EvalAgent:
 class _HierarchicalEvalAgent(EvalAgent):
     def __init__(self, name: str, bundle: Path) -> None:
         from highway_lc_hrl.hierarchy import HierarchicalAgent
+        from highway_lc_hrl.hierarchy.bundle import bundle_sha256
 
         self.agent = HierarchicalAgent.load(bundle)
         manifest = HierarchicalAgent.read_manifest(bundle)
         info = {
             "model": str(bundle),
-            "sha256": sha256(bundle),
+            "sha256": bundle_sha256(bundle),
             "parts": {k: v.get("algorithm") for k, v in manifest["parts"].items()},
             "keep_budget": self.agent.keep_budget,
             "training": manifest.get("metadata", {}),

@@ -298,11 +298,12 @@ def cell_identity(
 
     from evaluate.core import source_fingerprint
     from highway_lc_hrl.files import sha256
+    from highway_lc_hrl.hierarchy.bundle import bundle_sha256
 
     if model is None:
         model_sha256 = None
     elif agent == "hrl-highway":
-        model_sha256 = sha256(Path(model) / "manifest.json")  # the manifest holds every part's SHA-256
+        model_sha256 = bundle_sha256(model)  # the manifest and its parts, not the training logs
     else:
         model_sha256 = sha256(model)
     return {

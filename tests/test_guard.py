@@ -177,3 +177,33 @@ def test_guard_jerk_limit_is_validated() -> None:
     for bad in (-1.0, 0.0, "fast"):
         with pytest.raises(ValueError, match="guard_jerk_limit"):
             CarFollowingEnv(config={"guard_jerk_limit": bad})
+
+
+# ---------------------------------------------------------------------- the braking onset
+@pytest.mark.parametrize("scene", [(30.0, 22.0, 150.0), (35.0, 20.0, 200.0), (30.0, 25.0, 80.0)])
+def test_braking_onset_spares_a_full_throttle_ego_the_proper_response(
+    scene: tuple[float, float, float],
+) -> None:
+    """A full-throttle ego closing in on a slower car, RSS-safe at first: without the onset the RSS
+    proper response steps the command to -5 m/s^2 at once; with it (config ``guard_braking_onset``)
+    the guard eases in at ``guard_jerk_limit`` early enough that RSS's distance is never crossed."""
+    ego_speed, leader_speed, distance = scene
+    initial = {"ego_speed": ego_speed, "leader_speed": leader_speed, "leader_distance": distance}
+    step = 2.0 / 10.0  # guard_jerk_limit 2 m/s^3 at 10 Hz
+    for onset in (False, True):
+        applied, responses, info = _closing_commands(
+            2.0, {"initial_condition": initial, "guard_braking_onset": onset}
+        )
+        assert not info["crashed"] and len(applied) == 100
+        if onset:
+            assert not any(responses)
+            assert np.diff(applied).min() >= -step - 1e-9
+            assert min(applied) > -3.0
+        else:
+            assert any(responses) and min(applied) == -5.0 and np.diff(applied).min() < -4.0
+
+
+def test_guard_braking_onset_is_validated() -> None:
+    assert CarFollowingEnv(config={"guard_braking_onset": True}).config["guard_braking_onset"] is True
+    with pytest.raises((ValueError, TypeError), match="guard_braking_onset"):
+        CarFollowingEnv(config={"guard_braking_onset": "yes"})

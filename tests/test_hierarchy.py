@@ -25,7 +25,7 @@ from highway_lc_hrl.hierarchy import (
     MacroStepWrapper,
 )
 from highway_lc_hrl.hierarchy.agent import AgentState
-from highway_lc_hrl.hierarchy.bundle import BundleError
+from highway_lc_hrl.hierarchy.bundle import BundleError, bundle_sha256
 from highway_lc_hrl.hierarchy.smdp_buffer import SMDPReplayBuffer
 
 CONFIG = {"decision_period": 4, "gamma": 0.9, "duration": 6.0}
@@ -295,6 +295,26 @@ def test_damaged_bundle_fails_naming_the_part(models: tuple, tmp_path: Path, dam
     damage(tmp_path / "b")
     with pytest.raises(BundleError, match=match):
         HierarchicalAgent.load(tmp_path / "b")
+
+
+def test_bundle_checksum_covers_the_manifest_and_parts_only(models: tuple, tmp_path: Path) -> None:
+    """A training run's logs beside the parts leave the checksum alone; a copy elsewhere has the
+    same one; a changed manifest or part changes it."""
+    import shutil
+
+    HierarchicalAgent(*models, env_config=CONFIG).save(tmp_path / "b")
+    reference = bundle_sha256(tmp_path / "b")
+    (tmp_path / "b" / "logs").mkdir()
+    (tmp_path / "b" / "logs" / "events.out").write_bytes(b"tensorboard")
+    assert bundle_sha256(tmp_path / "b") == reference
+    shutil.copytree(tmp_path / "b", tmp_path / "copy", ignore=shutil.ignore_patterns("logs"))
+    assert bundle_sha256(tmp_path / "copy") == reference
+    manifest = tmp_path / "copy" / "manifest.json"
+    manifest.write_text(manifest.read_text().replace('"seed"', '"seed" ', 1) + "\n")
+    assert bundle_sha256(tmp_path / "copy") != reference
+    (tmp_path / "b" / "decision.zip").write_bytes(b"garbage")
+    with pytest.raises(BundleError, match=r"'decision'.*corrupt"):
+        bundle_sha256(tmp_path / "b")
 
 
 def test_missing_bundle_directory(tmp_path: Path) -> None:
@@ -589,12 +609,16 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     # decision env, 2026-12-25): they are the training's own keys, not an amendment
     for key in ("gap_alignment", "gap_commitment"):
         assert agent.env_config[key] == decision.env_config[key] == config[key]
-    # its one amendment: pull_out_gap, the package default since after its training (2026-12-25,
-    # ninth session), which acts only past a stopped car, which its training envs do not script
+    # its amendments: pull_out_gap, the package default since after its training (2026-12-25,
+    # ninth session), which acts only past a stopped car, which its training envs do not script;
+    # guard_braking_onset (thirteenth session), a safety-layer bound measured on the five seeds
     amendments = agent.metadata["env_config_amendments"]
-    assert [record["changes"] for record in amendments] == [{"pull_out_gap": {"from": None, "to": 1.0}}]
-    assert "stalled-vehicle" in amendments[0]["reason"]
-    assert config["pull_out_gap"] == 1.0
+    assert [record["changes"] for record in amendments] == [
+        {"pull_out_gap": {"from": None, "to": 1.0}},
+        {"guard_braking_onset": {"from": False, "to": True}},
+    ]
+    assert "stalled-vehicle" in amendments[0]["reason"] and "RSS distance" in amendments[1]["reason"]
+    assert config["pull_out_gap"] == 1.0 and config["guard_braking_onset"] is True
     env.close()
 
 

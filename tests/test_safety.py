@@ -4,6 +4,7 @@ the executor's start / abort / proper-response rules, and fault attribution."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -341,6 +342,94 @@ def test_required_deceleration_worked_by_hand() -> None:
     # a faster front car that does not brake needs nothing; touching and closing needs everything
     assert required_deceleration(10.0, 20.0, 25.0, 0.0) == 0.0
     assert required_deceleration(0.0, 20.0, 10.0, 0.0) == math.inf
+
+
+def _full_ramp_keeps_distance(
+    gap: float, v: float, v_f: float, a: float, rate: float, step: float, p: Any, d_f: float = 0.0
+) -> bool:
+    """The braking onset's prediction without its early end: every step of the ramp to rest."""
+    from highway_lc_hrl.safety.rss import longitudinal_safe_distance
+
+    if gap < longitudinal_safe_distance(v, v_f, p):
+        return False
+    while True:
+        front = 0.5 * v_f * v_f / d_f if d_f > 0 and v_f <= d_f * step else v_f * step - 0.5 * d_f * step**2
+        v_f = max(0.0, v_f - d_f * step)
+        if v + a * step <= 0:
+            travel = -v * v / (2 * a) if a < 0 else 0.0
+            return gap - travel + front >= longitudinal_safe_distance(0.0, v_f, p)
+        gap -= v * step + 0.5 * a * step**2 - front
+        v += a * step
+        if gap < longitudinal_safe_distance(v, v_f, p):
+            return False
+        a = max(a - rate * step, -p.min_braking)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{}, {"response_time": 1.0, "max_acceleration": 3.0, "min_braking": 4.0, "max_braking": 8.0}],
+)
+def test_braking_onset_prediction_ends_early_only_where_the_full_ramp_agrees(params: dict) -> None:
+    """The early ends (a curvature argument, rss.braking_onset_keeps_distance) against the whole
+    ramp to rest, on 10,000 random situations behind steady and braking front cars (some braking
+    harder than b_max, where nothing ends early)."""
+    from highway_lc_hrl.safety.rss import RSSParameters, braking_onset_keeps_distance
+
+    p = RSSParameters(**params)
+    rng = np.random.default_rng(7)
+    outcomes = []
+    for _ in range(10000):
+        gap, v, v_f = rng.uniform(0, 150), rng.uniform(0, 40), rng.uniform(0, 40)
+        a, rate = rng.uniform(-p.min_braking, 5), rng.uniform(0.5, 5)
+        d_f = rng.choice([0.0, rng.uniform(0, 9)])
+        expected = _full_ramp_keeps_distance(gap, v, v_f, a, rate, 0.1, p, d_f)
+        assert braking_onset_keeps_distance(gap, v, v_f, a, rate, 0.1, p, d_f) == expected, (gap, v, v_f, a)
+        outcomes.append(expected)
+    assert 0.2 < np.mean(outcomes) < 0.8  # both answers are exercised
+
+
+def test_braking_onset_worked_by_hand() -> None:
+    from highway_lc_hrl.safety.rss import (
+        RSSParameters,
+        braking_onset_keeps_distance,
+        longitudinal_safe_distance,
+    )
+
+    p = RSSParameters()
+    d = longitudinal_safe_distance(25.0, 25.0, p)  # 12.5 + 0.25 + 26^2 / 10 - 25^2 / 10 = 17.85
+    assert d == pytest.approx(17.85)
+    # same speeds, coasting: the distance never shrinks, so it holds iff it holds now (with the margin)
+    assert braking_onset_keeps_distance(d + 0.01, 25.0, 25.0, 0.0, 2.0, 0.1, p)
+    assert not braking_onset_keeps_distance(d - 0.01, 25.0, 25.0, 0.0, 2.0, 0.1, p)
+    assert not braking_onset_keeps_distance(d + 0.5, 25.0, 25.0, 0.0, 2.0, 0.1, p, margin=1.0)
+    # closing at 10 m/s, 30 m beyond RSS's distance: at full throttle the ramp at 2 m/s^3 cannot
+    # make it, at 10 m/s^3 it can; braking at b_min now always can
+    gap = longitudinal_safe_distance(30.0, 20.0, p) + 30.0
+    assert not braking_onset_keeps_distance(gap, 30.0, 20.0, 4.0, 2.0, 0.1, p)
+    assert braking_onset_keeps_distance(gap, 30.0, 20.0, 4.0, 10.0, 0.1, p)
+    assert braking_onset_keeps_distance(gap, 30.0, 20.0, -5.0, 2.0, 0.1, p)
+
+
+def test_braking_onset_bound_is_the_largest_command_that_keeps_the_distance() -> None:
+    from highway_lc_hrl.safety.rss import (
+        ONSET_RESOLUTION,
+        RSSParameters,
+        braking_onset_bound,
+        braking_onset_keeps_distance,
+        longitudinal_safe_distance,
+    )
+
+    p = RSSParameters()
+    gap = longitudinal_safe_distance(30.0, 20.0, p) + 30.0
+    bound = braking_onset_bound(gap, 30.0, 20.0, 4.0, -5.0, 2.0, 0.1, p)
+    assert -5.0 < bound < 4.0
+    assert braking_onset_keeps_distance(gap, 30.0, 20.0, bound, 2.0, 0.1, p)
+    assert not braking_onset_keeps_distance(gap, 30.0, 20.0, bound + ONSET_RESOLUTION, 2.0, 0.1, p)
+    # the interval's ends: a command that keeps it is returned as is, none keeping it gives low
+    assert braking_onset_bound(gap, 30.0, 20.0, bound, -5.0, 2.0, 0.1, p) == bound
+    assert braking_onset_bound(1.0, 30.0, 20.0, 4.0, 3.0, 2.0, 0.1, p) == 3.0
+    with pytest.raises(ValueError, match="low"):
+        braking_onset_bound(gap, 30.0, 20.0, -1.0, 1.0, 2.0, 0.1, p)
 
 
 def test_emergency_brake_beyond_the_action_box_for_a_hard_braking_car_ahead() -> None:

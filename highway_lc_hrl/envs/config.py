@@ -118,6 +118,9 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     "lane_change_time_gap": 0.5,  # [s] time gap (beyond d_0) a safe gap keeps, ahead and behind
     "guard_jerk_limit": 2.0,  # [m/s^3] rate at which the guard's IDM bound may lower the applied a_E;
     # its other bounds (lateral envelope, queue, RSS proper response, emergency brake) at once (None: at once)
+    "guard_braking_onset": True,  # with guard_jerk_limit and rss, the guard starts braking at that
+    # rate early enough to keep the RSS distance to the car ahead, before the proper response would
+    # step to -b_min at once (docs/paper-mapping.md, "A braking onset that keeps the RSS distance")
     "safety_guard": {  # cap on a_E: IDM bound, RSS proper response, emergency brake (None: off)
         "time_headway": 1.0,
         "minimum_gap": 2.0,

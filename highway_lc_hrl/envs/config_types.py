@@ -128,6 +128,7 @@ class LaneChangeConfig(TypedDict):
     initial_gap: Literal["random", "behind", "beside", "ahead"]
     jerk_limit: float | None  # [m/s^3]
     guard_jerk_limit: float | None  # [m/s^3]
+    guard_braking_onset: bool
     deceleration_limit: float | None  # [m/s^2]
     emergency_release: bool
     lane_change_duration: float | None  # [s]

@@ -278,6 +278,7 @@ def validate_config(config: Mapping[str, Any]) -> None:
         _positive(config, "gap_alignment")
     _boolean(config, "gap_commitment")
     _boolean(config, "start_braking_prediction")
+    _boolean(config, "guard_braking_onset")
     _boolean(config, "abort_unsafe_lane_change")
     _positive(config, "lane_change_time_gap", allow_zero=True)
     _positive(config, "reaction_time", allow_zero=True)

@@ -17,7 +17,9 @@ algorithm among :data:`ALGORITHMS`, a zip that the algorithm loads (anything SB3
 torch raise is caught) and whose policy is that algorithm's (a DQN declared for a QuadraticQ zip is
 refused). The manifest's ``packages`` are compared with the installed versions
 (:func:`warn_on_version_mismatch`). What a bundle *means* (the agent, its spaces against its env
-config) is :class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`'s.
+config) is :class:`~highway_lc_hrl.hierarchy.agent.HierarchicalAgent`'s. :func:`bundle_sha256` is a
+bundle's identity: its manifest and the files the manifest names, not whatever else lies in the
+directory (training logs, checkpoints).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from highway_lc_hrl.algos.quadratic_q import QuadraticQ
 from highway_lc_hrl.algos.quadratic_q.policies import QuadraticQPolicy
-from highway_lc_hrl.files import sha256
+from highway_lc_hrl.files import sha256, sha256_of_files
 
 BUNDLE_FORMAT = "highway_lc_hrl.hierarchical_agent"
 BUNDLE_VERSION = 1
@@ -75,6 +77,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "gap_commitment": False,
     "pull_out_gap": None,
     "start_braking_prediction": False,
+    "guard_braking_onset": False,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -261,6 +264,7 @@ AMENDABLE_KEYS = (
     "gap_commitment",
     "pull_out_gap",
     "start_braking_prediction",
+    "guard_braking_onset",
 )
 
 
@@ -412,6 +416,24 @@ def read_manifest(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> 
                 f"bundle {str(path)!r}: part {part!r} has no sha256 string, got {entry.get('sha256')!r}"
             )
     return manifest
+
+
+def bundle_sha256(directory: str | Path, bundle_format: str = BUNDLE_FORMAT) -> str:
+    """Hex SHA-256 of a bundle: its ``manifest.json`` and its part files in the manifest's order,
+    each under its file name (:func:`~highway_lc_hrl.files.sha256_of_files`). Other files in the
+    directory (a training run's ``logs/``, checkpoints) do not count, so a clone of a bundle whose
+    logs git ignores has the same checksum; editing the manifest or any part changes it.
+
+    :param directory: the bundle directory.
+    :param bundle_format: its format, one of :data:`FORMATS`.
+    :raises BundleError: for an invalid manifest or a missing, outside or corrupt part
+        (:func:`read_manifest`, :func:`part_file`).
+    """
+    path = Path(directory)
+    manifest = read_manifest(path, bundle_format)
+    files = [(MANIFEST, path / MANIFEST)]
+    files += [(entry["file"], part_file(path, manifest, part)) for part, entry in manifest["parts"].items()]
+    return sha256_of_files(files)
 
 
 def part_file(directory: str | Path, manifest: Mapping[str, Any], part: str) -> Path:

@@ -60,17 +60,19 @@ def longitudinal_safe_distance(v_rear: float, v_front: float, p: RSSParameters) 
     :param v_front: longitudinal speed of the front car [m/s], >= 0.
     :param p: the RSS parameters.
     """
+    return max(0.0, _unclipped_safe_distance(max(0.0, v_rear), max(0.0, v_front), p))
+
+
+def _unclipped_safe_distance(v_r: float, v_f: float, p: RSSParameters) -> float:
+    """Definition 1's expression before ``[.]_+`` [m] (negative when the front car is much faster)."""
     rho = p.response_time
-    v_r = max(0.0, v_rear)
-    v_f = max(0.0, v_front)
     v_after = v_r + rho * p.max_acceleration
-    d = (
+    return (
         v_r * rho
         + 0.5 * p.max_acceleration * rho * rho
         + v_after * v_after / (2.0 * p.min_braking)
         - v_f * v_f / (2.0 * p.max_braking)
     )
-    return max(0.0, d)
 
 
 def _lateral_travel(v: float, v_rho: float, p: RSSParameters) -> float:
@@ -172,3 +174,131 @@ def proper_response_acceleration(p: RSSParameters, lowest: float) -> float:
             "(acceleration_range): the proper response would be unachievable"
         )
     return -p.min_braking
+
+
+def braking_onset_keeps_distance(
+    gap: float,
+    v_rear: float,
+    v_front: float,
+    acceleration: float,
+    rate: float,
+    step: float,
+    p: RSSParameters,
+    front_deceleration: float = 0.0,
+    margin: float = 0.0,
+) -> bool:
+    """Whether a rear car that applies ``acceleration`` for one ``step`` and then lowers it at
+    ``rate`` down to the proper response ``-b_min`` stays at least ``margin`` beyond the RSS
+    longitudinal distance (:func:`longitudinal_safe_distance`) behind a front car that keeps its
+    present deceleration (down to rest).
+
+    The test of a braking onset that never needs the proper response's step to ``-b_min``: an ACC
+    that eases into its braking at ``rate`` (ISO 15622) can still keep RSS's distance from here.
+    The prediction advances in steps of ``step`` (the control period) with the acceleration held
+    over each, to the rear car's rest (the ramp reaches ``-b_min`` and rest in finite time), and
+    ends early, holding, where the rest cannot fail. With ``b_min <= b_max`` the gap can only shrink
+    where ``D > 0`` (``D`` Definition 1's expression before ``[.]_+``), so keeping ``u = gap - D >=
+    0`` keeps the clipped distance too; along the ramp, with the front car braking at ``d_f <=
+    b_max``, ``u`` has the rate ``v_f - v - k a - v_f d_f / b_max`` (``k = rho + (v + rho a_acc) /
+    b_min``, J = ``rate``) and the curvature ``k J - a (1 + a / b_min) - d_f (1 - d_f / b_max)``
+    (``d_f`` counted while the front car moves). Once ``u`` stops shrinking on a step where that
+    curvature is >= 0 and ``d_f (1 - d_f / b_max)`` is within ``k J`` at rest, it never shrinks
+    again (``a`` only falls, which keeps the curvature >= 0); at ``-b_min`` its rate
+    ``v_f (1 - d_f / b_max) + rho (b_min + a_acc)`` is positive. ``tests/test_safety.py`` checks
+    these early ends against the full ramp.
+
+    :param gap: bumper-to-bumper gap [m].
+    :param v_rear: rear car speed [m/s].
+    :param v_front: front car speed [m/s].
+    :param acceleration: the rear car's acceleration over the first step [m/s^2].
+    :param rate: the rate [m/s^3] at which it lowers its acceleration afterwards, > 0.
+    :param step: the prediction step [s], > 0.
+    :param p: the RSS parameters.
+    :param front_deceleration: the front car's present deceleration [m/s^2], held (clipped at 0
+        below: an accelerating front car is predicted at constant speed).
+    :param margin: the distance [m] to keep beyond the RSS distance, >= 0.
+    :return: False as soon as a predicted step is closer than the RSS distance plus ``margin``
+        (including now).
+    """
+    v = max(0.0, v_rear)
+    v_f = max(0.0, v_front)
+    d_f = max(0.0, front_deceleration)
+    a = acceleration
+    floor = -p.min_braking
+    gap -= margin
+    raw = _unclipped_safe_distance(v, v_f, p)  # D
+    if gap < max(0.0, raw):
+        return False
+    ordered = p.min_braking <= p.max_braking  # a shrinking gap then means D > 0
+    rho, a_acc, b_min = p.response_time, p.max_acceleration, p.min_braking
+    lowest_slope = rho + rho * a_acc / b_min  # k at rest
+    unclipped = gap - raw  # u
+    while True:
+        if d_f > 0.0 and v_f <= d_f * step:  # the front car comes to rest within the step
+            front_travel = 0.5 * v_f * v_f / d_f
+        else:
+            front_travel = v_f * step - 0.5 * d_f * step * step
+        v_f = max(0.0, v_f - d_f * step)
+        if v + a * step <= 0.0:  # comes to rest within the step
+            travel = -v * v / (2.0 * a) if a < 0.0 else 0.0
+            return gap - travel + front_travel - longitudinal_safe_distance(0.0, v_f, p) >= 0.0
+        gap -= v * step + 0.5 * a * step * step - front_travel
+        v += a * step
+        raw = _unclipped_safe_distance(v, v_f, p)
+        if gap < max(0.0, raw):
+            return False
+        before, unclipped = unclipped, gap - raw
+        if ordered and unclipped >= before and d_f <= p.max_braking:
+            braking = d_f * (1.0 - d_f / p.max_braking) if v_f > 0.0 else 0.0
+            curvature = (rho + (v + rho * a_acc) / b_min) * rate - a * (1.0 + a / b_min) - braking
+            if curvature >= 0.0 and braking <= lowest_slope * rate:
+                return True  # u convex from here
+            if a <= floor:
+                return True  # at b_min, u' = v_f (1 - d_f / b_max) + rho (b_min + a_acc) > 0
+        a = max(a - rate * step, floor)
+
+
+#: Resolution [m/s^2] of :func:`braking_onset_bound`'s bisection.
+ONSET_RESOLUTION = 0.01
+
+
+def braking_onset_bound(
+    gap: float,
+    v_rear: float,
+    v_front: float,
+    high: float,
+    low: float,
+    rate: float,
+    step: float,
+    p: RSSParameters,
+    front_deceleration: float = 0.0,
+    margin: float = 0.0,
+) -> float:
+    """The largest acceleration in ``[low, high]`` [m/s^2] from which the braking onset of
+    :func:`braking_onset_keeps_distance` keeps the RSS distance (``high`` when it does from there;
+    ``low`` when it does from nowhere in the interval), found by bisection to
+    :data:`ONSET_RESOLUTION` below the exact value. The other arguments are
+    :func:`braking_onset_keeps_distance`'s.
+
+    :raises ValueError: when ``low > high``.
+    """
+    if low > high:
+        raise ValueError(f"braking_onset_bound: low {low} m/s^2 above high {high} m/s^2")
+
+    def holds(a: float) -> bool:
+        return braking_onset_keeps_distance(
+            gap, v_rear, v_front, a, rate, step, p, front_deceleration, margin
+        )
+
+    if holds(high):
+        return high
+    if not holds(low):
+        return low
+    lo, hi = low, high  # invariant: holds at lo, not at hi
+    while hi - lo > ONSET_RESOLUTION:
+        mid = 0.5 * (lo + hi)
+        if holds(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo

@@ -47,6 +47,7 @@ from highway_lc_hrl.control.quintic import path_speed_limit, rest_to_rest_progre
 from highway_lc_hrl.safety import rss
 from highway_lc_hrl.safety.corridor import Corridor, TrackedVehicle, nearest_in_lane, update_claims
 from highway_lc_hrl.safety.settings import (
+    BRAKING_ONSET_MARGIN,
     ENVELOPE_JERK,
     PULL_OUT_LATERAL_MARGIN,
     PULL_OUT_SPEED_GAIN,
@@ -146,6 +147,9 @@ class SafetyRules:
         #: Whether the RSS proper response brakes the ego now, and on how many control steps it did.
         self.proper_response = False
         self.proper_responses = 0
+        #: The nearest claimer ahead that holds the ego back in each lane the guard watches, at the
+        #: last :meth:`guard_bounds` (none a stopped car the ego pulls out past).
+        self.guarded_fronts: list[TrackedVehicle] = []
         #: Guard evaluations that engaged the emergency brake.
         self.emergency_brakes = 0
         self.time = 0.0
@@ -487,11 +491,14 @@ class SafetyRules:
         bound = high
         emergency = False
         v = ego.v_lon
+        fronts: list[TrackedVehicle] = []
         for lane in sorted(self.guarded_lanes()):
             ahead = self.holding_back(lane)
             if not ahead:
                 continue
             front = ahead[0]
+            if not self._pulls_out_from(lane, front):
+                fronts.append(front)
             if guard is not None:
                 gap = front.s - ego.s - 0.5 * (ego.length + front.length)
                 # the IDM law with an unbounded desired speed, s* floored at s_0 (Treiber)
@@ -514,6 +521,7 @@ class SafetyRules:
                 a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
                 if rss.required_deceleration(gap, v, other.v_lon, -a_front) > p.min_braking:
                     emergency = True
+        self.guarded_fronts = fronts
         rest = high
         if p is not None and self.proper_response:
             rest = rss.proper_response_acceleration(p, low)
@@ -694,7 +702,11 @@ class SafetyRules:
         With ``guard_jerk_limit`` J and the previous applied command ``previous``, the IDM bound
         lowers the command by at most ``J / policy_frequency`` below ``previous`` per control step
         (an ACC's onset of braking, ISO 15622); the guard's other bounds (:meth:`guard_bounds`:
-        lateral envelope, queue bound, RSS proper response, emergency brake) are never eased.
+        lateral envelope, queue bound, RSS proper response, emergency brake) are never eased. With
+        ``braking_onset`` too, and no proper response under way, the eased bound is also at most
+        :meth:`braking_onset_bound`: the command from which braking at J still keeps the RSS
+        distance, so that the onset starts early enough for the proper response's step to
+        ``-b_min`` not to be needed (it still acts at once when it is).
 
         :param acceleration: the command after the actuator's limits [m/s^2].
         :param previous: the command applied at the previous control step [m/s^2] (``None``: no
@@ -708,13 +720,52 @@ class SafetyRules:
         idm, rest = self.guard_bounds()
         limit = self.settings.guard_jerk_limit
         if limit is not None and previous is not None:
-            idm = max(idm, previous - limit / self.settings.policy_frequency)
+            floor = previous - limit / self.settings.policy_frequency
+            idm = max(idm, floor)
+            if self.settings.braking_onset and not self.proper_response:
+                candidate = min(acceleration, idm, rest)
+                if candidate > floor:
+                    idm = min(idm, self.braking_onset_bound(candidate, floor, limit))
         bound = min(idm, rest)
         if acceleration > bound:
             self.guard_active = True
             self.guard_interventions += 1
             return bound
         return acceleration
+
+    def braking_onset_bound(self, high: float, low: float, rate: float) -> float:
+        """The largest command [m/s^2] in ``[low, high]`` from which the ego, lowering it at
+        ``rate``, keeps the RSS longitudinal distance (and :data:`BRAKING_ONSET_MARGIN` beyond it)
+        to the nearest claimer ahead that holds it
+        back in each lane the guard watches (:attr:`guarded_fronts` of the last
+        :meth:`guard_bounds`, keeping its present deceleration;
+        :func:`~highway_lc_hrl.safety.rss.braking_onset_bound`); ``low`` where no command does.
+
+        With ``braking_onset`` (:meth:`command`) the guard thus starts easing into its braking
+        before the RSS proper response would step the command to ``-b_min`` at once. Needs ``rss``
+        (``high`` without it).
+
+        :param high: the command that would be applied without it [m/s^2].
+        :param low: the lowest command the onset rate allows on this control step [m/s^2].
+        :param rate: the onset rate [m/s^3] (``guard_jerk_limit``).
+        """
+        p = self.settings.rss
+        if p is None:
+            return high
+        ego = self.ego_state
+        step = 1.0 / self.settings.policy_frequency
+        bound = high
+        for front in self.guarded_fronts:
+            gap = front.s - ego.s - 0.5 * (ego.length + front.length)
+            action = getattr(front.vehicle, "action", None)
+            a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
+            bound = min(
+                bound,
+                rss.braking_onset_bound(
+                    gap, ego.v_lon, front.v_lon, bound, low, rate, step, p, -a_front, BRAKING_ONSET_MARGIN
+                ),
+            )
+        return bound
 
     # ------------------------------------------------------------------ reporting
     def crash_time(self, vehicle: Any) -> float | None:

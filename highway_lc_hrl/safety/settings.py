@@ -38,6 +38,11 @@ GAP_SELECTIONS: tuple[str, ...] = ("held", "every_decision")
 #: Jerk [m/s^3] at which the lateral envelope lets the ego ease off before its speed bound (ISO
 #: 15622's ACC bound, as ``jerk_limit``'s default).
 ENVELOPE_JERK = 2.5
+#: Distance [m] beyond the RSS longitudinal distance that the guard's braking onset (config
+#: ``guard_braking_onset``) keeps: a plan that ends exactly at RSS's distance rides it, and a
+#: control step's rounding then trips the proper response it was to make unneeded (traced,
+#: ``docs/paper-mapping.md``, "A braking onset that keeps the RSS distance").
+BRAKING_ONSET_MARGIN = 1.0
 #: Speed [m/s] below which a vehicle ahead counts as stopped for ``stationary_queue_gap``.
 QUEUE_STOPPED_SPEED = 1.0
 #: Ego speed [m/s] below which the ``stationary_queue_gap`` bound lets go (the modules and the IDM
@@ -135,6 +140,10 @@ class ExecutorSettings:
     :param guard_jerk_limit: the rate [m/s^3] at which the guard's IDM bound may lower the applied
         command below the previous one; its other bounds (lateral envelope, queue bound, RSS proper
         response, emergency brake) still act at once. ``None``: at once.
+    :param braking_onset: with ``guard_jerk_limit`` and ``rss``, the guard's eased bound is also
+        at most the command from which braking at ``guard_jerk_limit`` keeps the RSS longitudinal
+        distance to the car ahead (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.braking_onset_bound`);
+        False: the RSS proper response alone, at once, once that distance is crossed.
     :param start_braking_jerk: the start rule predicts the ego's travel, in the T-rear's clearance,
         with its applied command, while braking, rising back to 0 at this rate [m/s^3] (the env's
         ``jerk_limit``, the fastest the actuator lets go of a brake;
@@ -158,6 +167,7 @@ class ExecutorSettings:
     lateral_acceleration_limit: float | None = None
     stationary_queue_gap: float | None = None
     guard_jerk_limit: float | None = None
+    braking_onset: bool = False
     gap_speed_match: float | None = None
     gap_alignment: float | None = None
     gap_commitment: bool = False
@@ -216,6 +226,7 @@ class ExecutorSettings:
             guard_jerk_limit=(
                 None if config["guard_jerk_limit"] is None else float(config["guard_jerk_limit"])
             ),
+            braking_onset=bool(config["guard_braking_onset"]),
             gap_speed_match=(None if config["gap_speed_match"] is None else float(config["gap_speed_match"])),
             gap_alignment=(None if config["gap_alignment"] is None else float(config["gap_alignment"])),
             gap_commitment=bool(config["gap_commitment"]),
