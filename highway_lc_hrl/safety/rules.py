@@ -33,7 +33,9 @@ vehicles ahead of / behind the ego among those *claiming* T (in T, or moving int
   (:func:`~highway_lc_hrl.control.quintic.path_speed_limit`: the path ``y(x)`` is tracked whatever
   the speed, so a lane change started slowly and driven faster would corner harder than planned);
   with ``stationary_queue_gap`` set, while no manoeuvre runs, the even braking that comes to rest
-  that far behind a stopped car in O (:meth:`SafetyRules.queue_bound`).
+  that far behind a stopped car in O (:meth:`SafetyRules.queue_bound`); with ``braking_onset``
+  set, the IDM bound's eased group also holds the command where braking at ``guard_jerk_limit``
+  still keeps the RSS distance to the car ahead (:meth:`SafetyRules.braking_onset_bound`).
 """
 
 from __future__ import annotations
@@ -62,6 +64,13 @@ from highway_lc_hrl.vehicle.laws import (
     idm_desired_gap,
     recovery_travel,
 )
+
+
+def commanded_acceleration(vehicle: Any) -> float:
+    """The acceleration [m/s^2] a vehicle commands on this step: highway-env's ``action`` dict's
+    ``"acceleration"``, 0 for a vehicle without one (what the guard predicts a car ahead keeps)."""
+    action = getattr(vehicle, "action", None)
+    return float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
 
 
 def _clearance_holds(
@@ -517,8 +526,7 @@ class SafetyRules:
                     continue
                 self.proper_response = True
                 gap = other.s - ego.s - 0.5 * (ego.length + other.length)
-                action = getattr(other.vehicle, "action", None)
-                a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
+                a_front = commanded_acceleration(other.vehicle)
                 if rss.required_deceleration(gap, v, other.v_lon, -a_front) > p.min_braking:
                     emergency = True
         self.guarded_fronts = fronts
@@ -736,10 +744,10 @@ class SafetyRules:
     def braking_onset_bound(self, high: float, low: float, rate: float) -> float:
         """The largest command [m/s^2] in ``[low, high]`` from which the ego, lowering it at
         ``rate``, keeps the RSS longitudinal distance (and :data:`BRAKING_ONSET_MARGIN` beyond it)
-        to the nearest claimer ahead that holds it
-        back in each lane the guard watches (:attr:`guarded_fronts` of the last
-        :meth:`guard_bounds`, keeping its present deceleration;
-        :func:`~highway_lc_hrl.safety.rss.braking_onset_bound`); ``low`` where no command does.
+        to the nearest claimer ahead that holds it back in each lane the guard watches
+        (:attr:`guarded_fronts` of the last :meth:`guard_bounds`), each predicted keeping its
+        present deceleration (:func:`~highway_lc_hrl.safety.rss.braking_onset_bound`); ``low``
+        where no command does.
 
         With ``braking_onset`` (:meth:`command`) the guard thus starts easing into its braking
         before the RSS proper response would step the command to ``-b_min`` at once. Needs ``rss``
@@ -757,8 +765,7 @@ class SafetyRules:
         bound = high
         for front in self.guarded_fronts:
             gap = front.s - ego.s - 0.5 * (ego.length + front.length)
-            action = getattr(front.vehicle, "action", None)
-            a_front = float(action.get("acceleration", 0.0)) if isinstance(action, dict) else 0.0
+            a_front = commanded_acceleration(front.vehicle)
             bound = min(
                 bound,
                 rss.braking_onset_bound(
