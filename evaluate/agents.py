@@ -94,6 +94,7 @@ AGENT_KEYS: tuple[str, ...] = (
     "pull_out_gap",
     "start_braking_prediction",
     "guard_braking_onset",
+    "queue_creep_speed",
     "policy_frequency",
     "simulation_frequency",
     "lane_change_duration",

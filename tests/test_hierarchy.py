@@ -611,14 +611,18 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
         assert agent.env_config[key] == decision.env_config[key] == config[key]
     # its amendments: pull_out_gap, the package default since after its training (2026-12-25,
     # ninth session), which acts only past a stopped car, which its training envs do not script;
-    # guard_braking_onset (thirteenth session), a safety-layer bound measured on the five seeds
+    # guard_braking_onset and queue_creep_speed (thirteenth session), safety-layer bounds measured
+    # on the five seeds
     amendments = agent.metadata["env_config_amendments"]
     assert [record["changes"] for record in amendments] == [
         {"pull_out_gap": {"from": None, "to": 1.0}},
         {"guard_braking_onset": {"from": False, "to": True}},
+        {"queue_creep_speed": {"from": None, "to": 1.5}},
     ]
     assert "stalled-vehicle" in amendments[0]["reason"] and "RSS distance" in amendments[1]["reason"]
+    assert "stopped car" in amendments[2]["reason"]
     assert config["pull_out_gap"] == 1.0 and config["guard_braking_onset"] is True
+    assert config["queue_creep_speed"] == 1.5
     env.close()
 
 

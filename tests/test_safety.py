@@ -667,6 +667,61 @@ def test_queue_bound_brings_the_ego_to_rest_evenly_at_the_queue_gap() -> None:
     assert executor.queue_bound() == 5.0 and executor.guard_bound() > 0.0
 
 
+def test_queue_creep_speed_worked_by_hand() -> None:
+    """With queue_creep_speed v_c: the larger of the even deceleration to v_c at the queue gap and
+    the creep law K (v_c - v) outside it, the creep law inside; no let-go, no step to the floor."""
+    from highway_lc_hrl.safety.settings import QUEUE_CREEP_GAIN
+
+    road = _road()
+    ego = _ego(road, 2, speed=25.0)
+    stopped = _stopped(road, 2, 150.0)  # bumper gap 145 m, room 105 m
+    executor = _executor(road, ego, stationary_queue_gap=40.0, queue_creep_speed=1.5)
+    assert executor.queue_bound() == pytest.approx(-(625.0 - 2.25) / 210.0)
+    stopped.position = np.array([45.0, 2 * W])  # bumper gap 40 m: room 0, the creep law alone
+    executor.refresh(0.0)
+    assert executor.queue_bound() == -5.0  # QUEUE_CREEP_GAIN (1.5 - 25), at the box's floor
+    for speed in (0.0, 1.0, 1.5, 3.0):
+        ego.speed = speed
+        executor.refresh(0.0)
+        assert executor.queue_bound() == pytest.approx(QUEUE_CREEP_GAIN * (1.5 - speed))
+    # continuous across the queue gap's edge: just outside it, at the creep speed, the same 0
+    stopped.position = np.array([45.01, 2 * W])
+    ego.speed = 1.5
+    executor.refresh(0.0)
+    assert executor.queue_bound() == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ValueError, match="queue_creep_speed"):
+        ExecutorSettings(queue_creep_speed=0.0)
+
+
+def test_queue_creep_speed_keeps_a_pushing_ego_smooth_behind_a_stopped_car() -> None:
+    """A module that asks for full throttle behind a stopped car: without the creep speed the bound
+    lets go below 5 m/s and meets it at the box's floor above, over and over (17 m/s^3 over 0.5 s);
+    with it the 0.5 s jerk stays below 2.5 m/s^3 and the ego creeps on at 1.5 m/s."""
+    outcomes = {}
+    for creep in (None, 1.5):
+        road = _road()
+        ego = _ego(road, 2, speed=10.0)
+        stopped = _stopped(road, 2, 60.0)
+        executor = _executor(road, ego, stationary_queue_gap=40.0, queue_creep_speed=creep)
+        executor.phase = Phase.ADJUSTING
+        applied, previous = [], 0.0
+        for step in range(1, 150):
+            a = executor.command(min(5.0, previous + 0.2), previous)  # the env's 2 m/s^3 rate limit
+            applied.append(a)
+            previous = a
+            ego.act({"acceleration": a})
+            road.act()
+            road.step(0.1)
+            executor.refresh(step * 0.1)
+        gap = stopped.position[0] - ego.position[0] - 0.5 * (ego.LENGTH + stopped.LENGTH)
+        jerk = max(abs(applied[i] - applied[i - 5]) / 0.5 for i in range(5, len(applied)))
+        outcomes[creep] = (jerk, gap, ego.speed, ego.crashed)
+    jerk, gap, speed, crashed = outcomes[None]
+    assert jerk > 10.0 and not crashed  # the let-go and the step back to -5 m/s^2
+    jerk, gap, speed, crashed = outcomes[1.5]
+    assert jerk < 2.5 and not crashed and speed == pytest.approx(1.5, abs=0.1) and 15.0 < gap < 40.0
+
+
 def test_can_plan_agrees_with_the_planner_on_the_slip_angle() -> None:
     road = _road()
     ego = _ego(road, 2, speed=1.1)

@@ -109,6 +109,10 @@ LANE_CHANGE_KEYS: dict[str, Any] = {
     # departs from its planned speed by more than this fraction (None: keep the path of the start)
     "stationary_queue_gap": 40.0,  # [m] before its lane change, the guard brings the ego to rest at
     # least this far behind a stopped vehicle in its lane, braking evenly from afar (None: off)
+    "queue_creep_speed": 1.5,  # [m/s] with stationary_queue_gap: brake evenly to this speed at the
+    # queue gap and hold it inside, continuously, instead of to rest with a let-go below 5 m/s and a
+    # step to the box's floor inside the gap (None: that; docs/paper-mapping.md, "A creep speed
+    # behind a stopped car")
     "pull_out_gap": 1.0,  # [m] past a stopped car in the lane the ego leaves: its lane change follows
     # a path that clears the car this far ahead of it, and the guard stops the ego this far behind
     # it instead of holding IDM's gap (None: off: IDM's gap and the comfort policy's plan)
@@ -363,6 +367,7 @@ BOUNDS: dict[str, tuple[float, float, str]] = {
     "lane_change_retime_tolerance": (0.001, 1.0, "fraction of the planned speed"),
     "stationary_queue_gap": (0.1, 200.0, "m"),
     "pull_out_gap": (0.1, 20.0, "m"),
+    "queue_creep_speed": (0.1, 10.0, "m/s"),
     "gap_speed_match": (0.1, 5.0, "m/s^2"),
     "gap_alignment": (0.1, 5.0, "m/s^2"),
     "lane_change_duration": (0.5, 30.0, "s"),

@@ -136,6 +136,7 @@ class LaneChangeConfig(TypedDict):
     lateral_acceleration_limit: float | None  # [m/s^2]
     lane_change_retime_tolerance: float | None  # [-]
     stationary_queue_gap: float | None  # [m]
+    queue_creep_speed: float | None  # [m/s]
     pull_out_gap: float | None  # [m]
     start_braking_prediction: bool
     gap_speed_match: float | None  # [m/s^2]

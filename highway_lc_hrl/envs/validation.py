@@ -272,6 +272,8 @@ def validate_config(config: Mapping[str, Any]) -> None:
         _positive(config, "stationary_queue_gap")
     if config["pull_out_gap"] is not None:
         _positive(config, "pull_out_gap")
+    if config["queue_creep_speed"] is not None:
+        _positive(config, "queue_creep_speed")
     if config["gap_speed_match"] is not None:
         _positive(config, "gap_speed_match")
     if config["gap_alignment"] is not None:

@@ -78,6 +78,7 @@ LEGACY_DEFAULTS: dict[str, Any] = {
     "pull_out_gap": None,
     "start_braking_prediction": False,
     "guard_braking_onset": False,
+    "queue_creep_speed": None,
 }
 #: Algorithms a bundle part may hold, by the name stored in the manifest.
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"DQN": DQN, "QuadraticQ": QuadraticQ, "TD3": TD3, "SAC": SAC}
@@ -265,6 +266,7 @@ AMENDABLE_KEYS = (
     "pull_out_gap",
     "start_braking_prediction",
     "guard_braking_onset",
+    "queue_creep_speed",
 )
 
 

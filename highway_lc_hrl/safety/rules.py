@@ -53,6 +53,7 @@ from highway_lc_hrl.safety.settings import (
     ENVELOPE_JERK,
     PULL_OUT_LATERAL_MARGIN,
     PULL_OUT_SPEED_GAIN,
+    QUEUE_CREEP_GAIN,
     QUEUE_RELEASE_SPEED,
     QUEUE_STOPPED_SPEED,
     ExecutorSettings,
@@ -658,12 +659,32 @@ class SafetyRules:
         :data:`QUEUE_RELEASE_SPEED` (the IDM bound and the modules take the ego the rest of the way,
         so it can still pull up or set off). The box's upper bound otherwise. The stopped claimer
         is :meth:`stopped_ahead`'s.
+
+        With ``queue_creep_speed`` ``v_c`` the bound is continuous instead (no let-go, no step to the
+        box's floor): outside the queue gap the larger of the even deceleration that reaches ``v_c``
+        at ``g_q``, ``-(v^2 - v_c^2) / (2 (s - g_q))``, and the creep law
+        ``QUEUE_CREEP_GAIN (v_c - v)``; inside it the creep law alone, so the ego creeps on at
+        ``v_c`` (fast enough to plan its lane change, ``min_lane_change_speed``) until the IDM bound
+        or the lane change takes over. Without it the module's command, let go below 5 m/s inside
+        the gap, met the box's floor again above it (``docs/paper-mapping.md``, "A braking onset
+        that keeps the RSS distance", the `stalled-vehicle` trace).
         """
         low, high = self.settings.acceleration_range
         queue_gap = self.settings.stationary_queue_gap
         ego = self.ego_state
         if queue_gap is None or self.phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
             return high
+        creep = self.settings.queue_creep_speed
+        if creep is not None:
+            front = self.stopped_ahead()
+            if front is None:
+                return high
+            room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
+            v = ego.v_lon
+            bound = QUEUE_CREEP_GAIN * (creep - v)
+            if room > 0.0:
+                bound = max(bound, -(v * v - creep * creep) / (2.0 * room))
+            return min(high, max(low, bound))
         if ego.v_lon <= QUEUE_RELEASE_SPEED:
             return high
         front = self.stopped_ahead()

@@ -48,6 +48,9 @@ QUEUE_STOPPED_SPEED = 1.0
 #: Ego speed [m/s] below which the ``stationary_queue_gap`` bound lets go (the modules and the IDM
 #: bound take the ego the rest of the way, so that it can still pull up to a queue or set off).
 QUEUE_RELEASE_SPEED = 5.0
+#: Gain [1/s] of the ``queue_creep_speed`` bound: it brakes (or lets the ego accelerate) this times
+#: the speed [m/s] above (below) the creep speed.
+QUEUE_CREEP_GAIN = 1.0
 
 #: Gain [1/s] of :meth:`~highway_lc_hrl.safety.rules.SafetyRules.pull_out_bound` below its
 #: stopping envelope: the bound is this times the speed [m/s] the ego may still gain.
@@ -115,6 +118,10 @@ class ExecutorSettings:
     :param stationary_queue_gap: while no manoeuvre runs, the bumper gap [m] at which the guard
         brings the ego to rest behind a stopped vehicle ahead in its lane (room to pull out and
         speed up into the target lane), braking evenly from afar; ``None`` for no such bound.
+    :param queue_creep_speed: with ``stationary_queue_gap``, the bound brakes evenly to this speed
+        [m/s] at the queue gap instead of to rest, and holds it inside the gap, continuous in the
+        speed and the gap (:meth:`~highway_lc_hrl.safety.rules.SafetyRules.queue_bound`); ``None``:
+        to rest, let go below :data:`QUEUE_RELEASE_SPEED` and at the box's floor inside the gap.
     :param gap_speed_match: while adjusting inside the chosen gap, slower than its rear car and
         clear of its front car, the executor raises the command to at least
         ``min(gap_speed_match, deficit / SPEED_MATCH_TIME)`` [m/s^2] (the guard still caps it;
@@ -166,6 +173,7 @@ class ExecutorSettings:
     gap_selection: str = "every_decision"
     lateral_acceleration_limit: float | None = None
     stationary_queue_gap: float | None = None
+    queue_creep_speed: float | None = None
     guard_jerk_limit: float | None = None
     braking_onset: bool = False
     gap_speed_match: float | None = None
@@ -184,6 +192,7 @@ class ExecutorSettings:
         for name, unit in (
             ("lateral_acceleration_limit", "m/s^2"),
             ("stationary_queue_gap", "m"),
+            ("queue_creep_speed", "m/s"),
             ("pull_out_gap", "m"),
             ("guard_jerk_limit", "m/s^3"),
             ("gap_speed_match", "m/s^2"),
@@ -222,6 +231,9 @@ class ExecutorSettings:
             ),
             stationary_queue_gap=(
                 None if config["stationary_queue_gap"] is None else float(config["stationary_queue_gap"])
+            ),
+            queue_creep_speed=(
+                None if config["queue_creep_speed"] is None else float(config["queue_creep_speed"])
             ),
             guard_jerk_limit=(
                 None if config["guard_jerk_limit"] is None else float(config["guard_jerk_limit"])
