@@ -23,10 +23,7 @@ from typing import Any
 
 import torch as th
 
-from benchmarks.control_step import PROFILES, control_step_us
-from highway_lc_hrl.algos.quadratic_q import QuadraticQ
-from highway_lc_hrl.files import pretrained_path
-from highway_lc_hrl.hierarchy import LongitudinalModule
+from benchmarks.control_step import PROFILES, control_step_us, shipped_modules
 from highway_lc_hrl.safety.rules import SafetyRules
 
 
@@ -64,11 +61,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="interleaved off/on runs")
     ns = parser.parse_args()
     th.set_num_threads(1)
-    bundle = pretrained_path("hrl-v0")
-    modules = (
-        LongitudinalModule(QuadraticQ.load(bundle / "car_following.zip", device="cpu")),
-        LongitudinalModule(QuadraticQ.load(bundle / "gap_adjustment.zip", device="cpu")),
-    )
+    modules = shipped_modules()
     for name, config in PROFILES.items():
         on = {**config, "guard_braking_onset": True}
         with _BoundTimer() as timer:

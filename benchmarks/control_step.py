@@ -57,6 +57,15 @@ def control_step_us(config: dict[str, Any], decisions: int, modules: tuple[Any, 
     return (time.perf_counter() - start) / steps * 1e6
 
 
+def shipped_modules() -> tuple[LongitudinalModule, LongitudinalModule]:
+    """The shipped bundle's frozen car-following and gap-adjustment modules, on the CPU."""
+    bundle = pretrained_path("hrl-v0")
+    return (
+        LongitudinalModule(QuadraticQ.load(bundle / "car_following.zip", device="cpu")),
+        LongitudinalModule(QuadraticQ.load(bundle / "gap_adjustment.zip", device="cpu")),
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -64,11 +73,7 @@ def main() -> None:
     parser.add_argument("--decisions", type=int, default=400, help="decisions per profile")
     ns = parser.parse_args()
     th.set_num_threads(1)
-    bundle = pretrained_path("hrl-v0")
-    modules = (
-        LongitudinalModule(QuadraticQ.load(bundle / "car_following.zip", device="cpu")),
-        LongitudinalModule(QuadraticQ.load(bundle / "gap_adjustment.zip", device="cpu")),
-    )
+    modules = shipped_modules()
     print(
         "  ".join(
             f"{name}: {control_step_us(cfg, ns.decisions, modules):.0f} us" for name, cfg in PROFILES.items()
