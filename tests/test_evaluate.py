@@ -770,13 +770,19 @@ def test_the_shipped_agent_pulls_out_past_the_stalled_car_of_the_traced_episode(
     """Development seed 3,000,004 of ``stalled-vehicle`` (traced in ``docs/paper-mapping.md``,
     "Stopped cars"): the shipped agent, run as ``python -m evaluate`` runs it (its manifest amended to
     ``pull_out_gap`` 1.0), completes its lane change past the stalled car without a collision; with
-    the key off it stops half out of its lane behind the car and the episode ends without it."""
+    the key off, under the queue bound of the trace's time (``queue_creep_speed`` off: since the
+    creep speed the ego reaches the car later and slower, and this episode completes either way), it
+    stops half out of its lane behind the car and the episode ends without it."""
     from evaluate.agents import build_agent
     from evaluate.core import run_episodes
 
     (on,) = run_episodes(build_agent("hrl"), "stalled-vehicle", 1, seed=3_000_004)
     (off,) = run_episodes(
-        build_agent("hrl"), "stalled-vehicle", 1, seed=3_000_004, overrides={"pull_out_gap": None}
+        build_agent("hrl"),
+        "stalled-vehicle",
+        1,
+        seed=3_000_004,
+        overrides={"pull_out_gap": None, "queue_creep_speed": None},
     )
     assert on.lane_change_success and not on.collision
     assert off.lane_change_started and not off.lane_change_completed and not off.collision
