@@ -21,7 +21,7 @@ The budget counts evaluations.
 
 Writes ``<out>/falsification.json`` (summary, per-batch statistics, every case),
 ``<out>/evaluations.csv`` (one row per evaluation) and ``<out>/cases/case-<i>.json`` for every
-collision: agent, scenario, env config overrides and seed, replayable with
+collision (the cases of an earlier run in the same ``<out>`` are removed first): agent, scenario, env config overrides and seed, replayable with
 ``python -m evaluate.falsify --replay <case.json>`` or ``python -m evaluate --agent A --scenario S
 --seed SEED --episodes 1 --env-config '<overrides>'``. With ``--verify`` (default) every case is
 replayed at the end and the report says how many reproduce their collision; ``--record K`` writes
@@ -176,6 +176,8 @@ def falsify(
     batches: list[dict[str, Any]] = []
     cases: list[dict[str, Any]] = []
     (out / "cases").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "cases").glob("case-*.json"):  # a rerun's cases replace the last run's
+        stale.unlink()
     started = time.perf_counter()
     done = 0
     while done < budget:

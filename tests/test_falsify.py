@@ -46,6 +46,8 @@ def test_overrides_collapse_ranges_and_keep_the_gap_feasible() -> None:
 @pytest.mark.slow
 def test_tiny_search_writes_replayable_cases(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "fz"
+    (out / "cases").mkdir(parents=True)
+    (out / "cases" / "case-09999.json").write_text("{}")  # a case of an earlier run in the same place
     summary = main(
         [
             "--agent",
@@ -66,6 +68,10 @@ def test_tiny_search_writes_replayable_cases(tmp_path: Path, capsys: pytest.Capt
     assert summary["collisions"] == sum(r["collision"] == "True" for r in rows)
     assert summary["collisions"] >= 1  # flat-dqn collides in cut-ins (41 % in the report)
     assert summary["cases_reproduced"] == len(summary["cases"]) == summary["collisions"]
+    # the directory holds this run's cases only, the earlier run's replaced
+    assert sorted(p.name for p in (out / "cases").iterdir()) == sorted(
+        Path(c["file"]).name for c in summary["cases"]
+    )
     case = json.loads((out / summary["cases"][0]["file"]).read_text())
     assert main(["--replay", str(out / summary["cases"][0]["file"])])["reproduced"]
     assert case["agent"] == "flat-dqn" and case["scenario"] == "cut-in"
