@@ -21,11 +21,11 @@ The budget counts evaluations.
 
 Writes ``<out>/falsification.json`` (summary, per-batch statistics, every case),
 ``<out>/evaluations.csv`` (one row per evaluation) and ``<out>/cases/case-<i>.json`` for every
-collision (the cases of an earlier run in the same ``<out>`` are removed first): agent, scenario, env config overrides and seed, replayable with
-``python -m evaluate.falsify --replay <case.json>`` or ``python -m evaluate --agent A --scenario S
---seed SEED --episodes 1 --env-config '<overrides>'``. With ``--verify`` (default) every case is
-replayed at the end and the report says how many reproduce their collision; ``--record K`` writes
-mp4s of the first K cases.
+collision (the cases of an earlier run in the same ``<out>`` are removed first): agent, scenario,
+env config overrides and seed, replayable with ``python -m evaluate.falsify --replay <case.json>``
+or ``python -m evaluate --agent A --scenario S --seed SEED --episodes 1 --env-config
+'<overrides>'``. With ``--verify`` (default) every case is replayed at the end and the report says
+how many reproduce their collision; ``--record K`` writes mp4s of the first K cases.
 """
 
 from __future__ import annotations
