@@ -16,11 +16,19 @@ from highway_lc_hrl.control import pure_pursuit_steering, pure_pursuit_steering_
 from highway_lc_hrl.vehicle.laws import (
     bicycle_rates,
     bicycle_step,
+    even_stopping_acceleration,
     idm_acceleration,
     idm_desired_gap,
     recovery_travel,
     stopping_acceleration,
 )
+
+
+def test_even_stopping_by_hand() -> None:
+    # 25 m/s to rest in 100 m: -625 / 200; to 5 m/s: -(625 - 25) / 200
+    assert even_stopping_acceleration(25.0, 100.0) == pytest.approx(-3.125)
+    assert even_stopping_acceleration(25.0, 100.0, final_speed=5.0) == pytest.approx(-3.0)
+    assert even_stopping_acceleration(1.0, 10.0, final_speed=1.5) == pytest.approx(0.0625)  # speeding up
 
 
 def test_idm_by_hand() -> None:

@@ -507,7 +507,8 @@ class SafetyRules:
             if not ahead:
                 continue
             front = ahead[0]
-            if not self._pulls_out_from(lane, front):
+            pulls_out = self._pulls_out_from(lane, front)
+            if not pulls_out:
                 fronts.append(front)
             if guard is not None:
                 gap = front.s - ego.s - 0.5 * (ego.length + front.length)
@@ -517,7 +518,7 @@ class SafetyRules:
                 )
                 s_star = guard.minimum_gap + max(0.0, dynamic_gap)
                 a = low if gap <= 0 else idm_acceleration(v, None, gap, s_star, high, delta=0.0)
-                if self._pulls_out_from(lane, front):
+                if pulls_out:
                     a = self.pull_out_bound(gap)
                 bound = min(bound, max(a, low))
             if p is None:
@@ -666,8 +667,8 @@ class SafetyRules:
         ``QUEUE_CREEP_GAIN (v_c - v)``; inside it the creep law alone, so the ego creeps on at
         ``v_c`` (fast enough to plan its lane change, ``min_lane_change_speed``) until the IDM bound
         or the lane change takes over. Without it the module's command, let go below 5 m/s inside
-        the gap, met the box's floor again above it (``docs/paper-mapping.md``, "A braking onset
-        that keeps the RSS distance", the `stalled-vehicle` trace).
+        the gap, met the box's floor again above it (``docs/paper-mapping.md``, "A creep speed
+        behind a stopped car").
         """
         low, high = self.settings.acceleration_range
         queue_gap = self.settings.stationary_queue_gap
@@ -675,25 +676,19 @@ class SafetyRules:
         if queue_gap is None or self.phase not in (Phase.FOLLOWING, Phase.ADJUSTING):
             return high
         creep = self.settings.queue_creep_speed
-        if creep is not None:
-            front = self.stopped_ahead()
-            if front is None:
-                return high
-            room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
-            v = ego.v_lon
-            bound = QUEUE_CREEP_GAIN * (creep - v)
-            if room > 0.0:
-                bound = max(bound, -(v * v - creep * creep) / (2.0 * room))
-            return min(high, max(low, bound))
-        if ego.v_lon <= QUEUE_RELEASE_SPEED:
+        v = ego.v_lon
+        if creep is None and v <= QUEUE_RELEASE_SPEED:
             return high
         front = self.stopped_ahead()
         if front is None:
             return high
         room = rss.longitudinal_gap(ego.s, ego.length, front.s, front.length) - queue_gap
-        if room <= 0.0:
-            return low
-        return min(high, max(low, even_stopping_acceleration(ego.v_lon, room)))
+        if creep is None:
+            return low if room <= 0.0 else min(high, max(low, even_stopping_acceleration(v, room)))
+        bound = QUEUE_CREEP_GAIN * (creep - v)
+        if room > 0.0:
+            bound = max(bound, even_stopping_acceleration(v, room, final_speed=creep))
+        return min(high, max(low, bound))
 
     def lateral_envelope_bound(self) -> float:
         """Upper bound [m/s^2] on the acceleration that keeps the running manoeuvre's lateral

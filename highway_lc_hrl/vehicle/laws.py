@@ -176,14 +176,15 @@ def bicycle_step(
     return x + vx * dt, y + vy * dt, heading + yaw_rate * dt, speed + acceleration * dt, vx, vy, yaw_rate
 
 
-def even_stopping_acceleration(speed: float, distance: float) -> float:
-    """The constant acceleration [m/s^2] that brings a vehicle at ``speed`` [m/s] to rest within
-    ``distance`` [m]: ``-v^2 / (2 d)``.
+def even_stopping_acceleration(speed: float, distance: float, final_speed: float = 0.0) -> float:
+    """The constant acceleration [m/s^2] that brings a vehicle at ``speed`` [m/s] to rest (or to
+    ``final_speed``) within ``distance`` [m]: ``-(v^2 - v_f^2) / (2 d)``.
 
     :param speed: the speed [m/s].
     :param distance: the distance to stop in [m], > 0.
+    :param final_speed: the speed [m/s] to reach there (0: rest).
     """
-    return -(speed**2) / (2.0 * distance)
+    return -(speed**2 - final_speed**2) / (2.0 * distance)
 
 
 def stopping_acceleration(acceleration: float, speed: float, dt: float) -> float:
