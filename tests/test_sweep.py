@@ -46,6 +46,8 @@ TINY = {
         ({"scheduler": {"type": "hyperband"}}, "'scheduler' must be null or"),
         ({"scheduler": {"type": "asha", "grace": 1}}, r"scheduler keys \['grace'\] unknown"),
         ({"target": "decision", "space": {}}, "needs 'modules_from'"),
+        ({"target": "decision", "space": {}, "modules_from": "b/seed-{sed}"}, "the placeholder {seed} only"),
+        ({"target": "decision", "space": {}, "modules_from": 3}, "'modules_from' must be a bundle"),
         ({"total_timesteps": 0}, "'total_timesteps' must be an int >= 1"),
     ],
 )
@@ -92,6 +94,47 @@ def test_results_table_gives_the_spread_over_seeds(tmp_path: Path) -> None:
     # with the sweep's wall time: against the trials' summed times (4 final trials of 1 s)
     write_results(tmp_path, spec, rows, wall_seconds=2.0)
     assert "the trials' times sum to 4 s; wall / sum = 0.50" in (tmp_path / "results.md").read_text()
+
+
+def test_a_decision_trial_trains_over_the_bundle_of_its_own_seed(tmp_path: Path) -> None:
+    """``modules_from: .../seed-{seed}/bundle``: the trial of seed 1 takes seed 1's modules (seed 0's
+    would be refused: trained with another seed), untouched, and writes the pipeline's bundle."""
+    import torch as th
+
+    from highway_lc_hrl.hierarchy import HierarchicalAgent
+    from train.common import TrainArgs
+    from train.pipeline import run_pipeline
+    from train.sweep import run_trial
+
+    tiny = {"decision.n_envs": 1, "car_following.algo.learning_starts": 20}
+    tiny["gap_adjustment.algo.learning_starts"] = 20
+    for seed in (0, 1):
+        out = str(tmp_path / f"seed-{seed}")
+        run_pipeline(TrainArgs(seed=seed, total_timesteps=40, out=out, verbose=0, overrides=tiny))
+    spec = {
+        "name": "decision-tiny",
+        "target": "decision",
+        "seeds": [1],
+        "total_timesteps": 40,
+        "report_every": 20,
+        "eval_episodes": 1,
+        "modules_from": str(tmp_path / "seed-{seed}" / "bundle"),
+    }
+    reports: list[dict] = []
+    trial = tmp_path / "trial"
+    final = run_trial({"spec": spec, "seed": 1, "params": {"decision.n_envs": 1}}, reports.append, trial)
+    assert final["final"] is True and reports[-1] is final and 0.0 <= final["success_rate"] <= 1.0
+    assert Path(final["model"]) == trial / "run" / "bundle"
+    agent = HierarchicalAgent.load(final["model"])
+    source = HierarchicalAgent.load(tmp_path / "seed-1" / "bundle")
+    for stage in ("car_following", "gap_adjustment"):
+        ours = getattr(agent, f"{stage}_model").policy.state_dict()
+        theirs = getattr(source, f"{stage}_model").policy.state_dict()
+        assert all(th.equal(ours[k], theirs[k]) for k in ours)
+    assert agent.metadata["seed"] == 1
+    assert agent.metadata["modules_from"]["bundle"] == str(tmp_path / "seed-1" / "bundle")
+    assert f"--modules-from {tmp_path / 'seed-1' / 'bundle'}" in agent.metadata["command"]
+    assert json.loads((trial / "final.json").read_text())["model"] == final["model"]
 
 
 @pytest.mark.slow

@@ -6,7 +6,8 @@
 
 A spec (YAML, :data:`train.sweep_spec.SPEC_KEYS`, checked by :func:`train.sweep_spec.load_spec`)
 names what one trial trains (``target``: a module stage, the decision layer over an existing
-bundle's modules, or the whole ``pipeline``), the ``preset``, the
+bundle's modules (``modules_from``; ``{seed}`` in it stands for the trial's seed), or the whole
+``pipeline``), the ``preset``, the
 ``seeds`` and an optional search ``space`` over the preset's keys (the dotted keys of
 ``--set``, :func:`train.presets.apply_overrides`), each ``{grid: [...]}``, ``{choice: [...]}``,
 ``{uniform: [lo, hi]}``, ``{loguniform: [lo, hi]}`` or ``{randint: [lo, hi]}``. The ``searcher``
@@ -164,9 +165,8 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
     :param trial_dir: the trial's directory (kept across a resume).
     """
     from train.common import TrainArgs, setup_torch
-    from train.decision import train_decision
     from train.longitudinal import train_module
-    from train.pipeline import bundle_modules, finished_stage, run_pipeline
+    from train.pipeline import finished_stage, run_pipeline
 
     spec = load_spec(config["spec"])
     args = TrainArgs(
@@ -187,39 +187,17 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
         model = run_pipeline(args, module_algorithm=spec.module_algorithm, resume=True, callback=reporter)
         metrics = evaluate_bundle(model, spec.eval_episodes)
     elif spec.target == "decision":
-        from highway_lc_hrl.hierarchy import HierarchicalAgent
-        from highway_lc_hrl.hierarchy.bundle import ALGORITHMS
-
-        assert spec.modules_from is not None
-        paths, _ = bundle_modules(Path(spec.modules_from), args, spec.module_algorithm)
-        files = {stage: str(path) for stage, path in paths.items()}
-        done = finished_stage(Path(args.out), "decision", args, "DQN", files)
-        path = (
-            done[0]
-            if done
-            else train_decision(
-                args,
-                files["car_following"],
-                files["gap_adjustment"],
-                spec.module_algorithm,
-                callback=reporter,
-            )
+        # the pipeline over the bundle's modules (``train.pipeline --modules-from``): the same
+        # decision stage, and a bundle with the same provenance as the command line's
+        modules_from = spec.modules_for(args.seed)
+        assert modules_from is not None
+        model = run_pipeline(
+            args,
+            module_algorithm=spec.module_algorithm,
+            resume=True,
+            modules_from=modules_from,
+            callback=reporter,
         )
-        from stable_baselines3 import DQN
-
-        from train.common import settings_for
-
-        model = trial_dir / "bundle"
-        module_class = ALGORITHMS[spec.module_algorithm]
-        decision = settings_for(args, "decision")
-        HierarchicalAgent(
-            DQN.load(path, device="cpu"),
-            module_class.load(files["car_following"], device="cpu"),
-            module_class.load(files["gap_adjustment"], device="cpu"),
-            env_config=decision.agent_env_config,
-            keep_budget=decision.keep_budget,
-            metadata={"seed": args.seed, "preset": args.preset, "sweep": spec.name},
-        ).save(model)
         metrics = evaluate_bundle(model, spec.eval_episodes)
     else:
         from train.common import settings_for

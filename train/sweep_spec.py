@@ -66,7 +66,9 @@ class SweepSpec:
     :param cpus_per_trial: CPUs Ray reserves per trial (1: a 2-core machine runs 2 at once).
     :param max_concurrent_trials: at most this many trials at once (``None``: as the CPUs allow).
     :param module_algorithm: the modules' learner, ``QuadraticQ`` or ``TD3``.
-    :param modules_from: the bundle whose modules a ``decision`` trial trains over.
+    :param modules_from: the bundle whose modules a ``decision`` trial trains over; ``{seed}`` in it
+        stands for the trial's seed (``models/seeds/hrl/seed-{seed}``: each seed over its own
+        modules, :meth:`modules_for`).
     :param env_config: env config keys over the preset's (``--env-config``).
     """
 
@@ -88,6 +90,10 @@ class SweepSpec:
     module_algorithm: str = "QuadraticQ"
     modules_from: str | None = None
     env_config: dict[str, Any] = field(default_factory=dict)
+
+    def modules_for(self, seed: int) -> str | None:
+        """``modules_from`` for the trial of ``seed`` (its ``{seed}`` replaced), or ``None``."""
+        return None if self.modules_from is None else self.modules_from.format(seed=seed)
 
 
 def _int(where: str, value: Any, low: int) -> int:
@@ -191,6 +197,15 @@ def load_spec(source: str | Path | Mapping[str, Any]) -> SweepSpec:
         raise ValueError(
             f"{where}: a 'decision' target needs 'modules_from' (a bundle whose modules it uses)"
         )
+    if modules_from is not None:
+        if not isinstance(modules_from, str):
+            raise ValueError(f"{where}: 'modules_from' must be a bundle directory, got {modules_from!r}")
+        try:
+            modules_from.format(seed=0)
+        except (KeyError, IndexError, ValueError) as exc:
+            raise ValueError(
+                f"{where}: 'modules_from' {modules_from!r} may hold the placeholder {{seed}} only ({exc!r})"
+            ) from exc
     env_config = data.get("env_config") or {}
     if not isinstance(env_config, dict):
         raise ValueError(f"{where}: 'env_config' must be a mapping of env config keys")
