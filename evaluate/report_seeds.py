@@ -25,6 +25,10 @@ SEED_BUNDLE_AGENTS: tuple[str, ...] = tuple(a for a in AGENTS if a in PRETRAINED
 SEED_PREFIX = "seed-"
 #: The results table of a sweep's directory (``python -m train.sweep``).
 SWEEP_RESULTS = "results.csv"
+#: Seed agents that run another seed agent's bundles with a part of them fixed (``hrl-now``: the
+#: decision held at "the gap beside, now"): their shipped bundle is that agent's, chosen by its rule,
+#: and their section gives that agent's lead over them per seed (the ablation, paired by seed).
+ABLATIONS: dict[str, str] = {"hrl-now": "hrl"}
 #: How the shipped bundle is chosen among the training seeds (stated and checked in the document).
 MEDIAN_SEED_RULE = "the shipped bundle is the median seed by nominal success"
 
@@ -237,7 +241,11 @@ def seed_spread_lines(
             for n in numbers
             if (n, "nominal") in seeds.cells
         }
-        if success and all(v is not None for v in success.values()):
+        base = ABLATIONS.get(agent)
+        if base is not None and base in seed_sets:
+            line += f" The ablation of `{base}`'s seed bundles: the shipped seed is `{base}`'s"
+            line += ", by its rule (above)."
+        elif success and all(v is not None for v in success.values()):
             median = median_seed(success)
             if seeds.shipped_seed == median:
                 verdict = "the rule holds."
@@ -275,5 +283,36 @@ def seed_spread_lines(
                     f"| | {label} | {rate_text(metrics['lane_change_success_rate'])} | "
                     f"{rate_text(metrics['collision_rate'])} |"
                 )
+        if base is not None and base in seed_sets:
+            out += ["", *_lead_lines(base, seed_sets[base], agent, seeds, scenarios)]
         out.append("")
+    return out
+
+
+def _lead_lines(
+    base: str, ours: SeedSet, ablation: str, theirs: SeedSet, scenarios: Sequence[str]
+) -> list[str]:
+    """``base``'s success minus its ablation's, per seed and scenario [points], where both ran."""
+
+    def rate(seeds: SeedSet, n: int, scenario: str) -> float | None:
+        cell = seeds.cells.get((n, scenario))
+        value = None if cell is None else cell["summary"]["metrics"]["lane_change_success_rate"]["estimate"]
+        return None if value is None else float(value)
+
+    out = [
+        f"`{base}` minus `{ablation}`, lane-change success [points], the same seed's bundle and evaluation "
+        "seeds (paired by seed):",
+        "",
+    ]
+    for scenario in scenarios:
+        leads = {}
+        for n in ours.bundles:
+            a, b = rate(ours, n, scenario), rate(theirs, n, scenario)
+            if a is not None and b is not None:
+                leads[n] = 100 * (a - b)
+        if leads:
+            per = ", ".join(f"`{SEED_PREFIX}{n}` {v:+.1f}" for n, v in leads.items())
+            mean = sum(leads.values()) / len(leads)
+            low, high = min(leads.values()), max(leads.values())
+            out.append(f"- `{scenario}`: mean {mean:+.1f} [{low:+.1f}, {high:+.1f}]; {per}")
     return out

@@ -157,6 +157,22 @@ def test_seed_spread_section() -> None:
         report_seeds.seed_spread_lines({"hrl": tied}, ["nominal"], 200, 1_000_000, "runs/report")
     )
     assert "`seed-1` (96.0 %); the rule holds (the shipped seed ties with it)." in text
+    # an ablation of the same seeds (hrl-now): no rule of its own, hrl's lead per seed
+    now_cells = {key: _cell(0.5 if key[1] == "dense" else 0.96, 0.0) for key in cells}
+    now = shipped._replace(cells=now_cells)
+    text = "\n".join(
+        report_seeds.seed_spread_lines(
+            {"hrl": shipped, "hrl-now": now}, ["nominal", "dense"], 200, 1_000_000, "runs/report"
+        )
+    )
+    section = text.split("### `hrl-now`")[1]
+    assert "The ablation of `hrl`'s seed bundles: the shipped seed is `hrl`'s" in section
+    assert "Median seed" not in section and "the rule holds" not in section
+    # nominal 90 / 96 / 99 against 96: -6, 0, +3; dense 50 / 70 / 60 against 50: 0, +20, +10
+    assert "- `nominal`: mean -1.0 [-6.0, +3.0]; `seed-0` -6.0, `seed-1` +0.0, `seed-2` +3.0" in section
+    assert "- `dense`: mean +10.0 [+0.0, +20.0]; `seed-0` +0.0, `seed-1` +20.0, `seed-2` +10.0" in section
+    alone = "\n".join(report_seeds.seed_spread_lines({"hrl-now": now}, ["nominal"], 200, 1_000_000, "r"))
+    assert "Median seed by nominal success" in alone and "minus" not in alone
     dense = {key: cell for key, cell in cells.items() if key[1] == "dense"}
     none = shipped._replace(shipped_seed=None, shipped_how="none of the seed bundles", cells=dense)
     text = "\n".join(report_seeds.seed_spread_lines({"hrl": none}, ["dense"], 200, 1_000_000, "runs/report"))
