@@ -10,7 +10,7 @@ from __future__ import annotations
 
 #: Agent -> the command that makes its shipped model.
 MAKE_COMMANDS: dict[str, str] = {
-    "hrl": "python -m train.pipeline --seed 2 --preset fast --install",
+    "hrl": "python -m train.pipeline --seed 4 --preset fast --install",
     "td3": "python -m train.pipeline --seed 1 --preset fast --module-algorithm TD3 --install",
     "flat-dqn": "python -m train.flat_dqn --seed 0 --preset fast --install",
 }

@@ -588,9 +588,10 @@ def test_amend_env_config_changes_an_executor_setting_and_says_so(models: tuple,
 
 def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> None:
     # Trained with the fast preset as it stands (modules 2026-12-24, the decision layer over them
-    # 2026-12-25): the lateral envelope, the comfort floor, the command's rate limit, the guard's
-    # onset rate and the release of the emergency brake were all in its training env, so its
-    # manifest carries them and no amendment.
+    # retrained 2026-12-25, fourteenth session): the lateral envelope, the comfort floor, the
+    # command's rate limit, the guard's onset rate, the release of the emergency brake, the
+    # pull-out path, the braking onset and the creep speed were all in its decision layer's training
+    # env, so its manifest carries them and no amendment.
     agent = HierarchicalAgent.pretrained()
     assert agent.env_config["lateral_acceleration_limit"] == 3.0
     assert agent.env_config["deceleration_limit"] == 2.5
@@ -609,18 +610,11 @@ def test_shipped_bundle_runs_with_the_comfort_settings_it_was_trained_with() -> 
     # decision env, 2026-12-25): they are the training's own keys, not an amendment
     for key in ("gap_alignment", "gap_commitment"):
         assert agent.env_config[key] == decision.env_config[key] == config[key]
-    # its amendments: pull_out_gap, the package default since after its training (2026-12-25,
-    # ninth session), which acts only past a stopped car, which its training envs do not script;
-    # guard_braking_onset and queue_creep_speed (thirteenth session), safety-layer bounds measured
-    # on the five seeds
-    amendments = agent.metadata["env_config_amendments"]
-    assert [record["changes"] for record in amendments] == [
-        {"pull_out_gap": {"from": None, "to": 1.0}},
-        {"guard_braking_onset": {"from": False, "to": True}},
-        {"queue_creep_speed": {"from": None, "to": 1.5}},
-    ]
-    assert "stalled-vehicle" in amendments[0]["reason"] and "RSS distance" in amendments[1]["reason"]
-    assert "stopped car" in amendments[2]["reason"]
+    # no amendments: pull_out_gap, guard_braking_onset and queue_creep_speed are its training
+    # config's own (they were amendments of the layer shipped before, models/seeds/hrl-amended)
+    assert "env_config_amendments" not in agent.metadata
+    for key, value in (("pull_out_gap", 1.0), ("guard_braking_onset", True), ("queue_creep_speed", 1.5)):
+        assert agent.env_config[key] == value
     assert config["pull_out_gap"] == 1.0 and config["guard_braking_onset"] is True
     assert config["queue_creep_speed"] == 1.5
     env.close()
