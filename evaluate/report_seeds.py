@@ -236,13 +236,11 @@ def seed_spread_lines(
             else seeds.shipped_how
         )
         line = f"Shipped bundle `{seeds.shipped}`: {shipped}."
-        success = {
-            n: seeds.cells[(n, "nominal")]["summary"]["metrics"]["lane_change_success_rate"]["estimate"]
-            for n in numbers
-            if (n, "nominal") in seeds.cells
-        }
+        success = {n: _success(seeds, n, "nominal") for n in numbers if (n, "nominal") in seeds.cells}
         base = ABLATIONS.get(agent)
-        if base is not None and base in seed_sets:
+        if base not in seed_sets:
+            base = None
+        if base is not None:
             line += f" The ablation of `{base}`'s seed bundles: the shipped seed is `{base}`'s"
             line += ", by its rule (above)."
         elif success and all(v is not None for v in success.values()):
@@ -283,22 +281,23 @@ def seed_spread_lines(
                     f"| | {label} | {rate_text(metrics['lane_change_success_rate'])} | "
                     f"{rate_text(metrics['collision_rate'])} |"
                 )
-        if base is not None and base in seed_sets:
+        if base is not None:
             out += ["", *_lead_lines(base, seed_sets[base], agent, seeds, scenarios)]
         out.append("")
     return out
+
+
+def _success(seeds: SeedSet, n: int, scenario: str) -> float | None:
+    """Seed ``n``'s lane-change success rate on ``scenario`` (None: not evaluated or no estimate)."""
+    cell = seeds.cells.get((n, scenario))
+    value = None if cell is None else cell["summary"]["metrics"]["lane_change_success_rate"]["estimate"]
+    return None if value is None else float(value)
 
 
 def _lead_lines(
     base: str, ours: SeedSet, ablation: str, theirs: SeedSet, scenarios: Sequence[str]
 ) -> list[str]:
     """``base``'s success minus its ablation's, per seed and scenario [points], where both ran."""
-
-    def rate(seeds: SeedSet, n: int, scenario: str) -> float | None:
-        cell = seeds.cells.get((n, scenario))
-        value = None if cell is None else cell["summary"]["metrics"]["lane_change_success_rate"]["estimate"]
-        return None if value is None else float(value)
-
     out = [
         f"`{base}` minus `{ablation}`, lane-change success [points], the same seed's bundle and evaluation "
         "seeds (paired by seed):",
@@ -307,7 +306,7 @@ def _lead_lines(
     for scenario in scenarios:
         leads = {}
         for n in ours.bundles:
-            a, b = rate(ours, n, scenario), rate(theirs, n, scenario)
+            a, b = _success(ours, n, scenario), _success(theirs, n, scenario)
             if a is not None and b is not None:
                 leads[n] = 100 * (a - b)
         if leads:

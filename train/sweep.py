@@ -183,14 +183,10 @@ def run_trial(config: Mapping[str, Any], report: Any, trial_dir: Path) -> dict[s
     setup_torch(args.seed)
     reporter = TuneReporter(spec.report_every, report, spec.target)
     start = time.perf_counter()
-    if spec.target == "pipeline":
-        model = run_pipeline(args, module_algorithm=spec.module_algorithm, resume=True, callback=reporter)
-        metrics = evaluate_bundle(model, spec.eval_episodes)
-    elif spec.target == "decision":
-        # the pipeline over the bundle's modules (``train.pipeline --modules-from``): the same
-        # decision stage, and a bundle with the same provenance as the command line's
-        modules_from = spec.modules_for(args.seed)
-        assert modules_from is not None
+    if spec.target in ("pipeline", "decision"):
+        # a decision trial is the pipeline over its bundle's modules (``train.pipeline
+        # --modules-from``): the same decision stage, and a bundle with the command line's provenance
+        modules_from = spec.modules_for(args.seed) if spec.target == "decision" else None
         model = run_pipeline(
             args,
             module_algorithm=spec.module_algorithm,
